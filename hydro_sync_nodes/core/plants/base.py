@@ -1,0 +1,74 @@
+"""Plant interface: pure dynamics with a declared state layout; time is owned by the caller.
+
+Every plant state vector is laid out as ``[positions (n_joints), velocities (n_joints), extra]``
+with ``d positions/dt = velocities``; ``extra`` holds actuator states such as chamber pressures.
+The integrators in :mod:`hydro_sync_nodes.core.integrators` rely on this layout.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+
+__all__ = ['Plant']
+
+
+class Plant(ABC):
+    """One follower's physical system.
+
+    Subclasses set ``kind`` (the config name), and in ``__init__`` ``joint_names``,
+    ``state_names`` (length ``n_states``), ``input_names`` (length ``n_inputs``) and
+    ``internal_names`` (the named quantities :meth:`internals` returns, in order).
+    """
+
+    kind: ClassVar[str]
+    joint_names: tuple[str, ...]
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    internal_names: tuple[str, ...]
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.input_names)
+
+    @abstractmethod
+    def derivatives(self, t: float, x: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Time derivative of the state.
+
+        Args:
+            t: time [s].
+            x: state, (n_states,).
+            u: actuator input held over the step, (n_inputs,).
+            d: external disturbance force/torque on the joints, (n_joints,).
+
+        Returns:
+            dx/dt, (n_states,). Must not modify ``x``.
+        """
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        """Return ``x`` mapped back onto its admissible set (for example pressure clamps).
+
+        Called by the integrators after every (sub-)step. Default: identity.
+        """
+        return x
+
+    def positions(self, x: np.ndarray) -> np.ndarray:
+        """Joint positions, (n_joints,)."""
+        return x[: self.n_joints]
+
+    def velocities(self, x: np.ndarray) -> np.ndarray:
+        """Joint velocities, (n_joints,)."""
+        return x[self.n_joints : 2 * self.n_joints]
+
+    def internals(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Named internal quantities (pressures, flows, ...) in ``internal_names`` order."""
+        return np.zeros(0)

@@ -1,0 +1,112 @@
+"""Data passed between the leader, followers and plants, shared by the engine and the nodes.
+
+Conventions (see ``docs/conventions.md``):
+- time is float seconds inside the core;
+- every per-joint vector has shape ``(n_joints,)`` and dtype float64;
+- follower indices are 0-based in code (``i``) and 1-based in topic names (``/arm_<i+1>``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+__all__ = ['AgentState', 'ControlInput', 'ControlOutput', 'LeaderSample', 'LocalGraph', 'PositionModel']
+
+
+@dataclass(frozen=True)
+class LeaderSample:
+    """Leader reference at one instant: position, velocity, acceleration, each (n_joints,)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+@dataclass(frozen=True)
+class AgentState:
+    """What a follower knows of itself, or what a neighbour sent it (``/arm_<j>/shared_state``).
+
+    ``position`` and ``velocity`` are the *measured* values the follower used, each (n_joints,).
+    ``acceleration`` is the follower's commanded joint acceleration of the step it was computed in
+    (NaN where the controller has none).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+@dataclass(frozen=True)
+class ControlInput:
+    """Everything a follower controller may see at one control step.
+
+    Attributes:
+        t: sim time of the measurement [s].
+        dt: control period [s], > 0.
+        own: the follower's own measured state.
+        neighbours: latest state of each graph neighbour ``j`` (0-based), or ``None`` when no
+            data has arrived from ``j`` (start-up, link fault); only neighbours appear as keys.
+        leader: the leader sample if this follower is pinned (``b_i > 0``), else ``None``.
+    """
+
+    t: float
+    dt: float
+    own: AgentState
+    neighbours: Mapping[int, AgentState | None]
+    leader: LeaderSample | None
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of one control step.
+
+    Attributes:
+        u: valve command / actuator input, (n_inputs,).
+        acceleration: commanded joint acceleration shared with neighbours, (n_joints,)
+            (NaN where the law has none).
+        diagnostics: named scalars for ``/arm_<i>/controller_state`` (sliding variables,
+            adaptive gains, event flags ...); the keys are exactly ``Controller.diagnostic_names``.
+    """
+
+    u: np.ndarray
+    acceleration: np.ndarray
+    diagnostics: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LocalGraph:
+    """What follower ``index`` knows of the graph: its in-neighbours and its leader pinning.
+
+    Attributes:
+        index: 0-based follower index ``i``.
+        neighbour_weights: ``{j: a_ij}`` for every ``j`` with ``a_ij > 0``.
+        pinning: ``b_i >= 0``; the follower receives the leader reference iff ``b_i > 0``.
+    """
+
+    index: int
+    neighbour_weights: Mapping[int, float]
+    pinning: float
+
+    @property
+    def in_degree(self) -> float:
+        """``d_i = sum_j a_ij + b_i``."""
+        return float(sum(self.neighbour_weights.values())) + self.pinning
+
+    @property
+    def pinned(self) -> bool:
+        return self.pinning > 0.0
+
+
+@dataclass(frozen=True)
+class PositionModel:
+    """Scalar position-stage model ``mass * dv/dt = -damping * v + gain * u + d`` (spec 3.2).
+
+    Position-stage controllers use this as their nominal model; every position-stage plant
+    (normalized cylinder, physical single-rod cylinder) provides one via ``position_model()``.
+    """
+
+    mass: float
+    damping: float
+    gain: float
