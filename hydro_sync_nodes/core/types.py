@@ -49,6 +49,8 @@ class ControlInput:
         neighbours: latest state of each graph neighbour ``j`` (0-based), or ``None`` when no
             data has arrived from ``j`` (start-up, link fault); only neighbours appear as keys.
         leader: the leader sample if this follower is pinned (``b_i > 0``), else ``None``.
+        extra: measured extra plant states (``Plant.extra_names`` order, e.g. chamber pressures
+            [Pa]), empty for plants without actuator states.
     """
 
     t: float
@@ -56,6 +58,7 @@ class ControlInput:
     own: AgentState
     neighbours: Mapping[int, AgentState | None]
     leader: LeaderSample | None
+    extra: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)

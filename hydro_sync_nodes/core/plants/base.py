@@ -69,6 +69,18 @@ class Plant(ABC):
         """Joint velocities, (n_joints,)."""
         return x[self.n_joints : 2 * self.n_joints]
 
+    @property
+    def extra_names(self) -> tuple[str, ...]:
+        """Names of the extra (actuator) states after positions and velocities, e.g. chamber pressures.
+
+        Sensors report them alongside the joint states (``/arm_<i>/joint_states``).
+        """
+        return self.state_names[2 * self.n_joints :]
+
+    def extra_states(self, x: np.ndarray) -> np.ndarray:
+        """Extra (actuator) states, (n_states - 2 n_joints,)."""
+        return x[2 * self.n_joints :]
+
     def internals(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Named internal quantities (pressures, flows, ...) in ``internal_names`` order."""
         return np.zeros(0)

@@ -1,0 +1,33 @@
+# `make demo` and `make test` do all set-up on a fresh machine (they create .venv on first use).
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+HYDRO  := $(VENV)/bin/hydrosync
+STAMP  := $(VENV)/.installed
+DEMO   ?= runs/demo
+PIP_QUIET ?= -q
+
+.PHONY: venv test demo clean help
+
+help:
+	@echo "make demo   create .venv if needed, run the default scenario, record a bag, score it"
+	@echo "make test   create .venv if needed, run the test suite"
+	@echo "make clean  remove .venv and runs/"
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install $(PIP_QUIET) -r requirements.txt
+	$(PY) -m pip install $(PIP_QUIET) -e .
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q test
+
+demo: $(STAMP)
+	$(HYDRO) sim config/scenarios/s0_step_disturbances.yaml --out $(DEMO)/s0_offline --overwrite
+	$(HYDRO) score $(DEMO)/s0_offline --json $(DEMO)/s0_offline_score.json
+
+clean:
+	rm -rf $(VENV) runs

@@ -1,0 +1,1 @@
+"""Command line: argparse only; each command calls a library function and maps errors to exit codes."""

@@ -1,0 +1,56 @@
+"""``hydrosync``: the one console command. Exit 0 ok, 1 failure, 2 bad input."""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+from .. import __version__
+from ..core.errors import ConfigError, CoreError
+from .common import EXIT_BAD_INPUT, EXIT_FAILURE, error
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import score, sim, validate
+
+    parser = argparse.ArgumentParser(
+        prog='hydrosync',
+        description='Simulate, run, record and score synchronized hydraulic multi-arm robots.',
+    )
+    parser.add_argument('--version', action='version', version=f'hydrosync {__version__}')
+    parser.add_argument('--debug', action='store_true', help='show tracebacks of unexpected errors')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+    validate.add_parser(sub)
+    sim.add_parser(sub)
+    score.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ConfigError as exc:
+        error(str(exc))
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        error('interrupted')
+        return 130
+    except CoreError as exc:
+        error(str(exc))
+        return EXIT_FAILURE
+    except Exception as exc:  # noqa: BLE001 - the last line of defence of a CLI
+        from ..bag.errors import BagFormatError
+
+        if isinstance(exc, BagFormatError):
+            error(str(exc))
+            return EXIT_BAD_INPUT
+        if args.debug:
+            raise
+        error(f'unexpected {type(exc).__name__}: {exc} (rerun with --debug for a traceback)')
+        return EXIT_FAILURE
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""``hydrosync sim CONFIG --out DIR``: run a scenario in the offline engine and write its bag."""
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+from pathlib import Path
+
+from ..core.errors import ConfigError
+from ..engine.scenario import Scenario, load_scenario
+from .common import EXIT_FAILURE, EXIT_OK, Progress, error
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        'sim',
+        help='run a scenario offline (one process) and record a bag',
+        description='Run a scenario in the offline engine (the reference semantics of the distributed '
+        'system) and write a rosbag2 directory (metadata.yaml + MCAP).',
+    )
+    p.add_argument('config', type=Path, metavar='CONFIG', help='scenario YAML file')
+    p.add_argument('--out', type=Path, required=True, metavar='DIR', help='bag directory to create')
+    p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
+    add_override_arguments(p)
+    p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd', help='MCAP chunk compression')
+    p.add_argument('--quiet', action='store_true', help='print only the bag path')
+    p.set_defaults(func=run)
+
+
+def add_override_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--controller', metavar='NAME', help='run this controller instead of the config\'s')
+    p.add_argument('--duration', type=float, metavar='S', help='override the duration [s]')
+    p.add_argument('--seed', type=int, metavar='N', help='override the random seed')
+
+
+def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """Scenario with the command-line overrides applied and re-validated."""
+    from ..engine.scenario import scenario_from_dict
+
+    if args.controller is None and args.duration is None and args.seed is None:
+        return scenario
+    data = scenario.resolved()
+    if args.controller is not None:
+        data['controller'] = {'name': args.controller, 'params': {}}
+        raw_ctrl = scenario.raw.get('controller', {}) or {}
+        if raw_ctrl.get('name') == args.controller:
+            data['controller']['params'] = dict(raw_ctrl.get('params') or {})
+    if args.duration is not None:
+        data['duration'] = args.duration
+    if args.seed is not None:
+        data['seed'] = args.seed
+    return scenario_from_dict(data, f'{scenario.source} (with command-line overrides)')
+
+
+def prepare_out(out: Path, overwrite: bool) -> None:
+    if out.exists():
+        if not overwrite:
+            raise ConfigError(f'output {out} already exists; choose another --out or pass --overwrite')
+        if out.is_dir():
+            shutil.rmtree(out)
+        else:
+            out.unlink()
+    if not out.parent.exists():
+        out.parent.mkdir(parents=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..bag.export import write_run
+    from ..engine.simulate import simulate
+
+    scenario = apply_overrides(load_scenario(args.config), args)
+    prepare_out(args.out, args.overwrite)
+    progress = Progress(f'sim {scenario.name}/{scenario.controller.name}', enabled=None if not args.quiet else False)
+    dt = scenario.dt
+    start = time.perf_counter()
+    log = simulate(scenario, progress=lambda k, K: progress(k, K, k * dt))
+    sim_wall = time.perf_counter() - start
+    start = time.perf_counter()
+    summary = write_run(log, args.out)
+    bag_wall = time.perf_counter() - start
+    status = log.metadata.get('status', 'completed')
+    if args.quiet:
+        print(args.out)
+    else:
+        print(f'bag: {args.out}')
+        print(f'  scenario {scenario.name}, controller {scenario.controller.name}, {scenario.n_followers} followers, '
+              f'{len(log.t)} steps of {dt * 1e3:g} ms ({len(log.t) * dt:g} s simulated)')
+        print(f'  simulated in {sim_wall:.2f} s, bag written in {bag_wall:.2f} s: '
+              f'{summary.message_count} messages, {summary.size_bytes / 1e6:.1f} MB')
+    if status != 'completed':
+        error(f'run {status}; the bag holds the steps before that')
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+__all__ = ['add_override_arguments', 'add_parser', 'apply_overrides', 'prepare_out', 'run']

@@ -1,0 +1,120 @@
+"""Adaptive sliding-mode control with a boundary layer, paper A's ASMC baseline (spec 4.5).
+
+    s = e_v + lam e_p,    u = u_eq - K_hat sat(s / phi),    dK_hat/dt = gamma_K |s|
+
+per joint, discretized with forward Euler: the command of step ``k`` uses ``K_hat_k`` and then
+``K_hat_{k+1} = clip(K_hat_k + h (gamma_K |s_k| - sigma (K_hat_k - K0)), K_min, K_max)`` with
+``h = dt``. Options: a dead zone (adapt only while ``|s| > phi``), leakage ``sigma`` towards
+``K0`` and an upper bound ``K_max``. :mod:`.etasmc` reuses this exact update at its events.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import ControlInput, ControlOutput, LocalGraph
+from .baseline import BaselineController, check_common
+from .common import SWITCHES, check_dt, make_switch
+
+__all__ = ['AsmcController', 'AsmcParams']
+
+
+@dataclass(frozen=True)
+class AsmcParams:
+    """Gains of the ASMC baseline.
+
+    Attributes:
+        K0: initial switching gain ``K_hat(0)`` (valve units; rad/s^2 on the angle stage), >= 0.
+        gamma_K: adaptation rate of ``K_hat`` [1/(s * unit of s)], >= 0.
+        phi: boundary-layer width [unit of s], > 0.
+        lam: sliding-surface slope [1/s], > 0.
+        switch: ``'sat'`` (spec), ``'tanh'`` or ``'sign'``.
+        dead_zone: adapt only while ``|s| > phi``.
+        leakage: leakage rate ``sigma`` towards ``K0`` [1/s], >= 0 (0: none).
+        K_min: lower bound of ``K_hat``, >= 0 and <= K0.
+        K_max: upper bound of ``K_hat``, >= K0; 0 means unbounded.
+        feedforward: use the model feedforward ``u_eq``.
+        error: ``'tracking'`` (spec 4) or ``'consensus'``.
+        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+    """
+
+    K0: float = 1.2
+    gamma_K: float = 2.0
+    phi: float = 0.05
+    lam: float = 0.8
+    switch: str = 'sat'
+    dead_zone: bool = False
+    leakage: float = 0.0
+    K_min: float = 0.0
+    K_max: float = 0.0
+    feedforward: bool = True
+    error: str = 'tracking'
+    accel_source: str = 'leader'
+
+    def validate(self) -> None:
+        if not self.K0 >= 0.0:
+            raise ConfigError(f'K0 must be >= 0, got {self.K0}')
+        if not self.gamma_K >= 0.0:
+            raise ConfigError(f'gamma_K must be >= 0, got {self.gamma_K}')
+        if not self.phi > 0.0:
+            raise ConfigError(f'phi must be > 0, got {self.phi}')
+        if self.switch not in SWITCHES:
+            raise ConfigError(f'switch must be one of {SWITCHES}, got {self.switch!r}')
+        if not self.leakage >= 0.0:
+            raise ConfigError(f'leakage must be >= 0, got {self.leakage}')
+        if not 0.0 <= self.K_min <= self.K0:
+            raise ConfigError(f'K_min must be in [0, K0 = {self.K0}], got {self.K_min}')
+        if not (self.K_max == 0.0 or self.K_max >= self.K0):
+            raise ConfigError(f'K_max must be 0 (unbounded) or >= K0 = {self.K0}, got {self.K_max}')
+        check_common(self)
+
+
+class AsmcController(BaselineController):
+    """ASMC, ``u = u_eq - K_hat sat(s/phi)`` with an adaptive gain per joint."""
+
+    name = 'asmc'
+    Params = AsmcParams
+
+    def __init__(self, params: AsmcParams, local: LocalGraph, model: Plant) -> None:
+        super().__init__(params, local, model)
+        self._sw = make_switch(params.switch, params.phi)
+        self._k_max = params.K_max if params.K_max > 0.0 else float('inf')
+        self.diagnostic_names = tuple(f's/{j}' for j in self.joints) + tuple(f'K_hat/{j}' for j in self.joints)
+        self.reset()
+
+    def reset(self) -> None:
+        """Gains back to ``K0``."""
+        self.K_hat: list[float] = [float(self.params.K0)] * self.n
+
+    def _law(self, inp: ControlInput, e_v: list[float], a_ref: list[float], s: list[float], h: float,
+             informed: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Command from the current gains, then the gain update over ``h`` seconds."""
+        p = self.params
+        lam, sw = p.lam, self._sw
+        n = self.n
+        K = self.K_hat
+        a_eq = [a_ref[k] - lam * e_v[k] for k in range(n)]
+        w = [K[k] * sw(s[k]) for k in range(n)]
+        u, acc = self._command(inp, a_eq, w)
+        if informed:
+            g, sigma, k0, phi = p.gamma_K, p.leakage, p.K0, p.phi
+            k_min, k_max, dead = p.K_min, self._k_max, p.dead_zone
+            for k in range(n):
+                a = abs(s[k])
+                rate = g * a if (not dead or a > phi) else 0.0
+                if sigma:
+                    rate -= sigma * (K[k] - k0)
+                K[k] = min(k_max, max(k_min, K[k] + h * rate))
+        return u, acc
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        dt = check_dt(inp.dt)
+        lam = self.params.lam
+        e_p, e_v, a_ref, informed = self._errors(inp)
+        s = [e_v[k] + lam * e_p[k] for k in range(self.n)]
+        k_used = list(self.K_hat)
+        u, acc = self._law(inp, e_v, a_ref, s, dt, informed)
+        return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, s + k_used)))

@@ -1,0 +1,134 @@
+"""Machinery shared by the baseline laws of spec 4 (SMC, ETASMC, PID, fixed-time SMC, DOBC, ASMC).
+
+Every baseline works per joint on one sliding variable ``s = e_v + lam e_p`` built from
+
+* the original tracking errors ``e_p = x_i - x_0``, ``e_v = v_i - v_0`` (``error='tracking'``,
+  spec 4, the default; the follower must then be pinned to the leader), or
+* the consensus errors of spec 1.2 normalized by the effective degree, ``e_p = eps_i / d_i``,
+  ``e_v = deps_i / d_i`` with reference acceleration ``(sum_j a_ij a_j + b_i a_0) / d_i``
+  (``error='consensus'``; no leader needed, missing neighbours are left out).
+
+The command is the model feedforward of spec 4 minus a robust term ``w`` (one per joint):
+
+* position stage: ``u = (m_hat (a_ref - lam e_v) + c_hat v) / b - w``, ``w`` in valve units;
+* angle stage: ``tau = M(q) (a_ref - lam e_v - w) + C(q, qd) qd + G(q)``, ``w`` a joint
+  acceleration [rad/s^2] mapped through the nominal inertia;
+
+and with ``feedforward=False`` only ``-w`` (position) or ``-M(q) w`` (angle) remains.
+
+When a follower has no usable data (tracking mode without a leader sample, or consensus mode
+with every neighbour missing and no leader) the reference becomes "stop where you are"
+(``e_p = 0``, ``e_v = v``, ``a_ref = 0``) and adaptive laws freeze.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import ControlInput, LocalGraph
+from .base import Controller
+from .common import ACCEL_SOURCES, ERROR_MODES, local_errors
+
+__all__ = ['BaselineController', 'check_common']
+
+
+def check_common(params: Any, *, has_lam: bool = True) -> None:
+    """Validate the fields every baseline shares (``lam``, ``error``, ``accel_source``)."""
+    if has_lam and not params.lam > 0.0:
+        raise ConfigError(f'lam must be > 0, got {params.lam}')
+    if params.error not in ERROR_MODES:
+        raise ConfigError(f'error must be one of {ERROR_MODES}, got {params.error!r}')
+    if params.accel_source not in ACCEL_SOURCES:
+        raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {params.accel_source!r}')
+
+
+class BaselineController(Controller):
+    """Base of the per-joint baseline laws (position and angle stage).
+
+    ``needs_leader`` is True at class level because the default ``error='tracking'`` needs the
+    leader; :meth:`leader_required` gives the answer for a given parameter set and stage, and
+    each instance sets ``self.needs_leader`` accordingly.
+    """
+
+    stages = ('position', 'angle')
+    needs_leader = True
+
+    @classmethod
+    def error_mode(cls, params: Any, stage: str | None) -> str:
+        """Error definition the law uses on ``stage``."""
+        return params.error
+
+    @classmethod
+    def leader_required(cls, params: Any, stage: str | None) -> bool:
+        """True if a follower running these parameters on ``stage`` must be pinned."""
+        return cls.error_mode(params, stage) == 'tracking'
+
+    def __init__(self, params: Any, local: LocalGraph, model: Plant) -> None:
+        super().__init__(params, local, model)
+        stage = getattr(model, 'stage', None)
+        if stage not in self.stages:
+            raise ConfigError(f'controller {self.name!r} does not apply to plant stage {stage!r}')
+        self.stage: str = stage
+        self.mode: str = self.error_mode(params, stage)
+        self.needs_leader = self.mode == 'tracking'
+        if self.needs_leader and not local.pinned:
+            raise ConfigError(
+                f"controller {self.name!r} with tracking errors needs leader data but follower "
+                f'{local.index + 1} is not pinned (use error: consensus)'
+            )
+        self.joints: tuple[str, ...] = tuple(model.joint_names)
+        self.n: int = len(self.joints)
+        self.feedforward: bool = bool(getattr(params, 'feedforward', True))
+        if stage == 'position':
+            pm = model.position_model()
+            self._m = float(pm.mass)
+            self._c = float(pm.damping)
+            self._b = float(pm.gain)
+            if not (self._m > 0.0 and self._b != 0.0):
+                raise ConfigError(f'controller {self.name!r} needs a nominal mass > 0 and a non-zero input gain')
+            self._inv_b = 1.0 / self._b
+
+    # ------------------------------------------------------------------ helpers for subclasses
+
+    def _errors(self, inp: ControlInput) -> tuple[list[float], list[float], list[float], bool]:
+        """``(e_p, e_v, a_ref, informed)`` per joint (see the module docstring)."""
+        e_p, e_v, acc, degree = local_errors(inp, self.local, self.mode, getattr(self.params, 'accel_source', 'leader'))
+        if degree > 0.0:
+            if degree != 1.0:
+                inv = 1.0 / degree
+                e_p = [e * inv for e in e_p]
+                e_v = [e * inv for e in e_v]
+                acc = [a * inv for a in acc]
+            return e_p, e_v, acc, True
+        return [0.0] * self.n, inp.own.velocity.tolist(), [0.0] * self.n, False
+
+    def _command(
+        self, inp: ControlInput, a_eq: list[float], w: list[float], extra: list[float] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(u, implied acceleration)`` from the equivalent acceleration, robust term and an extra
+        input-level term (subtracted from ``u``; valve units or N m)."""
+        if self.stage == 'position':
+            v = float(inp.own.velocity[0])
+            u = -w[0]
+            if self.feedforward:
+                u += (self._m * a_eq[0] + self._c * v) * self._inv_b
+            if extra is not None:
+                u -= extra[0]
+            return np.array((u,)), np.array(((self._b * u - self._c * v) / self._m,))
+        q, qd = inp.own.position, inp.own.velocity
+        mm = self.model.mass_matrix(q)
+        bias = self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
+        if self.feedforward:
+            acc = np.array([a_eq[k] - w[k] for k in range(self.n)])
+            tau = mm @ acc + bias
+        else:
+            acc = -np.array(w, dtype=float)
+            tau = mm @ acc
+        if extra is not None:
+            tau = tau - np.array(extra, dtype=float)
+        if extra is not None or not self.feedforward:
+            acc = np.linalg.solve(mm, tau - bias)
+        return tau, acc

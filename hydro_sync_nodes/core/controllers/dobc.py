@@ -1,0 +1,181 @@
+"""Disturbance-observer-based control, paper A's DOBC baseline (spec 4.6).
+
+Both observers are acceleration-free (auxiliary variable ``z = d_hat - p``) and give exactly
+``d e_d/dt = d(d)/dt - L e_d`` for the nominal model, so a constant disturbance is estimated
+with rate ``L``. Discretized with forward Euler over the control period, the error of a constant
+disturbance shrinks by ``(1 - L dt)`` per step.
+
+*Position stage* (``m dv/dt = -c v + b u + d``), ``p = L m_hat v``:
+
+    dz/dt = -L z + L (c_hat v - b u - L m_hat v),   d_hat = z + L m_hat v,
+    u = u_eq - k_s s / b - d_hat / b,   s = e_v + lam e_p.
+
+*Angle stage* (``d = M qdd + C qd + G - tau``), ``p = L M(q) qd`` and ``dM/dt = C + C^T``:
+
+    dz/dt = -L (z + L M qd) + L (G - C^T qd - tau),   d_hat = z + L M qd,
+    tau = M (a_ref - lam e_v - k_s s) + C qd + G - d_hat
+
+i.e. the Section 2.3 law with ``k0 = theta_hat = 0`` (consensus errors by default,
+``angle_error``), minus the estimate. ``d_hat`` starts at 0.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import ControlInput, ControlOutput, LocalGraph
+from .baseline import BaselineController, check_common
+from .common import ERROR_MODES, check_dt
+
+__all__ = ['DobcController', 'DobcParams', 'ElDisturbanceObserver', 'ScalarDisturbanceObserver']
+
+
+class ScalarDisturbanceObserver:
+    """Acceleration-free observer of ``d`` in ``m dv/dt = -c v + b u + d`` (floats only).
+
+    Call :meth:`estimate` with the measured velocity, then :meth:`update` with the command that is
+    applied over the next ``h`` seconds.
+    """
+
+    def __init__(self, gain: float, mass: float, damping: float, input_gain: float) -> None:
+        self.L = float(gain)
+        self._lm = self.L * float(mass)
+        self._c = float(damping)
+        self._b = float(input_gain)
+        self.reset()
+
+    def reset(self) -> None:
+        self._z: float | None = None
+        self.d_hat = 0.0
+
+    def estimate(self, v: float) -> float:
+        """``d_hat = z + L m_hat v`` (the first call sets ``z`` so that ``d_hat = 0``)."""
+        if self._z is None:
+            self._z = -self._lm * v
+        self.d_hat = self._z + self._lm * v
+        return self.d_hat
+
+    def update(self, v: float, u: float, h: float) -> None:
+        """Advance ``z`` over ``h`` seconds with velocity ``v`` and applied command ``u``."""
+        L = self.L
+        self._z += h * (-L * self._z + L * (self._c * v - self._b * u - self._lm * v))
+
+
+class ElDisturbanceObserver:
+    """Acceleration-free observer of ``d`` in ``M qdd + C qd + G = tau + d`` (needs ``dM/dt = C + C^T``)."""
+
+    def __init__(self, gain: float, model: Plant) -> None:
+        self.L = float(gain)
+        self.model = model
+        self.reset()
+
+    def reset(self) -> None:
+        self._z: np.ndarray | None = None
+        self.d_hat = np.zeros(len(self.model.joint_names))
+
+    def estimate(self, q: np.ndarray, qd: np.ndarray, mm: np.ndarray) -> np.ndarray:
+        """``d_hat = z + L M(q) qd``; ``mm`` is ``M(q)`` (the first call sets ``d_hat = 0``)."""
+        p = self.L * (mm @ qd)
+        if self._z is None:
+            self._z = -p
+        self.d_hat = self._z + p
+        return self.d_hat
+
+    def update(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, h: float) -> None:
+        """Advance ``z`` over ``h`` seconds with the applied torque ``tau`` (after :meth:`estimate`)."""
+        L = self.L
+        cc = self.model.coriolis_matrix(q, qd)
+        g = self.model.gravity(q)
+        self._z = self._z + h * (-L * self.d_hat + L * (g - cc.T @ qd - tau))
+
+
+@dataclass(frozen=True)
+class DobcParams:
+    """Gains of the DOBC baseline.
+
+    Attributes:
+        lam: sliding-surface slope on the position stage [1/s], > 0 (spec 4: 0.8).
+        k_s: linear sliding gain on the position stage [valve units per unit of s], >= 0.
+        L: observer gain (both stages) [1/s], > 0.
+        feedforward: use the model feedforward.
+        error: position-stage errors, ``'tracking'`` (spec 4) or ``'consensus'``.
+        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+        angle_lam: sliding-surface slope on the angle stage [1/s], > 0 (spec 2.3: 5).
+        angle_k_s: linear sliding gain on the angle stage [1/s], >= 0 (spec 2.3: 20).
+        angle_error: angle-stage errors, ``'consensus'`` (spec 2.3/4.6) or ``'tracking'``.
+    """
+
+    lam: float = 0.8
+    k_s: float = 5.0
+    L: float = 20.0
+    feedforward: bool = True
+    error: str = 'tracking'
+    accel_source: str = 'leader'
+    angle_lam: float = 5.0
+    angle_k_s: float = 20.0
+    angle_error: str = 'consensus'
+
+    def validate(self) -> None:
+        check_common(self)
+        if not self.k_s >= 0.0:
+            raise ConfigError(f'k_s must be >= 0, got {self.k_s}')
+        if not self.L > 0.0:
+            raise ConfigError(f'L must be > 0, got {self.L}')
+        if not self.angle_lam > 0.0:
+            raise ConfigError(f'angle_lam must be > 0, got {self.angle_lam}')
+        if not self.angle_k_s >= 0.0:
+            raise ConfigError(f'angle_k_s must be >= 0, got {self.angle_k_s}')
+        if self.angle_error not in ERROR_MODES:
+            raise ConfigError(f'angle_error must be one of {ERROR_MODES}, got {self.angle_error!r}')
+
+
+class DobcController(BaselineController):
+    """Sliding-surface law with a linear gain plus disturbance-observer compensation."""
+
+    name = 'dobc'
+    Params = DobcParams
+
+    @classmethod
+    def error_mode(cls, params: DobcParams, stage: str | None) -> str:
+        return params.angle_error if stage == 'angle' else params.error
+
+    def __init__(self, params: DobcParams, local: LocalGraph, model: Plant) -> None:
+        super().__init__(params, local, model)
+        if self.stage == 'position':
+            self._lam, self._ks = params.lam, params.k_s
+            self.observer: ScalarDisturbanceObserver | ElDisturbanceObserver = ScalarDisturbanceObserver(
+                params.L, self._m, self._c, self._b
+            )
+        else:
+            self._lam, self._ks = params.angle_lam, params.angle_k_s
+            self.observer = ElDisturbanceObserver(params.L, model)
+        self.diagnostic_names = tuple(f's/{j}' for j in self.joints) + tuple(f'd_hat/{j}' for j in self.joints)
+
+    def reset(self) -> None:
+        """Observer back to ``d_hat = 0`` (re-initialized at the next step)."""
+        self.observer.reset()
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        dt = check_dt(inp.dt)
+        lam, ks, n = self._lam, self._ks, self.n
+        e_p, e_v, a_ref, _ = self._errors(inp)
+        s = [e_v[k] + lam * e_p[k] for k in range(n)]
+        a_eq = [a_ref[k] - lam * e_v[k] for k in range(n)]
+        obs = self.observer
+        if self.stage == 'position':
+            v = float(inp.own.velocity[0])
+            d_hat = obs.estimate(v)
+            inv_b = self._inv_b
+            u, acc = self._command(inp, a_eq, [ks * s[0] * inv_b], [d_hat * inv_b])
+            obs.update(v, float(u[0]), dt)
+            d_list = [d_hat]
+        else:
+            q, qd = inp.own.position, inp.own.velocity
+            d_vec = obs.estimate(q, qd, self.model.mass_matrix(q))
+            d_list = d_vec.tolist()
+            u, acc = self._command(inp, a_eq, [ks * sk for sk in s], d_list)
+            obs.update(q, qd, u, dt)
+        return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, s + d_list)))

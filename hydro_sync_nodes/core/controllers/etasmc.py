@@ -1,0 +1,102 @@
+"""Event-triggered adaptive sliding-mode control, paper A's ETASMC baseline (spec 4.2).
+
+The ASMC law of :mod:`.asmc` is evaluated only at triggering instants ``t_k`` and its command
+is held in between (zero-order hold). The trigger is checked every sample:
+
+    event  <=>  max_j |s_j(t) - s_j(t_k)| >= delta_s   (and t - t_k >= min_inter_event)
+            or  t - t_k >= max_hold                      (if max_hold > 0)
+
+and the first sample is always an event. At an event the gains are updated with the held time,
+``K_hat_{k+1} = K_hat_k + gamma_K |s(t_k)| (t_k - t_{k-1})`` (same options as ASMC), where the
+held time is the sum of the control periods since the previous event (the first event uses the
+first period). With ``delta_s = 0`` every sample is an event and the law is ASMC exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import ControlInput, ControlOutput, LocalGraph
+from .asmc import AsmcController, AsmcParams
+from .common import check_dt
+
+__all__ = ['EtasmcController', 'EtasmcParams']
+
+_TIME_TOL = 1e-12  # [s] tolerance of the inter-event time comparisons against summed periods
+
+
+@dataclass(frozen=True)
+class EtasmcParams(AsmcParams):
+    """Gains of the ETASMC baseline: the ASMC gains plus the trigger.
+
+    Attributes:
+        delta_s: trigger threshold on the change of ``s`` since the last event, >= 0.
+        min_inter_event: minimum time between events [s], >= 0 (0: none).
+        max_hold: maximum time between events [s], >= 0 (0: unbounded).
+    """
+
+    delta_s: float = 0.02
+    min_inter_event: float = 0.0
+    max_hold: float = 0.0
+
+    def validate(self) -> None:
+        super().validate()
+        if not self.delta_s >= 0.0:
+            raise ConfigError(f'delta_s must be >= 0, got {self.delta_s}')
+        if not self.min_inter_event >= 0.0:
+            raise ConfigError(f'min_inter_event must be >= 0, got {self.min_inter_event}')
+        if not self.max_hold >= 0.0:
+            raise ConfigError(f'max_hold must be >= 0 (0: unbounded), got {self.max_hold}')
+        if self.max_hold > 0.0 and self.max_hold < self.min_inter_event:
+            raise ConfigError(
+                f'max_hold must be >= min_inter_event = {self.min_inter_event}, got {self.max_hold}'
+            )
+
+
+class EtasmcController(AsmcController):
+    """ASMC recomputed at events, held in between; counts events."""
+
+    name = 'etasmc'
+    Params = EtasmcParams
+
+    def __init__(self, params: EtasmcParams, local: LocalGraph, model: Plant) -> None:
+        super().__init__(params, local, model)
+        self.diagnostic_names = self.diagnostic_names + ('event', 'events')
+
+    def reset(self) -> None:
+        """Gains back to ``K0``, no event memory, event count 0."""
+        super().reset()
+        self._s_k: list[float] | None = None
+        self._held: tuple[np.ndarray, np.ndarray] | None = None
+        self._elapsed = 0.0
+        self.events = 0
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        dt = check_dt(inp.dt)
+        p = self.params
+        lam = p.lam
+        e_p, e_v, a_ref, informed = self._errors(inp)
+        s = [e_v[k] + lam * e_p[k] for k in range(self.n)]
+        self._elapsed += dt
+        s_k = self._s_k
+        if s_k is None or self._held is None:
+            fire = True
+        elif p.max_hold > 0.0 and self._elapsed >= p.max_hold - _TIME_TOL:
+            fire = True
+        else:
+            fire = (max(abs(s[k] - s_k[k]) for k in range(self.n)) >= p.delta_s
+                    and self._elapsed >= p.min_inter_event - _TIME_TOL)
+        k_used = list(self.K_hat)
+        if fire:
+            self._held = self._law(inp, e_v, a_ref, s, self._elapsed, informed)
+            self._s_k = s
+            self._elapsed = 0.0
+            self.events += 1
+        u, acc = self._held
+        if not fire:  # fresh arrays, so that a caller modifying an output cannot alter the held command
+            u, acc = u.copy(), acc.copy()
+        values = s + k_used + [1.0 if fire else 0.0, float(self.events)]
+        return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, values)))

@@ -1,0 +1,78 @@
+"""Nominal model-based law: consensus PD on top of exact feedforward.
+
+A plain reference law (computed torque for the angle stage, inverse-model feedforward for the
+position stage). It is not one of the paper's controllers; it is the baseline of the pipeline
+and the simplest example of the :class:`Controller` interface.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import ControlInput, ControlOutput, LocalGraph
+from .base import Controller
+from .common import ACCEL_SOURCES, consensus_errors
+
+__all__ = ['NominalController', 'NominalParams']
+
+
+@dataclass(frozen=True)
+class NominalParams:
+    """Gains of the nominal law.
+
+    Attributes:
+        kp: consensus position gain [1/s^2].
+        kd: consensus velocity gain [1/s].
+        accel_source: neighbour acceleration estimate, ``'leader'`` or ``'shared'``.
+    """
+
+    kp: float = 25.0
+    kd: float = 10.0
+    accel_source: str = 'leader'
+
+    def validate(self) -> None:
+        if not self.kp >= 0.0:
+            raise ConfigError(f'kp must be >= 0, got {self.kp}')
+        if not self.kd >= 0.0:
+            raise ConfigError(f'kd must be >= 0, got {self.kd}')
+        if self.accel_source not in ACCEL_SOURCES:
+            raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {self.accel_source!r}')
+
+
+class NominalController(Controller):
+    """``a_cmd = (ff - kp e_p - kd e_v) / d_i`` mapped through the nominal plant model."""
+
+    name = 'nominal'
+    stages = ('position', 'angle')
+    Params = NominalParams
+
+    def __init__(self, params: NominalParams, local: LocalGraph, model: Plant) -> None:
+        super().__init__(params, local, model)
+        self.stage = getattr(model, 'stage', None)
+        if self.stage not in self.stages:
+            raise ConfigError(f"controller 'nominal' does not apply to plant stage {self.stage!r}")
+        self.diagnostic_names = tuple(f'e_p/{j}' for j in model.joint_names) + tuple(
+            f'e_v/{j}' for j in model.joint_names
+        )
+
+    def reset(self) -> None:
+        """Stateless law: nothing to reset."""
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        p = self.params
+        err = consensus_errors(inp, self.local, p.accel_source)
+        if err.degree > 0.0:
+            a_cmd = (err.accel_feedforward - p.kp * err.e_p - p.kd * err.e_v) / err.degree
+        else:
+            a_cmd = -p.kd * inp.own.velocity  # no information at all: brake
+        q, qd = inp.own.position, inp.own.velocity
+        if self.stage == 'position':
+            m = self.model.position_model()
+            u = (m.mass * a_cmd + m.damping * qd) / m.gain
+        else:
+            u = self.model.mass_matrix(q) @ a_cmd + self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
+        diag = dict(zip(self.diagnostic_names, np.concatenate([err.e_p, err.e_v]).tolist()))
+        return ControlOutput(u=np.asarray(u, dtype=float), acceleration=a_cmd, diagnostics=diag)

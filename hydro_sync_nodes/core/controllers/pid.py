@@ -1,0 +1,160 @@
+"""PID baseline of paper A (spec 4.3) with explicit anti-windup.
+
+Per joint, with ``err = -e_p`` (reference minus measurement) and ``derr = -e_v``:
+
+    u_unsat = u_ff + Kp err + I + Kd derr,    u = clip(u_unsat, -u_limit, u_limit)
+
+where ``I`` is the integral term in output units (``dI/dt = Ki err``, so changing ``Ki`` does not
+bump the output), and ``u_ff`` the optional model feedforward (off by default, spec 4.3):
+``(m_hat a_ref + c_hat v) / b`` on the position stage, ``M a_ref + C qd + G`` on the angle stage.
+The output is in valve units on the position stage and in N m on the angle stage (independent
+joint PID, not mapped through the inertia). The derivative acts on the measured velocity error.
+
+After computing ``u`` the integral advances over ``dt`` (forward Euler) by the chosen strategy,
+as in control_toolbox:
+
+* ``none``: ``I += dt Ki err``;
+* ``back_calculation``: ``I += dt (Ki err + (u - u_unsat) / T_t)``, with the tracking time
+  constant ``T_t`` = ``tracking_time_constant``, or, when that is 0, ``sqrt(Kd / Ki)`` (``Kd > 0``)
+  or ``Kp / Ki`` (``Kd = 0``);
+* ``conditional_integration``: ``I += dt Ki err`` unless the output is saturated and ``err``
+  drives it further into saturation (``err (u_unsat - u) > 0``);
+
+and is then clamped to ``[-i_clamp, i_clamp]`` (if ``i_clamp > 0``). ``u_limit`` is the actuator
+saturation the controller knows about (0: none); without it the three strategies coincide.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import ControlInput, ControlOutput, LocalGraph
+from .baseline import BaselineController, check_common
+from .common import check_dt
+
+__all__ = ['ANTIWINDUP_STRATEGIES', 'PidController', 'PidParams']
+
+ANTIWINDUP_STRATEGIES = ('none', 'back_calculation', 'conditional_integration')
+
+
+@dataclass(frozen=True)
+class PidParams:
+    """Gains of the PID baseline.
+
+    Attributes:
+        Kp: proportional gain [output unit per unit of e_p], >= 0.
+        Ki: integral gain [output unit per (unit of e_p * s)], >= 0.
+        Kd: derivative gain [output unit per unit of e_v], >= 0.
+        antiwindup: ``'none'``, ``'back_calculation'`` or ``'conditional_integration'``.
+        u_limit: output saturation ``|u| <= u_limit`` [output unit], >= 0 (0: none).
+        i_clamp: integral clamp ``|I| <= i_clamp`` [output unit], >= 0 (0: none).
+        tracking_time_constant: back-calculation ``T_t`` [s], >= 0 (0: derived from the gains).
+        feedforward: add the model feedforward ``u_ff``.
+        error: ``'tracking'`` (spec 4) or ``'consensus'``.
+        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+    """
+
+    Kp: float = 40.0
+    Ki: float = 10.0
+    Kd: float = 12.0
+    antiwindup: str = 'conditional_integration'
+    u_limit: float = 0.0
+    i_clamp: float = 0.0
+    tracking_time_constant: float = 0.0
+    feedforward: bool = False
+    error: str = 'tracking'
+    accel_source: str = 'leader'
+
+    def validate(self) -> None:
+        for name in ('Kp', 'Ki', 'Kd', 'u_limit', 'i_clamp', 'tracking_time_constant'):
+            value = getattr(self, name)
+            if not (value >= 0.0 and math.isfinite(value)):
+                raise ConfigError(f'{name} must be a finite number >= 0, got {value}')
+        if self.antiwindup not in ANTIWINDUP_STRATEGIES:
+            raise ConfigError(f'antiwindup must be one of {ANTIWINDUP_STRATEGIES}, got {self.antiwindup!r}')
+        if self.antiwindup == 'back_calculation' and self.Ki > 0.0 and self.tracking_time_constant == 0.0 \
+                and self.Kd == 0.0 and self.Kp == 0.0:
+            raise ConfigError('tracking_time_constant must be > 0 when Kp = Kd = 0 with back_calculation')
+        check_common(self, has_lam=False)
+
+    def tracking_time(self) -> float:
+        """Effective back-calculation time constant ``T_t`` [s] (inf when ``Ki = 0``)."""
+        if self.tracking_time_constant > 0.0:
+            return self.tracking_time_constant
+        if self.Ki == 0.0:
+            return math.inf
+        if self.Kd > 0.0:
+            return math.sqrt(self.Kd / self.Ki)
+        return self.Kp / self.Ki
+
+
+class PidController(BaselineController):
+    """Per-joint PID with integral anti-windup."""
+
+    name = 'pid'
+    Params = PidParams
+
+    def __init__(self, params: PidParams, local: LocalGraph, model: Plant) -> None:
+        super().__init__(params, local, model)
+        self._u_lim = params.u_limit if params.u_limit > 0.0 else math.inf
+        self._i_lim = params.i_clamp if params.i_clamp > 0.0 else math.inf
+        tt = params.tracking_time()
+        self._inv_tt = 0.0 if math.isinf(tt) else 1.0 / tt
+        self._strategy = params.antiwindup
+        self.diagnostic_names = tuple(f'i_term/{j}' for j in self.joints) + tuple(
+            f'u_unsat/{j}' for j in self.joints
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        """Integral terms back to 0."""
+        self.i_term: list[float] = [0.0] * self.n
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        dt = check_dt(inp.dt)
+        p = self.params
+        n = self.n
+        e_p, e_v, a_ref, informed = self._errors(inp)
+        if self.feedforward:
+            if self.stage == 'position':
+                ff = [(self._m * a_ref[0] + self._c * float(inp.own.velocity[0])) * self._inv_b]
+            else:
+                q, qd = inp.own.position, inp.own.velocity
+                ff = (self.model.mass_matrix(q) @ np.asarray(a_ref) + self.model.coriolis_matrix(q, qd) @ qd
+                      + self.model.gravity(q)).tolist()
+        else:
+            ff = [0.0] * n
+        kp, ki, kd, lim = p.Kp, p.Ki, p.Kd, self._u_lim
+        I = self.i_term
+        i_used = list(I)
+        u = [0.0] * n
+        u_unsat = [0.0] * n
+        for k in range(n):
+            err = -e_p[k]
+            uu = ff[k] + kp * err + I[k] - kd * e_v[k]
+            uk = min(lim, max(-lim, uu))
+            u_unsat[k] = uu
+            u[k] = uk
+            if not informed:
+                continue
+            if self._strategy == 'back_calculation':
+                I[k] += dt * (ki * err + self._inv_tt * (uk - uu))
+            elif self._strategy == 'conditional_integration':
+                if not (uk != uu and err * (uu - uk) > 0.0):
+                    I[k] += dt * ki * err
+            else:
+                I[k] += dt * ki * err
+            I[k] = min(self._i_lim, max(-self._i_lim, I[k]))
+        u_arr = np.array(u)
+        if self.stage == 'position':
+            v = float(inp.own.velocity[0])
+            acc = np.array(((self._b * u[0] - self._c * v) / self._m,))
+        else:
+            q, qd = inp.own.position, inp.own.velocity
+            acc = np.linalg.solve(self.model.mass_matrix(q),
+                                  u_arr - self.model.coriolis_matrix(q, qd) @ qd - self.model.gravity(q))
+        return ControlOutput(u=u_arr, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, i_used + u_unsat)))

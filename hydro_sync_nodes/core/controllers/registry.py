@@ -1,0 +1,113 @@
+"""Registry of follower controllers: name -> class, and construction from config dicts."""
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Mapping
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import LocalGraph
+from .asmc import AsmcController
+from .base import Controller
+from .dobc import DobcController
+from .etasmc import EtasmcController
+from .fixed_time_smc import FixedTimeSmcController
+from .ftsmc import FtsmcController
+from .nominal import NominalController
+from .pid import PidController
+from .smc import SmcController
+
+__all__ = ['CONTROLLERS', 'leader_required', 'make_controller', 'make_params', 'register']
+
+CONTROLLERS: dict[str, type[Controller]] = {}
+
+
+def register(cls: type[Controller]) -> type[Controller]:
+    """Add a controller class to the registry under ``cls.name``."""
+    if cls.name in CONTROLLERS and CONTROLLERS[cls.name] is not cls:
+        raise ValueError(f'controller name {cls.name!r} is already registered')
+    CONTROLLERS[cls.name] = cls
+    return cls
+
+
+for _cls in (
+    NominalController,
+    FtsmcController,
+    SmcController,
+    EtasmcController,
+    PidController,
+    FixedTimeSmcController,
+    DobcController,
+    AsmcController,
+):
+    register(_cls)
+
+
+def _coerce(name: str, field: dataclasses.Field, value: Any, controller: str) -> Any:
+    default = field.default
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f'parameter {name!r} of controller {controller!r} must be true or false, got {value!r}')
+        return value
+    if isinstance(default, (int, float)) and not isinstance(default, bool):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f'parameter {name!r} of controller {controller!r} must be a number, got {value!r}')
+        return float(value) if isinstance(default, float) else value
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f'parameter {name!r} of controller {controller!r} must be a string, got {value!r}')
+        return value
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
+            raise ConfigError(f'parameter {name!r} of controller {controller!r} must be a list of numbers, got {value!r}')
+        return tuple(float(v) for v in value)
+    return value
+
+
+def make_params(name: str, values: Mapping[str, Any] | None = None) -> Any:
+    """Validated parameter dataclass of controller ``name`` from a plain mapping (unknown keys rejected)."""
+    if name not in CONTROLLERS:
+        raise ConfigError(f'unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}')
+    cls = CONTROLLERS[name].Params
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    values = dict(values or {})
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f'unknown parameter {unknown[0]!r} for controller {name!r}; expected one of {sorted(fields)}'
+        )
+    kwargs = {k: _coerce(k, fields[k], v, name) for k, v in values.items()}
+    params = cls(**kwargs)
+    params.validate()
+    return params
+
+
+def leader_required(cls: type[Controller], params: Any, stage: str | None) -> bool:
+    """True if a follower running ``cls`` with ``params`` on plant ``stage`` must be pinned.
+
+    Controllers whose need depends on their parameters (``error: tracking | consensus``) answer
+    through a ``leader_required(params, stage)`` classmethod; the others through ``needs_leader``.
+    """
+    check = getattr(cls, 'leader_required', None)
+    if callable(check):
+        return bool(check(params, stage))
+    return bool(cls.needs_leader)
+
+
+def make_controller(name: str, params: Any, local: LocalGraph, model: Plant) -> Controller:
+    """Build controller ``name`` for one follower. ``params`` is a mapping or a ready Params instance."""
+    if name not in CONTROLLERS:
+        raise ConfigError(f'unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}')
+    cls = CONTROLLERS[name]
+    if params is None or isinstance(params, Mapping):
+        params = make_params(name, params)
+    stage = getattr(model, 'stage', None)
+    if stage not in cls.stages:
+        raise ConfigError(f'controller {name!r} does not apply to plant stage {stage!r}; it supports {cls.stages}')
+    if leader_required(cls, params, stage) and not local.pinned:
+        raise ConfigError(
+            f'controller {name!r} needs leader data but follower {local.index + 1} is not pinned in the topology'
+        )
+    return cls(params, local, model)

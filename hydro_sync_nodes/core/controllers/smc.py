@@ -1,0 +1,80 @@
+"""Classical (Utkin-type) sliding-mode control, paper A's SMC baseline (spec 4.1).
+
+    s = e_v + lam e_p,    u = u_eq - K sign(s)
+
+with the model feedforward ``u_eq`` of spec 4 (see :mod:`.baseline` for the error definitions and
+the angle-stage mapping). ``pure_switching=True`` drops ``u_eq`` (``u = -K sign(s)``), as does
+``feedforward=False``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import ConfigError
+from ..plants.base import Plant
+from ..types import ControlInput, ControlOutput, LocalGraph
+from .baseline import BaselineController, check_common
+from .common import SWITCHES, check_dt, make_switch
+
+__all__ = ['SmcController', 'SmcParams']
+
+
+@dataclass(frozen=True)
+class SmcParams:
+    """Gains of the SMC baseline.
+
+    Attributes:
+        K: switching gain (valve units; rad/s^2 on the angle stage), > 0 (spec 4.1: 1.2).
+        lam: sliding-surface slope [1/s], > 0 (spec 4: 0.8).
+        switch: ``'sign'`` (spec), ``'sat'`` or ``'tanh'``.
+        phi: boundary-layer width of ``sat``/``tanh`` [same unit as s], > 0.
+        pure_switching: drop the model feedforward (spec 4.1 option).
+        feedforward: use the model feedforward ``u_eq`` (ignored when ``pure_switching``).
+        error: ``'tracking'`` (spec 4) or ``'consensus'``.
+        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+    """
+
+    K: float = 1.2
+    lam: float = 0.8
+    switch: str = 'sign'
+    phi: float = 0.05
+    pure_switching: bool = False
+    feedforward: bool = True
+    error: str = 'tracking'
+    accel_source: str = 'leader'
+
+    def validate(self) -> None:
+        if not self.K > 0.0:
+            raise ConfigError(f'K must be > 0, got {self.K}')
+        if self.switch not in SWITCHES:
+            raise ConfigError(f'switch must be one of {SWITCHES}, got {self.switch!r}')
+        if not self.phi > 0.0:
+            raise ConfigError(f'phi must be > 0, got {self.phi}')
+        check_common(self)
+
+
+class SmcController(BaselineController):
+    """Utkin SMC, ``u = u_eq - K sw(s)`` per joint."""
+
+    name = 'smc'
+    Params = SmcParams
+
+    def __init__(self, params: SmcParams, local: LocalGraph, model: Plant) -> None:
+        super().__init__(params, local, model)
+        self.feedforward = params.feedforward and not params.pure_switching
+        self._sw = make_switch(params.switch, params.phi)
+        self.diagnostic_names = tuple(f's/{j}' for j in self.joints)
+
+    def reset(self) -> None:
+        """Stateless law: nothing to reset."""
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        check_dt(inp.dt)
+        p = self.params
+        lam, K, sw = p.lam, p.K, self._sw
+        e_p, e_v, a_ref, _ = self._errors(inp)
+        s = [e_v[k] + lam * e_p[k] for k in range(self.n)]
+        a_eq = [a_ref[k] - lam * e_v[k] for k in range(self.n)]
+        w = [K * sw(sk) for sk in s]
+        u, acc = self._command(inp, a_eq, w)
+        return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, s)))

@@ -1,0 +1,1 @@
+"""Offline engine: owns time, integration and logging of a scenario in one process."""
