@@ -3,7 +3,8 @@
 Every error is a one-line :class:`~hydro_sync_nodes.core.errors.ConfigError` naming the file
 and the key (``s0.yaml: plant.params.mass: must be a number, got 'heavy'``). Unknown keys are
 rejected. A scenario may start from another with ``base: other.yaml`` (path relative to the
-file); mappings are merged key by key, everything else is replaced.
+file); mappings are merged key by key (a mapping with a different ``kind`` replaces the base
+one whole), everything else is replaced.
 """
 from __future__ import annotations
 
@@ -386,7 +387,10 @@ def _build_disturbance(cfg: Mapping[str, Any], n_joints: int, i: int, n_follower
 
 
 def _merge(base: Any, over: Any) -> Any:
+    """Deep merge; a mapping that names a different ``kind`` replaces the base mapping whole."""
     if isinstance(base, Mapping) and isinstance(over, Mapping):
+        if 'kind' in over and over.get('kind') != base.get('kind'):
+            return dict(over)
         out = dict(base)
         for k, v in over.items():
             out[k] = _merge(base[k], v) if k in base else v

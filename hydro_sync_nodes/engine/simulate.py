@@ -17,6 +17,7 @@ lockstep distributed run reproduces this engine's bag.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import platform
 import time
@@ -102,6 +103,7 @@ def run_metadata(scenario: Scenario, engine: str) -> dict[str, str]:
         'dt': repr(scenario.dt),
         'neighbour_data': scenario.neighbour_data,
         'injection_times': json.dumps(list(scenario.injection_times())),
+        'metrics': json.dumps(dataclasses.asdict(scenario.metrics)),
         'config_yaml': scenario.resolved_yaml(),
         'versions': json.dumps(_versions(), sort_keys=True),
     }

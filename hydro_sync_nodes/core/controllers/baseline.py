@@ -22,6 +22,8 @@ with every neighbour missing and no leader) the reference becomes "stop where yo
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -36,7 +38,11 @@ __all__ = ['BaselineController', 'check_common']
 
 
 def check_common(params: Any, *, has_lam: bool = True) -> None:
-    """Validate the fields every baseline shares (``lam``, ``error``, ``accel_source``)."""
+    """Validate what every baseline shares: finite numbers, ``lam``, ``error``, ``accel_source``."""
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f'{f.name} must be finite, got {value}')
     if has_lam and not params.lam > 0.0:
         raise ConfigError(f'lam must be > 0, got {params.lam}')
     if params.error not in ERROR_MODES:
@@ -108,27 +114,29 @@ class BaselineController(Controller):
     def _command(
         self, inp: ControlInput, a_eq: list[float], w: list[float], extra: list[float] | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``(u, implied acceleration)`` from the equivalent acceleration, robust term and an extra
-        input-level term (subtracted from ``u``; valve units or N m)."""
+        """``(u, acceleration)`` from the equivalent acceleration ``a_eq``, the robust term ``w`` and an
+        optional input-level compensation ``extra`` (subtracted from ``u``; valve units or N m).
+
+        The returned acceleration is the one the nominal model predicts for the command without
+        ``extra`` (the disturbance-free acceleration the law asks for).
+        """
         if self.stage == 'position':
             v = float(inp.own.velocity[0])
             u = -w[0]
             if self.feedforward:
                 u += (self._m * a_eq[0] + self._c * v) * self._inv_b
+            acc = (self._b * u - self._c * v) / self._m
             if extra is not None:
                 u -= extra[0]
-            return np.array((u,)), np.array(((self._b * u - self._c * v) / self._m,))
+            return np.array((u,)), np.array((acc,))
         q, qd = inp.own.position, inp.own.velocity
         mm = self.model.mass_matrix(q)
-        bias = self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
         if self.feedforward:
             acc = np.array([a_eq[k] - w[k] for k in range(self.n)])
-            tau = mm @ acc + bias
+            tau = mm @ acc + self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
         else:
-            acc = -np.array(w, dtype=float)
-            tau = mm @ acc
+            tau = mm @ -np.array(w, dtype=float)
+            acc = np.linalg.solve(mm, tau - self.model.coriolis_matrix(q, qd) @ qd - self.model.gravity(q))
         if extra is not None:
             tau = tau - np.array(extra, dtype=float)
-        if extra is not None or not self.feedforward:
-            acc = np.linalg.solve(mm, tau - bias)
         return tau, acc

@@ -122,13 +122,11 @@ def check_dt(dt: float) -> float:
 def make_switch(kind: str, phi: float) -> Callable[[float], float]:
     """Scalar switching function ``s -> tanh(s/phi) | sat(s/phi) | sign(s)`` (``sign(0) = 0``)."""
     if kind == 'tanh':
-        inv = 1.0 / phi
-        return lambda s: math.tanh(s * inv)
+        return lambda s: math.tanh(s / phi)
     if kind == 'sat':
-        inv = 1.0 / phi
-        return lambda s: min(1.0, max(-1.0, s * inv))
+        return lambda s: min(1.0, max(-1.0, s / phi))
     if kind == 'sign':
-        return lambda s: float((s > 0.0) - (s < 0.0))
+        return lambda s: 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
     raise ConfigError(f'switch must be one of {SWITCHES}, got {kind!r}')
 
 
@@ -173,6 +171,7 @@ def local_errors(
         nb = inp.neighbours.get(j)
         if nb is None:
             continue
+        a_ij = float(a_ij)
         xj = nb.position.tolist()
         vj = nb.velocity.tolist()
         if accel_source == 'leader' and a0 is not None:
@@ -185,7 +184,7 @@ def local_errors(
             acc[k] += a_ij * aj[k]
         degree += a_ij
     if leader is not None:
-        b = local.pinning
+        b = float(local.pinning)
         x0 = leader.position.tolist()
         v0 = leader.velocity.tolist()
         for k in range(n):

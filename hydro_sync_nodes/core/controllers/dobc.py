@@ -84,11 +84,17 @@ class ElDisturbanceObserver:
         self.d_hat = self._z + p
         return self.d_hat
 
-    def update(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, h: float) -> None:
-        """Advance ``z`` over ``h`` seconds with the applied torque ``tau`` (after :meth:`estimate`)."""
+    def update(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, h: float,
+               cc: np.ndarray | None = None, g: np.ndarray | None = None) -> None:
+        """Advance ``z`` over ``h`` seconds with the applied torque ``tau`` (after :meth:`estimate`).
+
+        ``cc = C(q, qd)`` and ``g = G(q)`` may be passed in when the caller already has them.
+        """
         L = self.L
-        cc = self.model.coriolis_matrix(q, qd)
-        g = self.model.gravity(q)
+        if cc is None:
+            cc = self.model.coriolis_matrix(q, qd)
+        if g is None:
+            g = self.model.gravity(q)
         self._z = self._z + h * (-L * self.d_hat + L * (g - cc.T @ qd - tau))
 
 
@@ -174,8 +180,17 @@ class DobcController(BaselineController):
             d_list = [d_hat]
         else:
             q, qd = inp.own.position, inp.own.velocity
-            d_vec = obs.estimate(q, qd, self.model.mass_matrix(q))
+            model = self.model
+            mm = model.mass_matrix(q)
+            cc = model.coriolis_matrix(q, qd)
+            g = model.gravity(q)
+            d_vec = obs.estimate(q, qd, mm)
             d_list = d_vec.tolist()
-            u, acc = self._command(inp, a_eq, [ks * sk for sk in s], d_list)
-            obs.update(q, qd, u, dt)
+            if self.feedforward:
+                acc = np.array([a_eq[k] - ks * s[k] for k in range(n)])
+                u = mm @ acc + cc @ qd + g - d_vec
+            else:
+                u = mm @ np.array([-ks * sk for sk in s]) - d_vec
+                acc = np.linalg.solve(mm, u + d_vec - cc @ qd - g)
+            obs.update(q, qd, u, dt, cc, g)
         return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, s + d_list)))

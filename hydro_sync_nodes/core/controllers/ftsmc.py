@@ -43,7 +43,7 @@ from .base import Controller
 from .common import ACCEL_SOURCES, SWITCHES, check_dt, local_errors, make_switch
 from .dobc import ElDisturbanceObserver, ScalarDisturbanceObserver
 
-__all__ = ['FtsmcController', 'FtsmcParams', 'reaching_time_bound']
+__all__ = ['FtsmcController', 'FtsmcParams', 'fractional_term', 'reaching_time_bound']
 
 
 @dataclass(frozen=True)
@@ -101,6 +101,8 @@ class FtsmcParams:
     angle_sigma_theta: float = 0.1
 
     def validate(self) -> None:
+        if not math.isfinite(self.K1_0):
+            raise ConfigError(f'K1_0 must be finite, got {self.K1_0}')
         positive = ('lambda1', 'k_t', 'phi', 'L_do', 'angle_lam', 'angle_phi')
         nonnegative = ('lambda2', 'K2', 'gamma_a', 'K_min', 'sigma_a', 'angle_k0', 'angle_k_s',
                        'angle_gamma_theta', 'angle_sigma_theta')
@@ -122,6 +124,19 @@ class FtsmcParams:
             raise ConfigError(f'switch must be one of {SWITCHES}, got {self.switch!r}')
         if self.accel_source not in ACCEL_SOURCES:
             raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {self.accel_source!r}')
+
+
+def fractional_term(e: float, gamma: float, k_t: float) -> tuple[float, float]:
+    """``(psi(e), psi'(e))`` with ``psi(e) = |e|^gamma tanh(k_t e)`` (both 0 at ``e = 0``).
+
+    ``psi'`` uses ``sech^2 = 1 - tanh^2`` so that it stays finite for any ``e``.
+    """
+    a = abs(e)
+    if a == 0.0:
+        return 0.0, 0.0
+    ag = a ** gamma
+    th = math.tanh(k_t * a)
+    return math.copysign(ag * th, e), gamma * ag / a * th + k_t * ag * (1.0 - th * th)
 
 
 def reaching_time_bound(
@@ -230,14 +245,7 @@ class FtsmcController(Controller):
         k1 = self.K1_hat
         if degree > 0.0:
             e, ev = e_p[0], e_v[0]
-            a = abs(e)
-            if a > 0.0:
-                ag = a ** p.gamma
-                th = math.tanh(p.k_t * a)
-                psi = math.copysign(ag * th, e)
-                dpsi = p.gamma * ag / a * th + p.k_t * ag * (1.0 - th * th)
-            else:
-                psi = dpsi = 0.0
+            psi, dpsi = fractional_term(e, p.gamma, p.k_t)
             s = ev + p.lambda1 * e + p.lambda2 * psi
             a_cmd = (ff[0] - (p.lambda1 + p.lambda2 * dpsi) * ev - k1 * self._sw(s) - p.K2 * s) / degree
             if self.s0 is None:
@@ -288,14 +296,17 @@ class FtsmcController(Controller):
             a_cmd = [-p.angle_k_s * w for w in qd_l]
             s_norm = 0.0
         acc = np.array(a_cmd)
-        mm = self.model.mass_matrix(q)
-        tau = mm @ acc + self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
+        model = self.model
+        mm = model.mass_matrix(q)
+        cc = model.coriolis_matrix(q, qd)
+        g = model.gravity(q)
+        tau = mm @ acc + cc @ qd + g
         values = s + [theta]
         obs = self.observer
         if obs is not None:
             d_hat = obs.estimate(q, qd, mm)
             tau = tau - d_hat
-            obs.update(q, qd, tau, dt)
+            obs.update(q, qd, tau, dt, cc, g)
             values += d_hat.tolist()
         if degree > 0.0:
             self.theta_hat = theta + dt * (p.angle_gamma_theta * s_norm * phi_r - p.angle_sigma_theta * theta)

@@ -14,7 +14,7 @@ from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
-from .common import ACCEL_SOURCES, consensus_errors
+from .common import ACCEL_SOURCES, check_dt, consensus_errors
 
 __all__ = ['NominalController', 'NominalParams']
 
@@ -62,6 +62,7 @@ class NominalController(Controller):
         """Stateless law: nothing to reset."""
 
     def step(self, inp: ControlInput) -> ControlOutput:
+        check_dt(inp.dt)
         p = self.params
         err = consensus_errors(inp, self.local, p.accel_source)
         if err.degree > 0.0:

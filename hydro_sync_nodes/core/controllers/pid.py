@@ -14,7 +14,7 @@ After computing ``u`` the integral advances over ``dt`` (forward Euler) by the c
 as in control_toolbox:
 
 * ``none``: ``I += dt Ki err``;
-* ``back_calculation``: ``I += dt (Ki err + (u - u_unsat) / T_t)``, with the tracking time
+* ``back_calculation``: ``I += dt (Ki err + (u - u_unsat) / T_t)`` (only when ``Ki > 0``), with the tracking time
   constant ``T_t`` = ``tracking_time_constant``, or, when that is 0, ``sqrt(Kd / Ki)`` (``Kd > 0``)
   or ``Kp / Ki`` (``Kd = 0``);
 * ``conditional_integration``: ``I += dt Ki err`` unless the output is saturated and ``err``
@@ -141,13 +141,12 @@ class PidController(BaselineController):
             u[k] = uk
             if not informed:
                 continue
-            if self._strategy == 'back_calculation':
-                I[k] += dt * (ki * err + self._inv_tt * (uk - uu))
-            elif self._strategy == 'conditional_integration':
-                if not (uk != uu and err * (uu - uk) > 0.0):
-                    I[k] += dt * ki * err
+            if self._strategy == 'conditional_integration' and uk != uu and err * (uu - uk) > 0.0:
+                pass  # saturated and the error pushes further into saturation: hold the integral
             else:
                 I[k] += dt * ki * err
+            if self._strategy == 'back_calculation' and ki > 0.0:
+                I[k] += dt * self._inv_tt * (uk - uu)
             I[k] = min(self._i_lim, max(-self._i_lim, I[k]))
         u_arr = np.array(u)
         if self.stage == 'position':

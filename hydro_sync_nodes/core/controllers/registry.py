@@ -7,6 +7,7 @@ from typing import Any, Mapping
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import LocalGraph
+from .arc import ArcController
 from .asmc import AsmcController
 from .base import Controller
 from .dobc import DobcController
@@ -39,6 +40,7 @@ for _cls in (
     FixedTimeSmcController,
     DobcController,
     AsmcController,
+    ArcController,
 ):
     register(_cls)
 

@@ -1,0 +1,540 @@
+"""Read a run back from a rosbag2/MCAP bag as numpy arrays, and summarize any bag.
+
+:func:`read_run` makes one linear pass over the MCAP file(s) (:func:`~hydro_sync_nodes.bag.scan.scan_mcap`:
+no seeking, no message objects), then decodes each contract topic at once with the batch CDR
+decoders: every topic becomes int64 stamps [ns] and (K, width) float64 matrices. The pass needs
+no summary section, so bags of a killed recorder read with ``allow_truncated=True``.
+
+Why not ``mcap.reader`` or ``rosbags``: both build an object (and with rosbags' typestore a
+message) per message and merge chunks in time order; on a 380 k message run they are several
+times slower than the scan plus batch decoding (figures in ``test/bag/bench_bag_io.py``).
+
+A path is a bag directory (``metadata.yaml`` naming MCAP files, or without ``metadata.yaml``
+the ``*.mcap`` files in it, as a killed recorder leaves them) or one ``.mcap`` file.
+"""
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path, PurePath
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+
+from hydro_sync_nodes.contract import (
+    FOLLOWER_LEAVES,
+    METADATA_NAME,
+    MSG_JOINT_TRAJECTORY,
+    TOPIC_REFERENCE,
+    arm_topic,
+    ns_to_seconds,
+)
+from hydro_sync_nodes.engine.runlog import FollowerLog, RunLog
+
+from .cdr import decode_joint_state_batch, decode_joint_trajectory_batch
+from .errors import BagFormatError
+from .scan import MAGIC, McapScan, scan_mcap
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from numpy.typing import NDArray
+
+__all__ = [
+    'BagInfo',
+    'FollowerData',
+    'JointStateSeries',
+    'RunData',
+    'TopicInfo',
+    'TrajectorySeries',
+    'bag_files',
+    'bag_info',
+    'read_run',
+]
+
+_ARM_TOPIC = re.compile(r'^/arm_(\d+)/([^/]+)$')
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class JointStateSeries:
+    """One ``JointState`` topic: K messages of one shape, sorted by stamp.
+
+    Attributes:
+        topic: topic name.
+        stamps_ns: (K,) header stamps [ns].
+        log_times_ns: (K,) MCAP log times [ns] (equal to the stamps in bags written here).
+        names: ``name`` entries as recorded (with their ``arm_<i>/`` prefix where the contract has one).
+        position, velocity, effort: (K, width) float64; width 0 for an empty field.
+    """
+
+    topic: str
+    stamps_ns: NDArray[np.int64]
+    log_times_ns: NDArray[np.int64]
+    names: tuple[str, ...]
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    effort: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TrajectorySeries:
+    """One one-point ``JointTrajectory`` topic: K messages of one shape, sorted by stamp.
+
+    Attributes:
+        topic: topic name.
+        stamps_ns, log_times_ns: (K,) header stamps and MCAP log times [ns].
+        joint_names: ``joint_names`` as recorded.
+        positions, velocities, accelerations, effort: (K, width) float64 fields of the point.
+        time_from_start_ns: (K,) the point's ``time_from_start`` [ns].
+    """
+
+    topic: str
+    stamps_ns: NDArray[np.int64]
+    log_times_ns: NDArray[np.int64]
+    joint_names: tuple[str, ...]
+    positions: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    accelerations: NDArray[np.float64]
+    effort: NDArray[np.float64]
+    time_from_start_ns: NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class FollowerData:
+    """The six topics of follower ``index`` (0-based; topics ``/arm_<index + 1>/...``)."""
+
+    index: int
+    joint_states: JointStateSeries
+    shared_state: TrajectorySeries
+    command: JointStateSeries
+    controller_state: JointStateSeries
+    plant_state: JointStateSeries
+    plant_internals: JointStateSeries
+
+
+@dataclass(frozen=True)
+class RunData:
+    """A run read from a bag.
+
+    Attributes:
+        path: the bag path as given.
+        reference: ``/leader/reference``.
+        followers: one :class:`FollowerData` per follower, index 0 = ``/arm_1``.
+        metadata: the ``hydro_sync`` metadata (empty if the bag has none).
+        other_topics: ``{topic: msgtype}`` of recorded topics outside the contract (not decoded).
+        complete: every file ended with its footer (false for a read of a killed recording).
+    """
+
+    path: Path
+    reference: TrajectorySeries
+    followers: tuple[FollowerData, ...]
+    metadata: dict[str, str]
+    other_topics: dict[str, str]
+    complete: bool
+
+    def to_runlog(self) -> RunLog:
+        """The run as a :class:`RunLog` (inverse of :func:`~hydro_sync_nodes.bag.export.write_run`).
+
+        Prefixes ``leader/`` and ``arm_<i>/`` are stripped from names; ``t`` is
+        ``ns_to_seconds`` of the stamps and ``dt`` that of the first stamp step (with fewer than
+        two steps, the metadata's ``dt``, else 0).
+
+        Raises:
+            BagFormatError: the topics do not share one list of stamps (a live recording that
+                lost messages), or ``joint_states`` does not start with the joints.
+        """
+        stamps = self.reference.stamps_ns
+        series: list[Any] = [self.reference]
+        for f in self.followers:
+            series += [f.joint_states, f.shared_state, f.command, f.controller_state, f.plant_state,
+                       f.plant_internals]
+        for s in series:
+            if not np.array_equal(s.stamps_ns, stamps):
+                msg = f'{s.topic} does not have the stamps of {TOPIC_REFERENCE}; the topics share no time base.'
+                raise BagFormatError(msg)
+        t = np.array([ns_to_seconds(int(ns)) for ns in stamps], dtype=np.float64)
+        dt = ns_to_seconds(int(stamps[1] - stamps[0])) if stamps.size > 1 else _metadata_dt(self.metadata)
+        ref = self.reference
+        followers = [_follower_log(f) for f in self.followers]
+        return RunLog(
+            t=t,
+            dt=dt,
+            leader_joint_names=tuple(_strip('leader/', n) for n in ref.joint_names),
+            reference_position=ref.positions,
+            reference_velocity=ref.velocities,
+            reference_acceleration=ref.accelerations,
+            followers=followers,
+            metadata=dict(self.metadata),
+        )
+
+
+def _metadata_dt(metadata: dict[str, str]) -> float:
+    try:
+        return float(metadata.get('dt', '0'))
+    except ValueError:
+        return 0.0
+
+
+def _strip(prefix: str, name: str) -> str:
+    return name[len(prefix):] if name.startswith(prefix) else name
+
+
+def _follower_log(f: FollowerData) -> FollowerLog:
+    prefix = f'arm_{f.index + 1}/'
+    joints = tuple(_strip(prefix, n) for n in f.shared_state.joint_names)
+    nj = len(joints)
+    js = f.joint_states
+    if tuple(_strip(prefix, n) for n in js.names[:nj]) != joints:
+        msg = f'{js.topic} names do not start with the joints of {f.shared_state.topic}.'
+        raise BagFormatError(msg)
+    return FollowerLog(
+        joint_names=joints,
+        input_names=tuple(_strip(prefix, n) for n in f.command.names),
+        diagnostic_names=f.controller_state.names,
+        internal_names=f.plant_internals.names,
+        extra_names=tuple(_strip(prefix, n) for n in js.names[nj:]),
+        measured_position=js.position[:, :nj],
+        measured_velocity=js.velocity[:, :nj],
+        measured_extra=js.position[:, nj:],
+        shared_acceleration=f.shared_state.accelerations,
+        command=f.command.effort,
+        diagnostics=f.controller_state.position,
+        true_position=f.plant_state.position,
+        true_velocity=f.plant_state.velocity,
+        applied_input=f.plant_state.effort,
+        internals=f.plant_internals.position,
+    )
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic of a bag."""
+
+    name: str
+    msgtype: str
+    message_count: int
+    message_encoding: str
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """Summary of a bag.
+
+    Attributes:
+        path: the bag path as given.
+        files: its MCAP files.
+        profile: MCAP profile of the first file.
+        complete: every file has its summary and footer.
+        message_count: messages in all files (in complete chunks, for an incomplete file).
+        start_ns, end_ns: earliest and latest log time [ns] (0, 0 for no messages).
+        topics: per topic, sorted by name.
+        metadata_names: names of the MCAP metadata records.
+        size_bytes: total size of the MCAP files [B].
+        ros_distro: from ``metadata.yaml``, ``None`` without one.
+    """
+
+    path: Path
+    files: tuple[Path, ...]
+    profile: str
+    complete: bool
+    message_count: int
+    start_ns: int
+    end_ns: int
+    topics: tuple[TopicInfo, ...]
+    metadata_names: tuple[str, ...]
+    size_bytes: int
+    ros_distro: str | None
+
+    @property
+    def duration_ns(self) -> int:
+        """``end_ns - start_ns`` [ns]."""
+        return self.end_ns - self.start_ns
+
+
+# --------------------------------------------------------------------------- locating files
+
+
+def _load_metadata_yaml(path: Path) -> dict[str, Any]:
+    try:
+        doc = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        doc = None
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        msg = f'{path} is not a rosbag2 metadata file.'
+        raise BagFormatError(msg)
+    return info
+
+
+def bag_files(path: Path | str) -> tuple[list[Path], dict[str, Any] | None]:
+    """The MCAP files of a bag and its parsed ``rosbag2_bagfile_information`` (``None`` if absent).
+
+    Raises:
+        BagFormatError: the path is missing, is not a bag, or uses a storage other than MCAP.
+    """
+    path = Path(path)
+    if not path.exists():
+        msg = f'{path} does not exist.'
+        raise BagFormatError(msg)
+    if path.is_file():
+        if path.name == 'metadata.yaml':
+            return bag_files(path.parent)
+        with path.open('rb') as fh:
+            if fh.read(len(MAGIC)) != MAGIC:
+                msg = f'{path} is not an MCAP file or a bag directory.'
+                raise BagFormatError(msg)
+        return [path], None
+    meta_path = path / 'metadata.yaml'
+    if not meta_path.exists():
+        files = sorted(path.glob('*.mcap'))
+        if not files:
+            msg = f'{path} is not a bag (no metadata.yaml and no .mcap file).'
+            raise BagFormatError(msg)
+        return files, None
+    info = _load_metadata_yaml(meta_path)
+    storage = info.get('storage_identifier')
+    if storage != 'mcap':
+        msg = f'{path} uses storage {storage!r}; only mcap bags are read.'
+        raise BagFormatError(msg)
+    if info.get('compression_mode') == 'file':
+        msg = f'{path} is compressed per file; decompress it first.'
+        raise BagFormatError(msg)
+    files = [path / PurePath(str(p)).name for p in info.get('relative_file_paths') or []]
+    missing = [f.name for f in files if not f.is_file()]
+    if missing or not files:
+        msg = f'{path} lacks the bag file(s) its metadata.yaml lists: {", ".join(missing) or "none listed"}.'
+        raise BagFormatError(msg)
+    return files, info
+
+
+# --------------------------------------------------------------------------- read_run
+
+
+def _required_topics(channels: dict[str, str], path: Path) -> tuple[int, dict[str, str]]:
+    arms = sorted({int(m.group(1)) for t in channels if (m := _ARM_TOPIC.match(t))})
+    n = arms[-1] if arms else 0
+    required = {TOPIC_REFERENCE: MSG_JOINT_TRAJECTORY}
+    for i in range(n):
+        for leaf, (msgtype, _) in FOLLOWER_LEAVES.items():
+            required[arm_topic(i, leaf)] = msgtype
+    missing = [t for t in required if t not in channels]
+    if not arms:
+        missing.append('/arm_1/...')
+    if missing:
+        msg = f'{path} lacks required topics: {", ".join(missing)}.'
+        raise BagFormatError(msg)
+    for topic, msgtype in required.items():
+        if channels[topic] != msgtype:
+            msg = f'{path} records {topic} as {channels[topic]}, expected {msgtype}.'
+            raise BagFormatError(msg)
+    return n, required
+
+
+class _ContractTopics:
+    """Container test for topic names of the contract (any follower number)."""
+
+    def __contains__(self, topic: object) -> bool:
+        if topic == TOPIC_REFERENCE:
+            return True
+        match = _ARM_TOPIC.match(topic) if isinstance(topic, str) else None
+        return match is not None and match.group(2) in FOLLOWER_LEAVES
+
+
+def _hydro_metadata(scans: list[McapScan], info: dict[str, Any] | None) -> dict[str, str]:
+    for scan in scans:
+        for name, data in scan.metadata:
+            if name == METADATA_NAME:
+                return dict(data)
+    custom = (info or {}).get('custom_data') or {}
+    text = custom.get(METADATA_NAME) if isinstance(custom, dict) else None
+    if isinstance(text, str):
+        try:
+            parsed = json.loads(text)
+        except json.JSONDecodeError:
+            parsed = None
+        if isinstance(parsed, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in parsed.items()):
+            return parsed
+    return {}
+
+
+def _sorted(stamps: NDArray[np.int64]) -> Callable[[NDArray[Any]], NDArray[Any]]:
+    """Row selection putting messages in stamp order (stable; identity when already sorted)."""
+    if stamps.size > 1 and np.any(stamps[1:] < stamps[:-1]):
+        order = np.argsort(stamps, kind='stable')
+        return lambda a: a[order]
+    return lambda a: a
+
+
+def _joint_state_series(topic: str, log_times: list[int], data: list[bytes]) -> JointStateSeries:
+    b = decode_joint_state_batch(data, what=topic)
+    take = _sorted(b.stamps_ns)
+    return JointStateSeries(topic, take(b.stamps_ns), take(np.array(log_times, dtype=np.int64)), b.names,
+                            take(b.position), take(b.velocity), take(b.effort))
+
+
+def _trajectory_series(topic: str, log_times: list[int], data: list[bytes]) -> TrajectorySeries:
+    b = decode_joint_trajectory_batch(data, what=topic)
+    take = _sorted(b.stamps_ns)
+    return TrajectorySeries(topic, take(b.stamps_ns), take(np.array(log_times, dtype=np.int64)), b.joint_names,
+                            take(b.positions), take(b.velocities), take(b.accelerations), take(b.effort),
+                            take(b.time_from_start_ns))
+
+
+def _channel_types(scans: list[McapScan], path: Path) -> dict[str, str]:
+    types: dict[str, str] = {}
+    for scan in scans:
+        for channel in scan.channels.values():
+            schema = scan.schemas.get(channel.schema_id)
+            msgtype = schema.name if schema is not None else ''
+            if channel.message_encoding != 'cdr':
+                msgtype = f'{msgtype} ({channel.message_encoding} encoded)'
+            if types.setdefault(channel.topic, msgtype) != msgtype:
+                msg = f'{path} records {channel.topic} with two types, {types[channel.topic]} and {msgtype}.'
+                raise BagFormatError(msg)
+    return types
+
+
+def read_run(path: Path | str, *, allow_truncated: bool = False) -> RunData:
+    """Read the contract topics of a bag into arrays, in one pass over its file(s).
+
+    Args:
+        path: bag directory or ``.mcap`` file.
+        allow_truncated: read a file that ends before its footer (a killed recording) as far
+            as its last complete chunk instead of refusing it.
+
+    Returns:
+        Stamps, names and value matrices of ``/leader/reference`` and of every follower's six
+        topics (followers are found from the ``/arm_<i>/`` topics present), and the
+        ``hydro_sync`` metadata (the MCAP record, else ``custom_data`` of ``metadata.yaml``).
+        Names travel in messages, so a topic without messages has no names and width 0.
+
+    Raises:
+        BagFormatError: the path is missing or not an MCAP bag; a required topic is missing or
+            has another type or encoding; a message cannot be decoded or a topic changes shape.
+    """
+    path = Path(path)
+    files, info = bag_files(path)
+    scans = [scan_mcap(file, topics=_ContractTopics(), allow_truncated=allow_truncated) for file in files]
+    types = _channel_types(scans, path)
+    n, required = _required_topics(types, path)
+
+    raw: dict[str, tuple[list[int], list[bytes]]] = {t: ([], []) for t in required}
+    for scan in scans:
+        for cid, msgs in scan.messages.items():
+            channel = scan.channels.get(cid)
+            if channel is not None and channel.topic in raw:
+                logs, data = raw[channel.topic]
+                logs.extend(msgs.log_times)
+                data.extend(msgs.data)
+
+    def js(topic: str) -> JointStateSeries:
+        return _joint_state_series(topic, *raw.pop(topic))
+
+    def traj(topic: str) -> TrajectorySeries:
+        return _trajectory_series(topic, *raw.pop(topic))
+
+    reference = traj(TOPIC_REFERENCE)
+    followers = tuple(
+        FollowerData(
+            index=i,
+            joint_states=js(arm_topic(i, 'joint_states')),
+            shared_state=traj(arm_topic(i, 'shared_state')),
+            command=js(arm_topic(i, 'command')),
+            controller_state=js(arm_topic(i, 'controller_state')),
+            plant_state=js(arm_topic(i, 'plant_state')),
+            plant_internals=js(arm_topic(i, 'plant_internals')),
+        )
+        for i in range(n)
+    )
+    return RunData(
+        path=path,
+        reference=reference,
+        followers=followers,
+        metadata=_hydro_metadata(scans, info),
+        other_topics={t: m for t, m in types.items() if t not in required},
+        complete=all(s.complete for s in scans),
+    )
+
+
+# --------------------------------------------------------------------------- bag_info
+
+
+def _info_from_summary(file: Path) -> tuple[str, dict[str, tuple[str, str, int]], int, int, int, list[str]] | None:
+    """Profile, topics, count, start, end and metadata names from the summary; ``None`` if absent."""
+    try:
+        with file.open('rb') as fh:
+            reader = make_reader(fh)
+            header = reader.get_header()
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                return None
+            stats = summary.statistics
+            topics = {}
+            for cid, channel in summary.channels.items():
+                schema = summary.schemas.get(channel.schema_id)
+                topics[channel.topic] = (schema.name if schema else '', channel.message_encoding,
+                                         stats.channel_message_counts.get(cid, 0))
+            names = [m.name for m in summary.metadata_indexes]
+    except (McapError, OSError, ValueError, EOFError, KeyError):
+        return None
+    return header.profile, topics, stats.message_count, stats.message_start_time, stats.message_end_time, names
+
+
+def bag_info(path: Path | str) -> BagInfo:
+    """Topics, types, counts and time range of a bag, from the MCAP summary when present.
+
+    A file without summary (a killed recording) is scanned; its counts are those of its
+    complete chunks and ``complete`` is false.
+
+    Raises:
+        BagFormatError: the path is missing or is not an MCAP bag.
+    """
+    path = Path(path)
+    files, info = bag_files(path)
+    topics: dict[str, list[Any]] = {}
+    profile, complete, total, first, last = '', True, 0, None, None
+    metadata_names: list[str] = []
+    for file in files:
+        got = _info_from_summary(file)
+        if got is None:
+            scan = scan_mcap(file, topics=(), allow_truncated=True)
+            complete = False
+            file_profile = scan.profile
+            file_topics = {}
+            for cid, channel in scan.channels.items():
+                schema = scan.schemas.get(channel.schema_id)
+                file_topics[channel.topic] = (schema.name if schema else '', channel.message_encoding,
+                                              scan.counts.get(cid, 0))
+            count, start, end = sum(scan.counts.values()), scan.start_ns, scan.end_ns
+            names = [name for name, _ in scan.metadata]
+        else:
+            file_profile, file_topics, count, start, end, names = got
+        profile = profile or file_profile
+        for topic, (msgtype, encoding, n) in file_topics.items():
+            entry = topics.setdefault(topic, [msgtype, encoding, 0])
+            entry[2] += n
+        if count:
+            total += count
+            first = start if first is None else min(first, start)  # type: ignore[type-var]
+            last = end if last is None else max(last, end)  # type: ignore[type-var]
+        metadata_names += [n for n in names if n not in metadata_names]
+    return BagInfo(
+        path=path,
+        files=tuple(files),
+        profile=profile,
+        complete=complete,
+        message_count=total,
+        start_ns=int(first or 0),
+        end_ns=int(last or 0),
+        topics=tuple(TopicInfo(t, e[0], e[2], e[1]) for t, e in sorted(topics.items())),
+        metadata_names=tuple(metadata_names),
+        size_bytes=sum(f.stat().st_size for f in files),
+        ros_distro=(info or {}).get('ros_distro'),
+    )

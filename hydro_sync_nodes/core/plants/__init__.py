@@ -1,0 +1,94 @@
+"""Plant models, one per module, and the registry that builds them from config mappings.
+
+=======================  ==========  ==============================================
+kind                     stage       model
+=======================  ==========  ==============================================
+``normalized_cylinder``  position    spec 3.2 normalized cylinder
+``single_rod_cylinder``  position    one valve-controlled single-rod cylinder (spec 10)
+``two_link_arm``         angle       spec 2.2 Liu two-link arm
+``excavator_arm``        arm3        spec 8-10 swing/boom/stick hydraulic arm
+=======================  ==========  ==============================================
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from ..errors import ConfigError
+from ._common import ConfiguredPlant, PlantParams
+from .base import Plant
+from .excavator_arm import ExcavatorArm, ExcavatorArmParams
+from .normalized_cylinder import NormalizedCylinder, NormalizedCylinderParams
+from .single_rod_cylinder import CylinderLinearization, SingleRodCylinder, SingleRodCylinderParams
+from .two_link_arm import TwoLinkArm, TwoLinkArmParams
+
+__all__ = [
+    'PLANTS',
+    'ConfiguredPlant',
+    'CylinderLinearization',
+    'ExcavatorArm',
+    'ExcavatorArmParams',
+    'NormalizedCylinder',
+    'NormalizedCylinderParams',
+    'Plant',
+    'PlantParams',
+    'SingleRodCylinder',
+    'SingleRodCylinderParams',
+    'TwoLinkArm',
+    'TwoLinkArmParams',
+    'make_params',
+    'make_plant',
+]
+
+PLANTS: dict[str, type[ConfiguredPlant]] = {
+    cls.kind: cls for cls in (NormalizedCylinder, SingleRodCylinder, TwoLinkArm, ExcavatorArm)
+}
+"""Registry: config name -> plant class."""
+
+
+def _plant_class(kind: Any) -> type[ConfiguredPlant]:
+    if not isinstance(kind, str):
+        raise ConfigError(f'plant kind must be a string, got {kind!r}')
+    try:
+        return PLANTS[kind]
+    except KeyError:
+        raise ConfigError(f'unknown plant kind {kind!r}; expected one of {", ".join(sorted(PLANTS))}') from None
+
+
+def make_params(kind: str, params: Mapping[str, Any] | None = None) -> PlantParams:
+    """Resolve a parameter mapping (for example from YAML) into the plant's ``Params``.
+
+    Missing keys take their defaults, lists become float arrays, and every value is type- and
+    range-checked.
+
+    Raises:
+        ConfigError: one line naming the unknown kind, an unknown key, or a bad value.
+    """
+    cls = _plant_class(kind)
+    if params is None:
+        params = {}
+    if not isinstance(params, Mapping):
+        raise ConfigError(f'parameters of plant {kind!r} must be a mapping, got {type(params).__name__}')
+    names = cls.Params.field_names()
+    unknown = [str(key) for key in params if key not in names]
+    if unknown:
+        label = 'parameter' if len(unknown) == 1 else 'parameters'
+        raise ConfigError(
+            f'unknown {label} {", ".join(repr(k) for k in unknown)} for plant {kind!r}; '
+            f'expected one of {", ".join(names)}'
+        )
+    try:
+        return cls.Params(**dict(params))
+    except ConfigError as exc:
+        raise ConfigError(f'plant {kind!r}: {exc}') from None
+
+
+def make_plant(kind: str, params: Mapping[str, Any] | None = None) -> ConfiguredPlant:
+    """Build the plant registered as ``kind`` from a parameter mapping (see :func:`make_params`).
+
+    Example:
+        >>> plant = make_plant('normalized_cylinder', {'mass': 1.3})
+        >>> plant.position_model().mass
+        1.3
+    """
+    resolved = make_params(kind, params)
+    return PLANTS[kind](resolved)  # type: ignore[arg-type]

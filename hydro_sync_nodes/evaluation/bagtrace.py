@@ -1,0 +1,77 @@
+"""Bag -> :class:`RunTrace`: one pass over the bag, then arrays aligned on common stamps."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..bag.errors import BagFormatError
+from ..bag.reader import read_run
+from ..contract import ns_to_seconds
+from .trace import FollowerTrace, RunTrace
+
+__all__ = ['trace_from_bag']
+
+
+def _select(stamps: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """Row indices of ``stamps`` (sorted) at the stamps ``keep`` (a subset)."""
+    return np.searchsorted(stamps, keep)
+
+
+def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTrace:
+    """Read a bag for scoring.
+
+    Samples are the stamps present on ``/leader/reference`` and on every follower's
+    ``plant_state`` and ``command`` (a live recording may miss a few messages at the very end
+    of a killed run); stamps are sim time, never wall clock.
+
+    Raises:
+        BagFormatError: the bag is unreadable or lacks a needed topic (named in the message).
+    """
+    data = read_run(path, allow_truncated=allow_truncated)
+    if not data.followers:
+        raise BagFormatError(f'{path}: bag has no /arm_<i>/ follower topics')
+    ref = data.reference
+    common = ref.stamps_ns
+    for f in data.followers:
+        common = np.intersect1d(common, f.plant_state.stamps_ns, assume_unique=True)
+        common = np.intersect1d(common, f.command.stamps_ns, assume_unique=True)
+    if common.size < 2:
+        raise BagFormatError(
+            f'{path}: fewer than 2 samples are common to /leader/reference and every follower\'s '
+            f'plant_state and command; nothing to score'
+        )
+    t = np.array([ns_to_seconds(int(ns)) for ns in common])
+    followers = []
+    for f in data.followers:
+        ps = f.plant_state
+        idx = _select(ps.stamps_ns, common)
+        cidx = _select(f.command.stamps_ns, common)
+        cs = f.controller_state
+        ci = np.intersect1d(cs.stamps_ns, common, assume_unique=True)
+        diagnostics = cs.position[_select(cs.stamps_ns, common)] if ci.size == common.size else np.zeros((0, 0))
+        pi_ = f.plant_internals
+        pi_common = np.intersect1d(pi_.stamps_ns, common, assume_unique=True)
+        internals = pi_.position[_select(pi_.stamps_ns, common)] if pi_common.size == common.size else np.zeros((0, 0))
+        prefix = f'arm_{f.index + 1}/'
+        followers.append(
+            FollowerTrace(
+                joint_names=tuple(n[len(prefix):] if n.startswith(prefix) else n for n in ps.names),
+                position=ps.position[idx],
+                velocity=ps.velocity[idx],
+                command=f.command.effort[cidx],
+                applied_input=ps.effort[idx],
+                diagnostic_names=cs.names if diagnostics.size else (),
+                diagnostics=diagnostics,
+                internal_names=pi_.names if internals.size else (),
+                internals=internals,
+            )
+        )
+    reference = ref.positions[_select(ref.stamps_ns, common)]
+    for i, f in enumerate(followers):
+        if f.position.shape[1] != reference.shape[1]:
+            raise BagFormatError(
+                f'{path}: /arm_{i + 1}/plant_state has {f.position.shape[1]} joints but '
+                f'/leader/reference has {reference.shape[1]}'
+            )
+    return RunTrace(t=t, reference=reference, followers=followers, metadata=dict(data.metadata), source=str(path))
