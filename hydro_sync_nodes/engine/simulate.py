@@ -21,60 +21,22 @@ import dataclasses
 import math
 import platform
 import time
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from .. import __version__
 from ..contract import CONTRACT_VERSION
-from ..core.controllers import make_controller
 from ..core.controllers.base import Controller
-from ..core.integrators import integrate
-from ..core.nonideal import Actuator, Sensor
 from ..core.plants.base import Plant
-from ..core.types import AgentState, ControlInput
+from ..core.types import AgentState
+from .agents import FollowerAgent, Leader, PlantSimulator
 from .runlog import FollowerLog, RunLog
 from .scenario import Scenario
 
-__all__ = ['Follower', 'build_followers', 'run_metadata', 'simulate']
+__all__ = ['run_metadata', 'simulate']
 
 ProgressFn = Callable[[int, int], None]
-
-
-@dataclass
-class Follower:
-    """Everything the engine keeps for follower ``index``: the plant side and the controller side."""
-
-    index: int
-    plant: Plant
-    controller: Controller
-    sensor: Sensor
-    actuator: Actuator
-    disturbance: object
-    state: np.ndarray
-
-
-def build_followers(scenario: Scenario) -> list[Follower]:
-    """Fresh plants, controllers, sensors and actuators for every follower of the scenario."""
-    out = []
-    for i in range(scenario.n_followers):
-        plant = scenario.true_plant(i)
-        controller = make_controller(
-            scenario.controller.name, scenario.controller.params, scenario.topology.local(i), scenario.nominal_plant(i)
-        )
-        out.append(
-            Follower(
-                index=i,
-                plant=plant,
-                controller=controller,
-                sensor=Sensor(scenario.sensor, scenario.seed, i),
-                actuator=Actuator(scenario.actuator, plant.n_inputs),
-                disturbance=scenario.build_disturbance(i),
-                state=plant.initial_state(scenario.plant.initial_positions[i], scenario.plant.initial_velocities[i]),
-            )
-        )
-    return out
 
 
 def _versions() -> dict[str, str]:
@@ -116,97 +78,45 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
     completed and ``metadata['status']`` says where it diverged (the data up to then is kept).
     """
     K = scenario.n_steps
-    dt = scenario.dt
-    dt_ns = scenario.dt_ns
-    reference = scenario.build_reference()
-    followers = build_followers(scenario)
-    topology = scenario.topology
-    neighbours = [topology.neighbours(i) for i in range(topology.n)]
-    pinned = [topology.pinning[i] > 0.0 for i in range(topology.n)]
+    leader = Leader(scenario)
+    plant = PlantSimulator(scenario)
+    agents = [FollowerAgent(scenario, i) for i in range(scenario.n_followers)]
     same_step = scenario.neighbour_data == 'same_step'
-    method, substeps = scenario.integrator.method, scenario.integrator.substeps
 
-    nj = followers[0].plant.n_joints
-    t = np.arange(K, dtype=np.int64) * dt_ns / 1e9
-    ref_p = np.empty((K, nj))
-    ref_v = np.empty((K, nj))
-    ref_a = np.empty((K, nj))
-    logs: list[FollowerLog] = []
-    for f in followers:
-        p, c = f.plant, f.controller
-        n_in, n_ex, n_dg = p.n_inputs, len(p.extra_names), len(c.diagnostic_names)
-        internal_names = tuple(f'disturbance/{j}' for j in p.joint_names) + tuple(p.internal_names)
-        logs.append(
-            FollowerLog(
-                joint_names=tuple(p.joint_names),
-                input_names=tuple(p.input_names),
-                diagnostic_names=tuple(c.diagnostic_names),
-                internal_names=internal_names,
-                extra_names=tuple(p.extra_names),
-                measured_position=np.empty((K, nj)),
-                measured_velocity=np.empty((K, nj)),
-                measured_extra=np.empty((K, n_ex)),
-                shared_acceleration=np.empty((K, nj)),
-                command=np.empty((K, n_in)),
-                diagnostics=np.empty((K, n_dg)),
-                true_position=np.empty((K, nj)),
-                true_velocity=np.empty((K, nj)),
-                applied_input=np.empty((K, n_in)),
-                internals=np.empty((K, len(internal_names))),
-            )
-        )
+    nj = plant.plants[0].n_joints
+    t = np.arange(K, dtype=np.int64) * scenario.dt_ns / 1e9
+    ref_p, ref_v, ref_a = np.empty((K, nj)), np.empty((K, nj)), np.empty((K, nj))
+    logs = [_empty_log(p, a.controller, plant.internal_names(i), K) for i, (p, a) in enumerate(zip(plant.plants, agents))]
 
-    last_acc = [np.full(nj, np.nan) for _ in followers]
-    prev_shared: list[AgentState | None] = [None] * len(followers)
+    prev_shared: list[AgentState | None] = [None] * len(agents)
     status = 'completed'
     done = K
     report_every = max(1, K // 100)
     for k in range(K):
-        tk = int(k * dt_ns) / 1e9
-        ref = reference(tk)
+        tk = leader.time(k)
+        ref = leader.sample(k)
         ref_p[k], ref_v[k], ref_a[k] = ref.position, ref.velocity, ref.acceleration
-        measured = []
-        shared_now: list[AgentState | None] = []
-        for f in followers:
-            x = f.state
-            pos, vel, extra = f.sensor.measure(f.plant.positions(x), f.plant.velocities(x), f.plant.extra_states(x))
-            measured.append(extra)
-            shared_now.append(AgentState(pos, vel, last_acc[f.index]))
+        measured = plant.measure()
+        shared_now = [a.share(m) for a, m in zip(agents, measured)]
         source = shared_now if same_step else prev_shared
-        inputs = []
-        for f, log in zip(followers, logs):
-            i = f.index
-            own = shared_now[i]
-            inp = ControlInput(
-                t=tk,
-                dt=dt,
-                own=own,
-                neighbours={j: source[j] for j in neighbours[i]},
-                leader=ref if pinned[i] else None,
-                extra=measured[i],
-            )
-            out = f.controller.step(inp)
-            u = f.actuator.apply(out.u, dt)
-            d = f.disturbance(tk)
-            x = f.state
+        commands = []
+        for a, m, log in zip(agents, measured, logs):
+            own = shared_now[a.index]
+            out = a.control(tk, own, m.extra, {j: source[j] for j in a.neighbours}, ref)
+            commands.append(out.u)
             log.measured_position[k] = own.position
             log.measured_velocity[k] = own.velocity
-            log.measured_extra[k] = measured[i]
+            log.measured_extra[k] = m.extra
             log.shared_acceleration[k] = own.acceleration
             log.command[k] = out.u
-            log.diagnostics[k] = [out.diagnostics[name] for name in f.controller.diagnostic_names]
-            log.true_position[k] = f.plant.positions(x)
-            log.true_velocity[k] = f.plant.velocities(x)
-            log.applied_input[k] = u
-            log.internals[k, :nj] = d
-            log.internals[k, nj:] = f.plant.internals(x, u)
-            last_acc[i] = np.array(out.acceleration, dtype=float)
-            inputs.append((u, d))
-        diverged = None
-        for f, (u, d) in zip(followers, inputs):
-            f.state = integrate(f.plant, tk, f.state, u, d, dt, method, substeps)
-            if diverged is None and not np.all(np.isfinite(f.state)):
-                diverged = f.index
+            log.diagnostics[k] = [out.diagnostics[name] for name in a.controller.diagnostic_names]
+        steps, diverged = plant.advance(commands)
+        for log, st in zip(logs, steps):
+            log.true_position[k] = st.true_position
+            log.true_velocity[k] = st.true_velocity
+            log.applied_input[k] = st.applied_input
+            log.internals[k, :nj] = st.disturbance
+            log.internals[k, nj:] = st.internals
         prev_shared = shared_now
         if diverged is not None:
             done = k + 1
@@ -219,28 +129,53 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         t = t[:done]
         ref_p, ref_v, ref_a = ref_p[:done], ref_v[:done], ref_a[:done]
         for log in logs:
-            for name in ('measured_position', 'measured_velocity', 'measured_extra', 'shared_acceleration',
-                         'command', 'diagnostics', 'true_position', 'true_velocity', 'applied_input', 'internals'):
+            for name in _LOG_ARRAYS:
                 setattr(log, name, getattr(log, name)[:done])
     metadata = run_metadata(scenario, 'offline')
     metadata['status'] = status
     extra = {}
-    bound = getattr(followers[0].controller, 'reaching_time_bound', None)
-    if callable(bound):
+    bounds = [getattr(a.controller, 'reaching_time_bound', None) for a in agents]
+    if all(callable(b) for b in bounds):
         try:
-            extra['reaching_time_bound'] = [float(f.controller.reaching_time_bound()) for f in followers]
+            extra['reaching_time_bound'] = {'controller': scenario.controller.name,
+                                            'per_follower': [float(b()) for b in bounds]}
         except Exception:  # noqa: BLE001 - an optional report must never break a run
             pass
     return RunLog(
         t=t,
-        dt=dt,
-        leader_joint_names=tuple(followers[0].plant.joint_names),
+        dt=scenario.dt,
+        leader_joint_names=tuple(leader.joint_names),
         reference_position=ref_p,
         reference_velocity=ref_v,
         reference_acceleration=ref_a,
         followers=logs,
         metadata=metadata,
         extra=extra,
+    )
+
+
+_LOG_ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'shared_acceleration', 'command',
+               'diagnostics', 'true_position', 'true_velocity', 'applied_input', 'internals')
+
+
+def _empty_log(p: Plant, c: Controller, internal_names: tuple[str, ...], K: int) -> FollowerLog:
+    nj, n_in = p.n_joints, p.n_inputs
+    return FollowerLog(
+        joint_names=tuple(p.joint_names),
+        input_names=tuple(p.input_names),
+        diagnostic_names=tuple(c.diagnostic_names),
+        internal_names=internal_names,
+        extra_names=tuple(p.extra_names),
+        measured_position=np.empty((K, nj)),
+        measured_velocity=np.empty((K, nj)),
+        measured_extra=np.empty((K, len(p.extra_names))),
+        shared_acceleration=np.empty((K, nj)),
+        command=np.empty((K, n_in)),
+        diagnostics=np.empty((K, len(c.diagnostic_names))),
+        true_position=np.empty((K, nj)),
+        true_velocity=np.empty((K, nj)),
+        applied_input=np.empty((K, n_in)),
+        internals=np.empty((K, len(internal_names))),
     )
 
 

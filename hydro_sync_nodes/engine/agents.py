@@ -1,0 +1,166 @@
+"""The three roles of a run, each usable alone: leader, follower agent, plant simulator.
+
+The offline engine drives all three in one loop; the ROS nodes wrap one role each and move
+the same values over topics. Sharing these classes is what makes a lockstep distributed run
+reproduce the offline bag exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.controllers import make_controller
+from ..core.controllers.base import Controller
+from ..core.integrators import integrate
+from ..core.nonideal import Actuator, Sensor
+from ..core.plants.base import Plant
+from ..core.references import Reference
+from ..core.types import AgentState, ControlInput, ControlOutput, LeaderSample
+from .scenario import Scenario
+
+__all__ = ['FollowerAgent', 'Leader', 'Measurement', 'PlantSimulator', 'PlantStep']
+
+
+class Leader:
+    """Samples the scenario's reference at ``t_k = k dt``."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.reference: Reference = scenario.build_reference()
+        self.dt_ns = scenario.dt_ns
+        self.joint_names = self.reference.joint_names
+
+    def time(self, k: int) -> float:
+        return int(k * self.dt_ns) / 1e9
+
+    def sample(self, k: int) -> LeaderSample:
+        return self.reference(self.time(k))
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What follower i's sensor reports at one step (after delay and noise)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    extra: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlantStep:
+    """What the plant did with follower i's command over one step (for the plant topics)."""
+
+    true_position: np.ndarray
+    true_velocity: np.ndarray
+    applied_input: np.ndarray
+    disturbance: np.ndarray
+    internals: np.ndarray
+
+
+class PlantSimulator:
+    """All follower plants with their sensors, actuators and disturbances (the plant node's core).
+
+    Use per step ``k``: :meth:`measure` (the ``joint_states`` of step k), then
+    :meth:`advance` with every follower's command of step k.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.n = scenario.n_followers
+        self.dt = scenario.dt
+        self.dt_ns = scenario.dt_ns
+        self.method = scenario.integrator.method
+        self.substeps = scenario.integrator.substeps
+        self.plants: list[Plant] = [scenario.true_plant(i) for i in range(self.n)]
+        self.sensors = [Sensor(scenario.sensor, scenario.seed, i) for i in range(self.n)]
+        self.actuators = [Actuator(scenario.actuator, p.n_inputs) for p in self.plants]
+        self.disturbances = [scenario.build_disturbance(i) for i in range(self.n)]
+        self.states = [
+            p.initial_state(scenario.plant.initial_positions[i], scenario.plant.initial_velocities[i])
+            for i, p in enumerate(self.plants)
+        ]
+        self.k = 0
+
+    @property
+    def t(self) -> float:
+        return int(self.k * self.dt_ns) / 1e9
+
+    def internal_names(self, i: int) -> tuple[str, ...]:
+        p = self.plants[i]
+        return tuple(f'disturbance/{j}' for j in p.joint_names) + tuple(p.internal_names)
+
+    def measure(self) -> list[Measurement]:
+        """Sensor output of every follower at the current step."""
+        out = []
+        for plant, sensor, x in zip(self.plants, self.sensors, self.states):
+            pos, vel, extra = sensor.measure(plant.positions(x), plant.velocities(x), plant.extra_states(x))
+            out.append(Measurement(pos, vel, extra))
+        return out
+
+    def advance(self, commands: list[np.ndarray]) -> tuple[list[PlantStep], int | None]:
+        """Apply the commands of the current step, integrate to the next step.
+
+        Returns:
+            What each plant did over the step, and the 0-based index of the first follower whose
+            state became non-finite (``None`` if all are finite).
+        """
+        t = self.t
+        steps = []
+        diverged = None
+        for i, (plant, act, dist) in enumerate(zip(self.plants, self.actuators, self.disturbances)):
+            x = self.states[i]
+            u = act.apply(commands[i], self.dt)
+            d = dist(t)
+            steps.append(PlantStep(plant.positions(x).copy(), plant.velocities(x).copy(), u, d,
+                                   np.asarray(plant.internals(x, u), dtype=float)))
+            x_new = integrate(plant, t, x, u, d, self.dt, self.method, self.substeps)
+            if diverged is None and not np.all(np.isfinite(x_new)):
+                diverged = i
+            self.states[i] = x_new
+        self.k += 1
+        return steps, diverged
+
+
+class FollowerAgent:
+    """One follower's controller side (the follower node's core).
+
+    It knows only its :class:`~hydro_sync_nodes.core.types.LocalGraph`; per step it turns its
+    own measurement into the state it shares, and computes its command from that, the
+    neighbours' shared states and (if pinned) the leader sample.
+    """
+
+    def __init__(self, scenario: Scenario, index: int) -> None:
+        self.index = index
+        self.local = scenario.topology.local(index)
+        self.model = scenario.nominal_plant(index)
+        self.controller: Controller = make_controller(
+            scenario.controller.name, scenario.controller.params, self.local, self.model
+        )
+        self.dt = scenario.dt
+        self.neighbours = tuple(sorted(self.local.neighbour_weights))
+        self.pinned = self.local.pinned
+        self._last_acc = np.full(self.model.n_joints, np.nan)
+
+    def share(self, m: Measurement) -> AgentState:
+        """The state published on ``/arm_<i>/shared_state`` at this step."""
+        return AgentState(m.position, m.velocity, self._last_acc)
+
+    def control(
+        self,
+        t: float,
+        own: AgentState,
+        extra: np.ndarray,
+        neighbours: dict[int, AgentState | None],
+        leader: LeaderSample | None,
+    ) -> ControlOutput:
+        """One control step; ``neighbours`` must hold exactly this follower's graph neighbours."""
+        inp = ControlInput(t=t, dt=self.dt, own=own, neighbours=neighbours,
+                           leader=leader if self.pinned else None, extra=extra)
+        out = self.controller.step(inp)
+        self._last_acc = np.array(out.acceleration, dtype=float)
+        return out
+
+    def reset(self) -> None:
+        """Fresh controller state (a restarted follower)."""
+        self.controller.reset()
+        self._last_acc = np.full(self.model.n_joints, np.nan)
