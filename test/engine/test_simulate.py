@@ -1,0 +1,125 @@
+"""Offline engine semantics: determinism, neighbour-data rule, sensor/actuator order, divergence."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from hydro_sync_nodes.core.types import ControlOutput
+from hydro_sync_nodes.engine.agents import FollowerAgent
+from hydro_sync_nodes.engine.scenario import scenario_from_dict
+from hydro_sync_nodes.engine.simulate import simulate
+
+
+def _short(data: dict, **changes) -> dict:
+    d = copy.deepcopy(data)
+    d['duration'] = 0.5
+    d.update(changes)
+    return d
+
+
+def test_same_seed_gives_the_same_run_and_another_seed_differs(s0_dict):
+    data = _short(s0_dict, nonideal={'noise_position': 1e-3, 'noise_velocity': 1e-2})
+    a = simulate(scenario_from_dict(data))
+    b = simulate(scenario_from_dict(data))
+    c = simulate(scenario_from_dict({**data, 'seed': 5}))
+    for fa, fb, fc in zip(a.followers, b.followers, c.followers):
+        assert np.array_equal(fa.measured_position, fb.measured_position)
+        assert np.array_equal(fa.command, fb.command)
+        assert not np.array_equal(fa.measured_position, fc.measured_position)
+
+
+def test_stamps_are_exact_multiples_of_dt(s0_dict):
+    log = simulate(scenario_from_dict(_short(s0_dict)))
+    assert len(log.t) == 500
+    assert np.array_equal(np.round(log.t * 1e9).astype(np.int64), np.arange(500, dtype=np.int64) * 1_000_000)
+
+
+class _Spy:
+    """Records what a follower's controller receives."""
+
+    def __init__(self, agent: FollowerAgent) -> None:
+        self.inner = agent.controller
+        self.diagnostic_names = self.inner.diagnostic_names
+        self.seen: list[dict] = []
+
+    def step(self, inp):
+        self.seen.append({j: (None if s is None else s.position.copy()) for j, s in inp.neighbours.items()})
+        return self.inner.step(inp)
+
+    def reset(self):
+        self.inner.reset()
+
+
+@pytest.mark.parametrize('rule', ['previous_step', 'same_step'])
+def test_neighbour_data_rule(monkeypatch, s0_dict, rule):
+    spies: list[_Spy] = []
+    original = FollowerAgent.__init__
+
+    def patched(self, scenario, index):
+        original(self, scenario, index)
+        spy = _Spy(self)
+        spies.append(spy)
+        self.controller = spy
+
+    monkeypatch.setattr(FollowerAgent, '__init__', patched)
+    log = simulate(scenario_from_dict(_short(s0_dict, neighbour_data=rule, duration=0.01)))
+    follower1 = spies[0]
+    measured_2 = log.followers[1].measured_position[:, 0]
+    assert set(follower1.seen[0]) == {1, 2}
+    if rule == 'previous_step':
+        assert follower1.seen[0][1] is None and follower1.seen[0][2] is None
+        for k in range(1, 10):
+            assert follower1.seen[k][1][0] == measured_2[k - 1]
+    else:
+        for k in range(10):
+            assert follower1.seen[k][1][0] == measured_2[k]
+
+
+def test_sensor_delay_repeats_first_sample_then_lags(s0_dict):
+    log = simulate(scenario_from_dict(_short(s0_dict, nonideal={'delay_steps': 5})))
+    f = log.followers[0]
+    assert np.all(f.measured_position[:6, 0] == f.true_position[0, 0])
+    assert np.array_equal(f.measured_position[5:, 0], f.true_position[:-5, 0])
+
+
+def test_saturation_then_rate_limit_bound_the_applied_input(s0_dict):
+    log = simulate(scenario_from_dict(_short(s0_dict, nonideal={'saturation': 0.5, 'rate_limit': 20.0})))
+    for f in log.followers:
+        u = f.applied_input[:, 0]
+        assert np.max(np.abs(u)) <= 0.5 + 1e-15
+        assert np.max(np.abs(np.diff(np.concatenate([[0.0], u])))) <= 20.0 * 1e-3 + 1e-12
+        assert np.any(np.abs(f.command[:, 0]) > 0.5)
+
+
+def test_parameter_perturbation_changes_the_plant_but_not_the_controller_model(s0_dict):
+    sc = scenario_from_dict(_short(s0_dict, perturbation={'mass': 1.3, 'damping': 0.7}))
+    assert sc.true_plant(0).params.mass == pytest.approx(1.3)
+    assert sc.true_plant(0).params.damping == pytest.approx(0.35)
+    assert sc.nominal_plant(0).params.mass == 1.0
+
+
+def test_a_diverging_run_keeps_its_data_and_says_where_it_stopped(monkeypatch, s0_dict):
+    sc = scenario_from_dict(_short(s0_dict))
+    original = FollowerAgent.control
+
+    def explode(self, t, own, extra, neighbours, leader):
+        out = original(self, t, own, extra, neighbours, leader)
+        if self.index == 1 and t >= 0.1:
+            return ControlOutput(u=np.array([np.inf]), acceleration=out.acceleration, diagnostics=out.diagnostics)
+        return out
+
+    monkeypatch.setattr(FollowerAgent, 'control', explode)
+    log = simulate(sc)
+    assert log.metadata['status'].startswith('diverged: follower 2')
+    assert len(log.t) == 101
+    assert np.all(np.isfinite(log.followers[0].true_position))
+
+
+def test_injection_times_and_metadata_are_recorded(s0_dict):
+    log = simulate(scenario_from_dict(_short(s0_dict, duration=3.5)))
+    md = log.metadata
+    assert md['engine'] == 'offline' and md['status'] == 'completed'
+    assert md['injection_times'] == '[3.0]'  # only the injections inside the run
+    assert 'controller:' in md['config_yaml'] and md['n_followers'] == '3'
