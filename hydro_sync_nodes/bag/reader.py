@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import re
+import struct
 from dataclasses import dataclass
 from pathlib import Path, PurePath
 from typing import TYPE_CHECKING, Any
@@ -23,7 +24,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
 
 from hydro_sync_nodes.contract import (
     FOLLOWER_LEAVES,
@@ -261,10 +263,16 @@ class BagInfo:
 # --------------------------------------------------------------------------- locating files
 
 
+_YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+"""libyaml's safe loader where PyYAML has it: it refuses nesting deeper than 1000 levels at once,
+where the pure-Python scanner takes quadratic time on deeply nested garbage (1.7 s for 3000
+``[``, hours for a megabyte of them)."""
+
+
 def _load_metadata_yaml(path: Path) -> dict[str, Any]:
     try:
-        doc = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        doc = yaml.load(path.read_text(encoding='utf-8'), Loader=_YAML_LOADER)  # noqa: S506 - a safe loader
+    except (OSError, yaml.YAMLError, ValueError, RecursionError):  # ValueError: bad UTF-8 or a bad date
         doc = None
     info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
     if not isinstance(info, dict):
@@ -306,7 +314,8 @@ def bag_files(path: Path | str) -> tuple[list[Path], dict[str, Any] | None]:
     if info.get('compression_mode') == 'file':
         msg = f'{path} is compressed per file; decompress it first.'
         raise BagFormatError(msg)
-    files = [path / PurePath(str(p)).name for p in info.get('relative_file_paths') or []]
+    listed = info.get('relative_file_paths') or []
+    files = [path / PurePath(str(p)).name for p in listed] if isinstance(listed, list) else []
     missing = [f.name for f in files if not f.is_file()]
     if missing or not files:
         msg = f'{path} lacks the bag file(s) its metadata.yaml lists: {", ".join(missing) or "none listed"}.'
@@ -357,7 +366,7 @@ def _hydro_metadata(scans: list[McapScan], info: dict[str, Any] | None) -> dict[
     if isinstance(text, str):
         try:
             parsed = json.loads(text)
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):  # RecursionError: nested deeper than the decoder allows
             parsed = None
         if isinstance(parsed, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in parsed.items()):
             return parsed
@@ -466,11 +475,55 @@ def read_run(path: Path | str, *, allow_truncated: bool = False) -> RunData:
 # --------------------------------------------------------------------------- bag_info
 
 
+_FOOTER = struct.Struct('<BQQQI')  # opcode, length, summary start, summary offset start, summary crc
+_RECORD_HEAD = struct.Struct('<BQ')  # opcode, length
+_SUMMARY_OPCODES = frozenset({Opcode.SCHEMA, Opcode.CHANNEL, Opcode.STATISTICS, Opcode.CHUNK_INDEX,
+                              Opcode.ATTACHMENT_INDEX, Opcode.METADATA_INDEX, Opcode.SUMMARY_OFFSET})
+
+
+def _summary_in_bounds(fh: Any, size: int) -> bool:
+    """The file ends with a footer and every summary record lies inside the file.
+
+    Checked before the ``mcap`` reader reads the summary: its reads are then bounded by the
+    file size (a damaged footer or length field cannot make it allocate more), and a summary
+    holding anything but summary records (a damaged ``summary_start``) falls back to the scan.
+    """
+    footer_pos = size - len(MAGIC) - _FOOTER.size
+    if footer_pos < len(MAGIC):
+        return False
+    fh.seek(footer_pos)
+    tail = fh.read(_FOOTER.size + len(MAGIC))
+    if len(tail) != _FOOTER.size + len(MAGIC) or tail[_FOOTER.size:] != MAGIC:
+        return False
+    opcode, length, start, _, _ = _FOOTER.unpack_from(tail)
+    if opcode != Opcode.FOOTER or length != _FOOTER.size - _RECORD_HEAD.size:
+        return False
+    if start == 0:
+        return True
+    if not len(MAGIC) <= start <= footer_pos:
+        return False
+    pos = start
+    while pos < footer_pos:
+        fh.seek(pos)
+        head = fh.read(_RECORD_HEAD.size)
+        if len(head) != _RECORD_HEAD.size:
+            return False
+        opcode, length = _RECORD_HEAD.unpack(head)
+        if opcode not in _SUMMARY_OPCODES or length > footer_pos - pos - _RECORD_HEAD.size:
+            return False
+        pos += _RECORD_HEAD.size + length
+    return pos == footer_pos
+
+
 def _info_from_summary(file: Path) -> tuple[str, dict[str, tuple[str, str, int]], int, int, int, list[str]] | None:
     """Profile, topics, count, start, end and metadata names from the summary; ``None`` if absent."""
     try:
         with file.open('rb') as fh:
-            reader = make_reader(fh)
+            size = file.stat().st_size
+            if not _summary_in_bounds(fh, size):
+                return None
+            fh.seek(0)
+            reader = SeekingReader(fh, record_size_limit=size)
             header = reader.get_header()
             summary = reader.get_summary()
             if summary is None or summary.statistics is None:
@@ -482,7 +535,7 @@ def _info_from_summary(file: Path) -> tuple[str, dict[str, tuple[str, str, int]]
                 topics[channel.topic] = (schema.name if schema else '', channel.message_encoding,
                                          stats.channel_message_counts.get(cid, 0))
             names = [m.name for m in summary.metadata_indexes]
-    except (McapError, OSError, ValueError, EOFError, KeyError):
+    except (McapError, OSError, ValueError, EOFError, KeyError, struct.error):
         return None
     return header.profile, topics, stats.message_count, stats.message_start_time, stats.message_end_time, names
 

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import lz4.frame
 import zstandard
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Header, Metadata, Schema
 
@@ -28,7 +29,16 @@ if TYPE_CHECKING:
     from collections.abc import Container
     from pathlib import Path
 
-__all__ = ['MAGIC', 'McapScan', 'RawMessages', 'scan_mcap']
+__all__ = [
+    'MAGIC',
+    'MAX_CHUNK_BYTES',
+    'MAX_COMPRESSION_RATIO',
+    'McapScan',
+    'RawMessages',
+    'chunk_size_limit',
+    'decompress_chunk',
+    'scan_mcap',
+]
 
 MAGIC = b'\x89MCAP0\r\n'
 _RECORD = struct.Struct('<BQ')  # opcode, length
@@ -36,6 +46,7 @@ _MESSAGE = struct.Struct('<HIQQ')  # channel, sequence, log time, publish time
 _CHUNK = struct.Struct('<QQQII')  # start, end, uncompressed size, uncompressed crc, compression length
 _U64 = struct.Struct('<Q')
 _FOOTER_LEN = 9 + 20
+_MESSAGE_HEAD_LEN = 22  # channel(2) + sequence(4) + log time(8) + publish time(8)
 
 
 @dataclass
@@ -81,24 +92,107 @@ def _stream(buf: bytes | memoryview) -> ReadDataStream:
     return ReadDataStream(BytesIO(buf))
 
 
-def _decompress(path: Path, compression: str, payload: memoryview, size: int) -> bytes:
+MAX_CHUNK_BYTES = 1 << 30
+"""Largest uncompressed chunk accepted [B]; a chunk declaring more is taken as damaged."""
+
+MAX_COMPRESSION_RATIO = 256
+"""Largest uncompressed size accepted per byte of file (about lz4's ceiling; zstd bags here
+compress 3-10 times), so a damaged size field or a crafted frame cannot make a small file
+allocate gigabytes."""
+
+_BLOCK = 1 << 20  # decompression output is produced and checked in blocks of this size [B]
+
+
+def chunk_size_limit(file_size: int) -> int:
+    """Largest uncompressed chunk [B] accepted in a file of ``file_size`` bytes.
+
+    ``MAX_COMPRESSION_RATIO`` times the file size, at least 1 MiB, at most ``MAX_CHUNK_BYTES``.
+    """
+    return min(MAX_CHUNK_BYTES, max(_BLOCK, MAX_COMPRESSION_RATIO * file_size))
+
+
+def decompress_chunk(compression: str, payload: bytes | memoryview, size: int, limit: int) -> bytes:
+    """Decompress one chunk's records, never producing more than ``size + 1`` bytes.
+
+    The output is read in 1 MiB blocks and stops one byte past the declared size, so memory is
+    bounded by ``min(size, limit)`` whatever the length fields or the frame header claim.
+
+    Args:
+        compression: the chunk's compression, ``''``, ``'zstd'`` or ``'lz4'``.
+        payload: the compressed records.
+        size: the chunk's declared uncompressed size [B].
+        limit: largest size accepted [B] (:func:`chunk_size_limit`).
+
+    Returns:
+        Exactly ``size`` bytes.
+
+    Raises:
+        ValueError: the size is over the limit, the compression is unknown, the data does not
+            decompress, or it decompresses to another size (the message says which).
+    """
+    if size > limit:
+        msg = f'declares {size} uncompressed bytes, more than the {limit} accepted'
+        raise ValueError(msg)
     if compression == '':
+        if len(payload) != size:
+            msg = f'holds {len(payload)} bytes but declares {size}'
+            raise ValueError(msg)
         return bytes(payload)
+    parts: list[bytes] = []
+    total = 0
     try:
         if compression == 'zstd':
-            return zstandard.ZstdDecompressor().decompress(payload, max_output_size=size)
-        if compression == 'lz4':
-            return bytes(lz4.frame.decompress(payload))
-    except Exception as exc:  # noqa: BLE001 - any codec failure means a damaged chunk
-        msg = f'{path} has a {compression} chunk that does not decompress ({type(exc).__name__}).'
+            declared = zstandard.get_frame_parameters(payload).content_size
+            if declared not in (size, zstandard.CONTENTSIZE_UNKNOWN):
+                msg = f'has a zstd frame of {declared} bytes but declares {size}'
+                raise ValueError(msg)
+            reader = zstandard.ZstdDecompressor().stream_reader(payload, read_across_frames=True)
+            while total <= size:
+                block = reader.read(min(_BLOCK, size + 1 - total))
+                if not block:
+                    break
+                parts.append(block)
+                total += len(block)
+        elif compression == 'lz4':
+            dec = lz4.frame.LZ4FrameDecompressor()
+            data: bytes | memoryview = payload
+            while total <= size and not dec.eof:
+                block = dec.decompress(data, max_length=min(_BLOCK, size + 1 - total))
+                data = b''
+                if not block and dec.needs_input:
+                    break
+                parts.append(block)
+                total += len(block)
+        else:
+            msg = f'uses unsupported compression {compression!r}'
+            raise ValueError(msg)
+    except ValueError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any codec failure means damaged data
+        msg = f'does not decompress as {compression} ({type(exc).__name__})'
+        raise ValueError(msg) from None
+    if total != size:
+        got = 'more than' if total > size else f'{total} bytes, not'
+        msg = f'decompresses to {got} the {size} bytes it declares'
+        raise ValueError(msg)
+    return b''.join(parts)
+
+
+def _decompress(path: Path, compression: str, payload: memoryview, size: int, limit: int) -> bytes:
+    try:
+        return decompress_chunk(compression, payload, size, limit)
+    except ValueError as exc:
+        if compression not in ('', 'zstd', 'lz4'):
+            msg = f'{path} uses unsupported chunk compression {compression!r}.'
+        else:
+            msg = f'{path} has a chunk that {exc}.'
         raise BagFormatError(msg) from None
-    msg = f'{path} uses unsupported chunk compression {compression!r}.'
-    raise BagFormatError(msg)
 
 
 class _Scanner:
-    def __init__(self, path: Path, wanted: Container[str] | None, validate_crcs: bool) -> None:
+    def __init__(self, path: Path, wanted: Container[str] | None, validate_crcs: bool, file_size: int) -> None:
         self.path = path
+        self.limit = chunk_size_limit(file_size)
         self.wanted = wanted
         self.validate_crcs = validate_crcs
         self.scan = McapScan()
@@ -150,6 +244,9 @@ class _Scanner:
                     msg = f'{self.path} has a chunk whose records overrun it.'
                     raise BagFormatError(msg)
             if opcode == Opcode.MESSAGE:
+                if length < _MESSAGE_HEAD_LEN:
+                    msg = f'{self.path} has a message record of {length} bytes, shorter than its header.'
+                    raise BagFormatError(msg)
                 cid, _, log_time, _ = unpack_message(buf, body)
                 counts[cid] = counts.get(cid, 0) + 1
                 if first is None or log_time < first:
@@ -159,7 +256,7 @@ class _Scanner:
                 bucket = self._bucket(cid)
                 if bucket is not None:
                     bucket.log_times.append(log_time)
-                    bucket.data.append(bytes(buf[body + 22:body + length]))
+                    bucket.data.append(bytes(buf[body + _MESSAGE_HEAD_LEN:body + length]))
             else:
                 self.record(opcode, memoryview(buf)[body:body + length])
             if single:
@@ -172,10 +269,7 @@ class _Scanner:
         compression = bytes(body[32:32 + clen]).decode()
         (dlen,) = _U64.unpack_from(body, 32 + clen)
         start = 40 + clen
-        raw = _decompress(self.path, compression, body[start:start + dlen], size)
-        if len(raw) != size:
-            msg = f'{self.path} has a chunk of {len(raw)} bytes that declares {size}.'
-            raise BagFormatError(msg)
+        raw = _decompress(self.path, compression, body[start:start + dlen], size, self.limit)
         if self.validate_crcs and crc and zlib.crc32(raw) != crc:
             msg = f'{self.path} has a chunk that fails its CRC check.'
             raise BagFormatError(msg)
@@ -217,7 +311,7 @@ def scan_mcap(
 def _scan(
     path: Path, buf: memoryview, topics: Container[str] | None, allow_truncated: bool, validate_crcs: bool,
 ) -> McapScan:
-    scanner = _Scanner(path, topics, validate_crcs)
+    scanner = _Scanner(path, topics, validate_crcs, len(buf))
     scan = scanner.scan
     size = len(buf)
     pos = len(MAGIC)
@@ -235,6 +329,9 @@ def _scan(
             if opcode == Opcode.CHUNK:
                 scanner.chunk(buf[body:body + length])
             elif opcode == Opcode.FOOTER:
+                if pos != size - len(MAGIC) - _FOOTER_LEN:
+                    msg = f'{path} has a footer record at byte {pos}, before the end of the file.'
+                    raise BagFormatError(msg)
                 break
             elif opcode == Opcode.DATA_END:
                 summary = True
@@ -243,7 +340,7 @@ def _scan(
             else:
                 scanner.record(opcode, buf[body:body + length])
             pos = body + length
-    except (struct.error, UnicodeDecodeError, ValueError) as exc:
+    except (struct.error, ValueError, McapError) as exc:  # McapError: a string or map overruns its record
         msg = f'{path} has a damaged record at byte {pos} ({type(exc).__name__}).'
         raise BagFormatError(msg) from None
     if scan.truncated_at is None:

@@ -1,0 +1,105 @@
+"""``hydrosync bag info|verify|recover BAG``: inspect, check and rebuild recorded bags.
+
+Exit codes: 0 ok; 1 a damaged bag (``verify`` found problems, ``recover`` found nothing to
+save); 2 not a bag at all (missing path, not MCAP, empty file, directory without ``.mcap``),
+or a ``recover`` output that exists already.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .common import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, error
+
+__all__ = ['add_parser', 'run_info', 'run_recover', 'run_verify']
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        'bag',
+        help='inspect, check and repair bags (info, verify, recover)',
+        description='Inspect, check and repair rosbag2/MCAP bags written by `hydrosync sim`, '
+        '`hydrosync run` or the recorder. Exit 0 ok, 1 a damaged bag, 2 not a bag.',
+    )
+    bag_sub = p.add_subparsers(dest='bag_command', metavar='SUBCOMMAND', required=True)
+
+    info = bag_sub.add_parser(
+        'info',
+        help='print files, size, time range, counts, topics and the run metadata of a bag',
+        description='Print what a bag holds, like `ros2 bag info`: files, size, storage, duration, start and '
+        'end (sim time, s), message and chunk counts, whether it is complete, each topic\'s type, count, rate '
+        'and serialization, and the run\'s hydro_sync metadata. A complete bag is read from its MCAP summary; '
+        'an incomplete one is scanned chunk by chunk.',
+    )
+    info.add_argument('bag', type=Path, metavar='BAG', help='bag directory or .mcap file')
+    info.add_argument('--json', action='store_true', help='print the report as JSON')
+    info.set_defaults(func=run_info)
+
+    verify = bag_sub.add_parser(
+        'verify',
+        help='check structure, CRCs, schemas, decoding, stamps and counts of a bag',
+        description='Check a bag: MCAP structure (magic, header, footer, summary), every record length, chunk '
+        'and data/summary CRCs, message and chunk indexes, schemas (ros2msg with every nested definition), '
+        'that every contract message decodes with its header stamp equal to its log time, log times per '
+        'topic, counts against the statistics record and metadata.yaml, and the hydro_sync metadata. '
+        'Prints "ok" and a summary (exit 0), or one line per problem (exit 1).',
+    )
+    verify.add_argument('bag', type=Path, metavar='BAG', help='bag directory or .mcap file')
+    verify.add_argument('--max-problems', type=int, default=20, metavar='N',
+                        help='print at most N problem lines (default 20); the rest are counted')
+    verify.set_defaults(func=run_verify)
+
+    recover = bag_sub.add_parser(
+        'recover',
+        help='rebuild a readable bag from a truncated or damaged one',
+        description='Rebuild a readable bag (MCAP summary, indexes, metadata.yaml) from a truncated or damaged '
+        'one, e.g. left by a recorder that was killed: keeps every intact chunk and message, drops damaged '
+        'chunks and a truncated tail, and reports what was saved and where the damage starts. The input is '
+        'never modified. The hydro_sync metadata is carried over with a recovered_from entry.',
+    )
+    recover.add_argument('bag', type=Path, metavar='BAG', help='bag directory or .mcap file')
+    recover.add_argument('--out', type=Path, metavar='DIR',
+                         help='bag directory to create (default: BAG.recovered next to BAG)')
+    recover.set_defaults(func=run_recover)
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from ..bag.tools import bag_report, format_report
+
+    report = bag_report(args.bag)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2, allow_nan=False))
+    else:
+        print(format_report(report))
+    return EXIT_OK
+
+
+def run_verify(args: argparse.Namespace) -> int:
+    from ..bag.tools import format_problems, format_verify, verify_bag
+
+    if args.max_problems < 0:
+        error(f'--max-problems must be >= 0, got {args.max_problems}')
+        return EXIT_BAD_INPUT
+    result = verify_bag(args.bag)
+    if result.ok:
+        print(format_verify(result))
+        return EXIT_OK
+    for line in format_problems(result, args.max_problems):
+        print(line)
+    plural = 's' if result.problem_count != 1 else ''
+    error(f'{args.bag} failed verification: {result.problem_count} problem{plural}')
+    return EXIT_FAILURE
+
+
+def run_recover(args: argparse.Namespace) -> int:
+    from ..bag.tools import RecoverError, format_recover, recover_bag
+
+    try:
+        result = recover_bag(args.bag, args.out)
+    except RecoverError as exc:
+        error(str(exc))
+        return EXIT_FAILURE
+    for line in format_recover(result):
+        print(line)
+    return EXIT_OK
