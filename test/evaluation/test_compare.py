@@ -1,0 +1,263 @@
+"""Controller comparison: bags and results tables, seed statistics, skips, stable output, tuning."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydro_sync_nodes.core.controllers import make_params
+from hydro_sync_nodes.core.errors import ConfigError
+from hydro_sync_nodes.evaluation.compare import (
+    CSV_FIELDS,
+    latin_hypercube,
+    load_comparison,
+    read_results,
+    run_comparison,
+    tune_gains,
+    tuning_candidates,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / 'config' / 'scenarios'
+S0 = SCENARIOS / 's0_step_disturbances.yaml'
+S3 = SCENARIOS / 's3_nonideal.yaml'
+
+
+def _csv_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(encoding='utf-8') as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_two_controllers_on_one_scenario_write_bags_and_csv_md_json(tmp_path):
+    config = load_comparison([S0], controllers='pid,smc', duration=1.0)
+    result = run_comparison(config, tmp_path)
+    rows = _csv_rows(tmp_path / 'results.csv')
+    assert [(r['scenario'], r['controller'], r['seed'], r['stat']) for r in rows] == [
+        ('S0', 'pid', '0', 'run'), ('S0', 'smc', '0', 'run')]
+    assert list(rows[0]) == list(CSV_FIELDS)
+    for r in rows:
+        bag = tmp_path / r['bag']
+        assert bag == tmp_path / 'bags' / f'S0__{r["controller"]}__seed0'
+        assert (bag / 'metadata.yaml').is_file()
+        assert float(r['rmse']) > 0 and float(r['energy_u2']) > 0
+        assert math.isclose(float(r['energy_l2']), math.sqrt(float(r['energy_u2'])), rel_tol=1e-5)
+        assert r['events'] == ''  # not an event-triggered law
+    md = (tmp_path / 'results.md').read_text()
+    assert '| pid |' in md and '| smc |' in md and 'E = ∫u²dt' in md and '√E' in md
+    payload = json.loads((tmp_path / 'results.json').read_text())
+    assert [r['controller'] for r in payload['rows']] == ['pid', 'smc']
+    assert payload['info']['n_runs'] == 2 and payload['info']['wall_time_s'] > 0
+    assert len(result.runs()) == 2
+
+
+def test_row_equals_the_score_of_its_bag(tmp_path):
+    from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
+    from hydro_sync_nodes.evaluation.score import ScoreSettings, score_trace
+
+    config = load_comparison([S0], controllers='etasmc', duration=1.0)
+    row = run_comparison(config, tmp_path).runs()[0]
+    score = score_trace(trace_from_bag(tmp_path / row['bag']), ScoreSettings(), [1]).followers[1]
+    assert row['rmse'] == pytest.approx(score.rmse, rel=1e-12)
+    assert row['energy_u2'] == pytest.approx(score.energy_u2, rel=1e-12)
+    assert row['events'] >= 1  # ETASMC: its cumulative event counter at the end
+
+
+def test_noisy_scenario_gives_one_row_per_seed_then_mean_and_std(tmp_path):
+    config = load_comparison([S3], controllers='pid', seeds=3, duration=1.0)
+    result = run_comparison(config, tmp_path)
+    rows = _csv_rows(tmp_path / 'results.csv')
+    assert [(r['seed'], r['stat']) for r in rows] == [('1', 'run'), ('2', 'run'), ('3', 'run'),
+                                                      ('1-3', 'mean'), ('1-3', 'std')]
+    rmse = np.array([r['rmse'] for r in result.rows[:3]])
+    assert len(set(rmse)) == 3  # the seeds change the noise
+    assert result.rows[3]['rmse'] == pytest.approx(rmse.mean(), rel=1e-12)
+    assert result.rows[4]['rmse'] == pytest.approx(rmse.std(ddof=1), rel=1e-12)
+    assert float(rows[4]['rmse']) == pytest.approx(rmse.std(ddof=1), rel=1e-5)  # 6 significant digits
+    assert rows[3]['n'] == '3' and rows[3]['bag'] == ''
+    assert sorted(p.name for p in (tmp_path / 'bags').iterdir()) == [f'S3__pid__seed{k}' for k in (1, 2, 3)]
+    assert ' ± ' in (tmp_path / 'results.md').read_text()
+    summary = result.summary()
+    assert len(summary) == 1 and summary[0]['stat'] == 'mean'
+
+
+def test_deterministic_scenario_runs_once_whatever_the_seed_count(tmp_path):
+    config = load_comparison([S0], controllers='pid', seeds=4, duration=0.5)
+    assert config.scenarios[0].seeds == (0,) and not config.scenarios[0].noisy
+
+
+def test_controller_of_another_stage_is_skipped_with_a_note(tmp_path):
+    config = load_comparison([S0], controllers='pid,arc', duration=0.5)
+    result = run_comparison(config, tmp_path)
+    assert [r['controller'] for r in result.runs()] == ['pid']
+    assert len(result.skipped) == 1 and result.skipped[0]['controller'] == 'arc'
+    assert 'position' in result.skipped[0]['reason']
+    assert 'Skipped: `arc`' in (tmp_path / 'results.md').read_text()
+    assert json.loads((tmp_path / 'results.json').read_text())['skipped'][0]['controller'] == 'arc'
+    assert not any(p.name.startswith('S0__arc') for p in (tmp_path / 'bags').iterdir())
+
+
+def test_results_are_identical_across_reruns_except_wall_time(tmp_path):
+    config = load_comparison([S3], controllers='asmc', seeds=2, duration=0.5)
+    run_comparison(config, tmp_path / 'a')
+    run_comparison(config, tmp_path / 'b')
+    a, b = _csv_rows(tmp_path / 'a' / 'results.csv'), _csv_rows(tmp_path / 'b' / 'results.csv')
+    strip = [{k: v for k, v in r.items() if k != 'wall_s'} for r in a]
+    assert strip == [{k: v for k, v in r.items() if k != 'wall_s'} for r in b]
+
+
+def test_parallel_jobs_give_the_rows_of_one_job(tmp_path):
+    config = load_comparison([S0], controllers='pid,dobc', duration=0.3)
+    one = run_comparison(config, tmp_path / 'one').runs()
+    two = run_comparison(config, tmp_path / 'two', jobs=2).runs()
+    assert [(r['controller'], r['rmse'], r['energy_u2']) for r in one] == \
+        [(r['controller'], r['rmse'], r['energy_u2']) for r in two]
+
+
+def test_existing_results_are_kept_unless_overwrite(tmp_path):
+    config = load_comparison([S0], controllers='pid', duration=0.2)
+    run_comparison(config, tmp_path)
+    with pytest.raises(ConfigError, match='already holds'):
+        run_comparison(config, tmp_path)
+    run_comparison(config, tmp_path, overwrite=True)
+
+
+def test_results_json_reads_back(tmp_path):
+    config = load_comparison([S0], controllers='pid', duration=0.2)
+    written = run_comparison(config, tmp_path)
+    again = read_results(tmp_path)
+    assert [r['controller'] for r in again.rows] == [r['controller'] for r in written.rows]
+    assert again.rows[0]['rmse'] == pytest.approx(written.rows[0]['rmse'], rel=1e-5)
+    assert math.isnan(again.rows[0]['st2'])  # null in JSON comes back as NaN
+
+
+def _comparison_file(tmp_path: Path, gain_dir: str | None = None, extra: str = '') -> Path:
+    sets = '    - name: spec\n'
+    if gain_dir:
+        sets += f'    - name: tuned\n      dir: {gain_dir}\n      scenarios: [S0-L]\n'
+    path = tmp_path / 'cmp.yaml'
+    path.write_text(
+        'comparison:\n'
+        '  name: tiny\n'
+        '  controllers: [pid, smc]\n'
+        '  scenarios:\n'
+        f'    - file: {S0}\n'
+        '      name: S0-L\n'
+        '      override:\n'
+        '        duration: 0.5\n'
+        '        disturbance: {levels: [0.0, 1.6, -1.6, 2.0, -2.0, 1.0]}\n'
+        '  gain_sets:\n' + sets + extra, encoding='utf-8')
+    return path
+
+
+def test_comparison_file_overrides_a_scenario_and_adds_a_gain_set(tmp_path):
+    gains = tmp_path / 'gains'
+    gains.mkdir()
+    (gains / 'pid.yaml').write_text('controller: pid\nparams: {Kp: 20.0}\n', encoding='utf-8')
+    config = load_comparison([_comparison_file(tmp_path, 'gains')])
+    entry = config.scenarios[0]
+    assert entry.name == 'S0-L' and entry.data['disturbance']['levels'][1] == 1.6 and entry.data['duration'] == 0.5
+    result = run_comparison(config, tmp_path / 'out')
+    keys = [(r['gains'], r['controller']) for r in result.runs()]
+    assert keys == [('spec', 'pid'), ('spec', 'smc'), ('tuned', 'pid')]
+    assert result.skipped == [{'gains': 'tuned', 'scenario': 'S0-L', 'controller': 'smc',
+                               'reason': f'no gain file smc.yaml in {config.gain_sets[1].source}'}]
+    assert (tmp_path / 'out' / 'bags' / 'S0-L__pid__seed0__tuned').is_dir()
+    spec_pid, tuned_pid = result.runs()[0], result.runs()[2]
+    assert spec_pid['rmse'] != tuned_pid['rmse']
+
+
+def test_bad_gain_file_fails_at_load(tmp_path):
+    gains = tmp_path / 'gains'
+    gains.mkdir()
+    (gains / 'pid.yaml').write_text('controller: pid\nparams: {Kq: 20.0}\n', encoding='utf-8')
+    with pytest.raises(ConfigError, match="unknown parameter 'Kq'"):
+        load_comparison([_comparison_file(tmp_path, 'gains')])
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    ({'controllers': 'pid,nope'}, "unknown controller 'nope'"),
+    ({'seeds': 0}, 'seeds'),
+    ({'duration': -1.0}, 'duration'),
+])
+def test_bad_arguments_raise_one_line_config_errors(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        load_comparison([S0], **kwargs)
+
+
+def test_missing_config_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match='file not found'):
+        load_comparison([tmp_path / 'nope.yaml'])
+
+
+def test_every_controller_gets_the_same_tuning_design(tmp_path):
+    path = _comparison_file(tmp_path, extra=(
+        '  tuning:\n    scenario: S0-L\n    budget: 5\n    energy_cap: 1000\n    out: tuned\n'
+        '    gains: {pid: [Kp, Kd], smc: [K, lam]}\n'))
+    config = load_comparison([path])
+    spec = config.tuning
+    pid, smc = tuning_candidates(spec, 'pid'), tuning_candidates(spec, 'smc')
+    assert len(pid) == len(smc) == 5
+    assert pid[0] == {'Kp': 40.0, 'Kd': 12.0} and smc[0] == {'K': 1.2, 'lam': 0.8}  # spec defaults first
+    d_pid, d_smc = make_params('pid', {}), make_params('smc', {})
+    f_pid = np.array([[c['Kp'] / d_pid.Kp, c['Kd'] / d_pid.Kd] for c in pid[1:]])
+    f_smc = np.array([[c['K'] / d_smc.K, c['lam'] / d_smc.lam] for c in smc[1:]])
+    np.testing.assert_allclose(f_pid, f_smc, rtol=1e-2)  # same factors up to 3-digit rounding
+    assert np.all((f_pid >= 0.25 * 0.99) & (f_pid <= 4.0 * 1.01))
+    u = latin_hypercube(4, 2, 0)
+    assert sorted(np.floor(u[:, 0] * 4).astype(int).tolist()) == [0, 1, 2, 3]  # one point per stratum
+
+
+def test_tuning_writes_gain_files_that_load_as_a_gain_set(tmp_path):
+    path = _comparison_file(tmp_path, extra=(
+        '  tuning:\n    scenario: S0-L\n    budget: 3\n    energy_cap: 1000\n    out: tuned\n'
+        '    gains: {pid: [Kp, Kd], smc: [K, lam]}\n'))
+    result = tune_gains(load_comparison([path]))
+    out = tmp_path / 'tuned'
+    assert set(result['controllers']) == {'pid', 'smc'}
+    assert (out / 'pid.yaml').is_file() and (out / 'smc.yaml').is_file()
+    table = _csv_rows(out / 'tuning.csv')
+    assert len(table) == 6 and sum(r['chosen'] == 'true' for r in table) == 2
+    best = min((r for r in table if r['controller'] == 'pid'), key=lambda r: float(r['rmse']))
+    assert best['chosen'] == 'true'
+    config = load_comparison([_comparison_file(tmp_path, 'tuned')])
+    assert config.gain_sets[1].params['pid'] == result['controllers']['pid']['params']
+
+
+def test_energy_cap_excludes_candidates(tmp_path):
+    path = _comparison_file(tmp_path, extra=(
+        '  tuning:\n    scenario: S0-L\n    budget: 3\n    energy_cap: 0.0\n    out: tuned\n'
+        '    gains: {pid: [Kp, Kd]}\n'))
+    result = tune_gains(load_comparison([path]), controllers=['pid'])
+    assert result['controllers']['pid']['params'] == {'Kp': 40.0, 'Kd': 12.0}
+    assert 'spec default is kept' in result['controllers']['pid']['note']
+
+
+def test_shipped_comparison_config_plans_every_run():
+    from hydro_sync_nodes.evaluation.compare import plan_runs
+
+    config = load_comparison([REPO / 'config' / 'comparison.yaml'])
+    names = [s.name for s in config.scenarios]
+    assert names == ['S0', 'S0-L', 'S1', 'S2-P1', 'S2-P2', 'S2-P3', 'S3', 'A0', 'B0']
+    tasks, skipped = plan_runs(config, bags=False)
+    s3 = [t for t in tasks if t.scenario == 'S3' and t.gains == 'spec' and t.controller == 'ftsmc']
+    assert len(s3) >= 10  # noise-driven: at least 10 seeds
+    assert [t.controller for t in tasks if t.scenario == 'B0'] == ['arc']
+    assert {(s['scenario'], s['controller']) for s in skipped if s['gains'] == 'spec'} >= {('S0', 'arc'),
+                                                                                         ('B0', 'pid')}
+
+
+def test_a_run_ending_in_non_finite_samples_scores_as_nan():
+    from hydro_sync_nodes.engine.scenario import scenario_from_dict
+    from hydro_sync_nodes.engine.simulate import simulate
+    from hydro_sync_nodes.evaluation.compare import score_run
+
+    entry = load_comparison([S0], controllers='pid', duration=0.05).scenarios[0]
+    data = {**entry.data, 'controller': {'name': 'pid'}}
+    scenario = scenario_from_dict(data)
+    log = simulate(scenario)
+    log.followers[0].true_position[-1] = np.nan  # as a diverged run's last sample
+    assert all(math.isnan(v) for v in score_run(log, scenario).values())
