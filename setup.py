@@ -26,6 +26,10 @@ setup(
     entry_points={
         'console_scripts': [
             'hydrosync = hydro_sync_nodes.cli.main:main',
+            'hydrosync_leader = hydro_sync_nodes.nodes.leader:main',
+            'hydrosync_follower = hydro_sync_nodes.nodes.follower:main',
+            'hydrosync_plant = hydro_sync_nodes.nodes.plant:main',
+            'hydrosync_recorder = hydro_sync_nodes.nodes.recorder:main',
         ],
     },
 )

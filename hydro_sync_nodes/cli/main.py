@@ -11,7 +11,7 @@ from .common import EXIT_BAD_INPUT, EXIT_FAILURE, error
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import bag, compare, report, score, sim, validate
+    from . import bag, compare, report, run, score, sim, validate
 
     parser = argparse.ArgumentParser(
         prog='hydrosync',
@@ -23,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_parser(sub)
     sim.add_parser(sub)
     score.add_parser(sub)
+    run.add_parser(sub)
     compare.add_parser(sub)
     report.add_parser(sub)
     bag.add_parser(sub)

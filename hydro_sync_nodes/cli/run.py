@@ -1,0 +1,116 @@
+"""``hydrosync run CONFIG --out DIR``: run a scenario on the distributed ROS 2 system and record its bag."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..core.errors import ConfigError
+from ..engine.scenario import load_scenario
+from .common import EXIT_FAILURE, EXIT_OK, error
+from .sim import add_override_arguments, apply_overrides, prepare_out
+
+__all__ = ['add_arguments', 'add_parser', 'run']
+
+EXIT_INTERRUPTED = 130
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        'run',
+        help='run a scenario on the distributed ROS 2 system and record a bag',
+        description='Start the leader, the plant, the recorder and one process per follower on a fresh '
+        'ROS domain, run the scenario and write its rosbag2/MCAP bag. In lockstep mode the bag equals '
+        'the one of "hydrosync sim"; realtime mode runs the plant on a wall-clock timer.',
+    )
+    add_arguments(p)
+    p.set_defaults(func=run)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('config', type=Path, metavar='CONFIG', help='scenario YAML file')
+    p.add_argument('--out', type=Path, required=True, metavar='DIR',
+                   help='bag directory to create; config, node logs and status go to DIR.run/')
+    p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                   help='lockstep: deterministic, as fast as the machine allows (default); '
+                   'realtime: the plant steps on a wall-clock timer at 1/dt')
+    p.add_argument('--domain-id', type=int, metavar='N',
+                   help='ROS_DOMAIN_ID to use (default: a free random one in 1..101)')
+    p.add_argument('--timeout', type=float, metavar='S',
+                   help='wall-clock limit of the whole run [s] (default: from the duration and mode)')
+    p.add_argument('--startup-timeout', type=float, default=60.0, metavar='S',
+                   help='wall time the nodes wait for each other at start-up [s] (default 60)')
+    p.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
+                   help='wall time without progress after which the run fails [s] (default 10)')
+    p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
+    add_override_arguments(p)
+    p.add_argument('--quiet', action='store_true', help='print only the bag path')
+
+
+def _progress_line(enabled: bool) -> Any:
+    state = {'shown': False}
+
+    def show(st: dict[str, Any]) -> None:
+        if not enabled:
+            return
+        steps, total = int(st.get('steps', 0) or 0), int(st.get('n_steps', 0) or 0)
+        frac = steps / total if total else 0.0
+        bar = '#' * int(frac * 30) + '-' * (30 - int(frac * 30))
+        rtf = st.get('rtf')
+        late = ''
+        if st.get('mode') == 'realtime' and steps:
+            late = f'  late {st.get("late_periods", 0) / steps * 100:5.1f}%'
+        sys.stderr.write(f'\r{st.get("state", "?"):9s} [{bar}] {frac * 100:5.1f}%  t={float(st.get("sim_time", 0.0)):7.2f} s'
+                         f'  rtf={rtf if rtf is not None else "-"}{late}   ')
+        sys.stderr.flush()
+        state['shown'] = True
+
+    def end() -> None:
+        if state['shown']:
+            sys.stderr.write('\n')
+
+    show.end = end  # type: ignore[attr-defined]
+    return show
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..nodes.system import run_system
+
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise ConfigError(f'--domain-id must be 0..232, got {args.domain_id}')
+    for name in ('timeout', 'startup_timeout', 'stall_timeout'):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            raise ConfigError(f'--{name.replace("_", "-")} must be > 0 s, got {value:g}')
+    scenario = apply_overrides(load_scenario(args.config), args)
+    prepare_out(args.out, args.overwrite)
+    show = _progress_line(enabled=not args.quiet and sys.stderr.isatty())
+    result = run_system(scenario, args.out, mode=args.mode, domain_id=args.domain_id, timeout=args.timeout,
+                        startup_timeout=args.startup_timeout, stall_timeout=args.stall_timeout, progress=show)
+    show.end()
+    st = result.stats
+    if args.quiet:
+        print(result.bag)
+    else:
+        print(f'bag: {result.bag}')
+        print(f'  logs and config: {result.run_dir}')
+        print(f'  scenario {scenario.name}, controller {scenario.controller.name}, {scenario.n_followers} followers, '
+              f'{args.mode} on ROS domain {result.domain_id}; status: {result.status}')
+        if st:
+            line = (f'  {st.get("steps")} of {st.get("n_steps")} steps ({st.get("sim_time")} s simulated) in '
+                    f'{st.get("wall_time")} s, real-time factor {st.get("rtf")}')
+            lat = st.get('latency_ms') or {}
+            if lat.get('n'):
+                line += f'; state-to-command latency p50 {lat["p50"]} ms, p99 {lat["p99"]} ms'
+            print(line)
+            if st.get('mode') == 'realtime':
+                print(f'  late periods {st.get("late_periods")} ({st.get("late_period_share")}), late commands per '
+                      f'follower {st.get("late")}, centred {st.get("centred")}, sim time slipped by '
+                      f'{st.get("slipped_steps")} steps')
+        print(f'  wall time {result.wall_time:.1f} s in total')
+    for line in result.problems:
+        error(line)
+    if result.interrupted:
+        return EXIT_INTERRUPTED
+    return EXIT_OK if result.ok else EXIT_FAILURE

@@ -1,0 +1,334 @@
+"""What the four nodes share: parameters, scenario, QoS, the start-up handshake, status and shutdown.
+
+Life of a node (``/hydro_sync/node_status`` carries each node's state as JSON, latched):
+
+1. ``starting``: parameters are read, the scenario is loaded, every publisher and subscription
+   of :func:`~hydro_sync_nodes.nodes.graph_spec.endpoints` is created.
+2. ``ready``: every endpoint has as many matched peers as
+   :func:`~hydro_sync_nodes.nodes.graph_spec.expected_matches` asks (a wall-clock
+   ``startup_timeout`` bounds the wait). Reliable endpoints that are matched do not lose a
+   message, so step 0 is delivered like every other step.
+3. The plant starts the run once every node is ready; its states are ``running`` then
+   ``completed``, ``failed`` or ``stopped``.
+4. The recorder closes the bag after the run and reports ``closed``; every other node exits
+   when it sees that (its publishers stay alive until the recorder has every message).
+
+A wall-clock watchdog ends a node that waits too long (``stall_timeout``), so no node can hang.
+Run :func:`main_for` from each node module's ``main`` (the Jazzy shutdown pattern).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+import traceback
+from importlib import import_module
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from std_msgs.msg import String
+
+from ..core.errors import ConfigError
+from ..engine.scenario import Scenario, load_scenario
+from . import graph_spec, params
+from .qos import MODES, profile, to_rclpy
+
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'RunNode', 'main_for',
+           'msg_class']
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+RUN_TERMINAL = ('completed', 'failed', 'stopped')
+"""Plant states after which no step follows."""
+
+_READY_POLL = 0.02  # start-up match check period [s]
+_WATCHDOG_PERIOD = 0.25  # watchdog period [s]
+
+
+def msg_class(msgtype: str) -> type:
+    """Message class of ``'pkg/msg/Name'``."""
+    pkg, _, name = msgtype.split('/')
+    return getattr(import_module(f'{pkg}.msg'), name)
+
+
+class RunNode(Node):
+    """Base of the leader, follower, plant and recorder nodes (one run, one scenario).
+
+    Subclasses set :attr:`kind`, create their endpoints with :meth:`publisher` and
+    :meth:`subscription`, call :meth:`endpoints_done` at the end of ``__init__`` and override
+    the ``on_*`` hooks.
+    """
+
+    kind = ''
+
+    def __init__(self, index: int | None = None) -> None:
+        name = graph_spec.node_name(self.kind, index) if (self.kind != 'follower' or index is not None) else 'follower'
+        super().__init__(name, start_parameter_services=False)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.finished: Future = Future()
+        self.exit_code = EXIT_FAILURE
+        self.state = 'starting'
+        self.peers: dict[str, dict[str, Any]] = {}
+        self.plant_state = 'starting'
+        self.recorder_closed = False
+        self._terminal_since: float | None = None
+        self.last_progress = time.monotonic()
+
+        self.param: dict[str, Any] = {}
+        for p in params.for_kind(self.kind):
+            if p.name == 'use_sim_time':
+                continue
+            desc = ParameterDescriptor(description=p.description, read_only=True)
+            self.param[p.name] = self.declare_parameter(p.name, p.default, desc).value
+            if p.required and self.param[p.name] in ('', 0):
+                raise ConfigError(f'{self.get_name()}: parameter {p.name!r} is required ({p.description})')
+        if not self.get_parameter('use_sim_time').value:
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        self.mode: str = self.param['mode']
+        if self.mode not in MODES:
+            raise ConfigError(f'{self.get_name()}: parameter mode must be one of {", ".join(MODES)}, got {self.mode!r}')
+        for key in ('startup_timeout', 'stall_timeout'):
+            if not self.param[key] > 0.0:
+                raise ConfigError(f'{self.get_name()}: parameter {key} must be > 0 s, got {self.param[key]!r}')
+        self.scenario: Scenario = load_scenario(self.param['scenario'])
+        self.dt_ns = self.scenario.dt_ns
+        self.n_steps = self.scenario.n_steps
+        self.index = index
+        if self.kind == 'follower':
+            number = int(self.param['follower'])
+            if not 1 <= number <= self.scenario.n_followers:
+                raise ConfigError(f'{self.get_name()}: parameter follower must be 1..{self.scenario.n_followers}, '
+                                  f'got {number}')
+            self.index = number - 1
+        self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index)
+        self.expected = graph_spec.expected_matches(
+            self.scenario.topology, graph_spec.node_name(self.kind, self.index))
+        self._pubs: dict[str, Any] = {}
+        self._subs: dict[str, Any] = {}
+
+        self._status_pub = self.create_publisher(String, graph_spec.TOPIC_NODE_STATUS, self.qos('status'))
+        self.create_subscription(String, graph_spec.TOPIC_NODE_STATUS, self._on_status, self.qos('status_in'))
+        self._startup_t0 = time.monotonic()
+        self._ready_timer = self.create_timer(_READY_POLL, self._check_ready, clock=self.steady)
+        self._watchdog = self.create_timer(_WATCHDOG_PERIOD, self._on_watchdog, clock=self.steady)
+
+    # ------------------------------------------------------------------ endpoints
+
+    def qos(self, name: str) -> Any:
+        return to_rclpy(profile(name, self.mode, self.scenario.dt))
+
+    def _declared(self, direction: str, topic: str) -> graph_spec.Endpoint:
+        for e in self.spec:
+            if e.direction == direction and e.topic == topic and not e.implicit:
+                return e
+        raise RuntimeError(f'{self.get_name()}: {direction} {topic} is not declared in graph_spec')
+
+    def publisher(self, topic: str) -> Any:
+        """Create the declared publisher of ``topic``."""
+        e = self._declared('pub', topic)
+        pub = self.create_publisher(msg_class(e.msgtype), topic, self.qos(e.qos))
+        self._pubs[topic] = pub
+        return pub
+
+    def subscription(self, topic: str, callback: Any, *, deadline: Any = None, liveliness: Any = None) -> Any:
+        """Create the declared subscription of ``topic``; ``callback`` gets the serialized message (bytes)."""
+        e = self._declared('sub', topic)
+        events = SubscriptionEventCallbacks(deadline=deadline, liveliness=liveliness)
+        sub = self.create_subscription(msg_class(e.msgtype), topic, callback, self.qos(e.qos),
+                                       event_callbacks=events, raw=True)
+        self._subs[topic] = sub
+        return sub
+
+    def endpoints_done(self) -> None:
+        """Check that the node created exactly its declared endpoints."""
+        made = {('pub', t) for t in self._pubs} | {('sub', t) for t in self._subs}
+        declared = {(e.direction, e.topic) for e in self.spec
+                    if not e.implicit and e.topic != graph_spec.TOPIC_NODE_STATUS}
+        if made != declared:
+            raise RuntimeError(f'{self.get_name()}: endpoints differ from graph_spec: '
+                               f'missing {sorted(declared - made)}, extra {sorted(made - declared)}')
+
+    def unmatched(self) -> list[str]:
+        """Endpoints with fewer matched peers than expected, as ``'sub /topic: 1/2'``."""
+        out = []
+        for (direction, topic), need in self.expected.items():
+            if direction == 'pub':
+                have = self._pubs[topic].get_subscription_count()
+            else:
+                have = self._subs[topic].get_publisher_count()
+            if have < need:
+                out.append(f'{direction} {topic}: {have}/{need}')
+        return out
+
+    def _check_ready(self) -> None:
+        missing = self.unmatched()
+        if not missing:
+            self._ready_timer.cancel()
+            self.publish_status('ready')
+            self.get_logger().info(f'ready after {time.monotonic() - self._startup_t0:.2f} s')
+            self.on_ready()
+        elif time.monotonic() - self._startup_t0 > self.param['startup_timeout']:
+            self._ready_timer.cancel()
+            self.fail(f'discovery timed out after {self.param["startup_timeout"]:g} s; unmatched: '
+                      + ', '.join(missing))
+
+    # ------------------------------------------------------------------ status
+
+    def publish_status(self, state: str | None = None, **fields: Any) -> None:
+        """Publish this node's state (latched) with extra JSON fields."""
+        if state is not None:
+            self.state = state
+        msg = String()
+        msg.data = json.dumps({'node': self.get_name(), 'state': self.state, **fields}, sort_keys=True)
+        self._status_pub.publish(msg)
+
+    def _on_status(self, msg: String) -> None:
+        try:
+            st = json.loads(msg.data)
+        except json.JSONDecodeError:
+            return
+        if not isinstance(st, dict):
+            return
+        name = str(st.get('node', ''))
+        self.peers[name] = st
+        if name == 'plant':
+            self.plant_state = str(st.get('state', ''))
+            if self.plant_state in RUN_TERMINAL and self._terminal_since is None:
+                self._terminal_since = time.monotonic()
+            self.on_plant_status(st)
+        elif name == 'recorder' and st.get('state') == 'closed':
+            self.on_recorder_closed(st)
+        self.on_peer_status(name, st)
+
+    def all_ready(self) -> list[str]:
+        """Names of the nodes of this run that have not reported ready yet."""
+        names = graph_spec.node_names(self.scenario.n_followers)
+        return [n for n in names if n != self.get_name() and self.peers.get(n, {}).get('state', 'starting') == 'starting']
+
+    @property
+    def run_over(self) -> bool:
+        return self.plant_state in RUN_TERMINAL
+
+    # ------------------------------------------------------------------ watchdog and ending
+
+    def progress(self) -> None:
+        """Mark that the node did something useful now (resets the stall watchdog)."""
+        self.last_progress = time.monotonic()
+
+    def _on_watchdog(self) -> None:
+        if self.finished.done():
+            return
+        now = time.monotonic()
+        give_up = 2.0 * self.param['stall_timeout']
+        if self._terminal_since is not None and now - self._terminal_since > give_up and self.kind != 'recorder':
+            self.finish(self.code_after_run(), f'the run ended {give_up:g} s ago and the recorder did not report; '
+                        'exiting')
+            return
+        self.on_watchdog(now)
+
+    def finish(self, code: int, message: str | None = None, *, error: bool = False) -> None:
+        """End the node with exit ``code`` (the executor returns)."""
+        if self.finished.done():
+            return
+        if message:
+            (self.get_logger().error if error else self.get_logger().info)(message)
+        self.exit_code = code
+        self.finished.set_result(code)
+
+    def fail(self, message: str) -> None:
+        """Report a failure of this node, then end it with exit code 1."""
+        self.publish_status('failed', reason=message)
+        self.finish(EXIT_FAILURE, message, error=True)
+
+    def code_after_run(self) -> int:
+        """Exit code once the run is over (0 unless the node itself failed)."""
+        return EXIT_OK
+
+    # ------------------------------------------------------------------ hooks
+
+    def on_ready(self) -> None:
+        """This node's endpoints are all matched."""
+
+    def on_plant_status(self, st: dict[str, Any]) -> None:
+        """The plant published its state."""
+
+    def on_peer_status(self, name: str, st: dict[str, Any]) -> None:
+        """Any node published its state."""
+
+    def on_recorder_closed(self, st: dict[str, Any]) -> None:
+        """The recorder closed the bag: the run is over for everybody."""
+        self.recorder_closed = True
+        if self.kind != 'recorder':
+            self._status_pub.wait_for_all_acked(Duration(seconds=1.0))  # our last state reaches everyone
+            self.finish(self.code_after_run(), 'the recorder closed the bag; exiting')
+
+    def on_watchdog(self, now: float) -> None:
+        """Called every 0.25 s of wall time (``now``: ``time.monotonic()``)."""
+        if self.state in ('ready', 'running') and self.plant_state == 'running':
+            limit = 2.0 * self.param['stall_timeout']
+            if now - self.last_progress > limit:
+                self.fail(f'no progress for {limit:g} s while the plant is running; giving up')
+
+    def on_interrupt(self) -> int:
+        """SIGINT or SIGTERM arrived (the context is shut down already); returns the exit code.
+
+        0 if the run was over for this node (the plant reported its end or the recorder closed
+        the bag) and the node itself did not fail, else 130.
+        """
+        over = self.run_over or self.recorder_closed
+        return EXIT_OK if over and self.state != 'failed' else EXIT_INTERRUPTED
+
+    def close(self) -> None:
+        """Release what the node holds outside ROS (the recorder's bag); called once at exit."""
+
+
+def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
+    """Run one node until it finishes or is interrupted; returns the process exit code."""
+    argv = list(sys.argv if args is None else args)
+    rclpy.init(args=argv)
+    node: RunNode | None = None
+    code = EXIT_FAILURE
+    try:
+        index = None
+        if cls.kind == 'follower':
+            peeked = params.peek_parameter(argv, 'follower')
+            index = int(peeked) - 1 if peeked and peeked.isdigit() and int(peeked) > 0 else None
+        node = cls(index) if cls.kind == 'follower' else cls()
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        executor = EventsExecutor()
+        executor.add_node(node)
+        # rclpy 7.1.6: EventsExecutor.spin_until_future_complete without a timeout never returns
+        # (it busy-waits and runs no callback); with a timeout it works, so spin in slices.
+        while not node.finished.done() and rclpy.ok(context=node.context):
+            executor.spin_until_future_complete(node.finished, timeout_sec=1.0)
+        code = node.exit_code if node.finished.done() else node.on_interrupt()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = node.on_interrupt() if node is not None else EXIT_INTERRUPTED
+    except ConfigError as exc:
+        print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
+        code = EXIT_BAD_INPUT
+    except Exception:  # noqa: BLE001 - a node must log what killed it
+        traceback.print_exc()
+        code = EXIT_FAILURE
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            except Exception:  # noqa: BLE001
+                traceback.print_exc()
+                code = code or EXIT_FAILURE
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

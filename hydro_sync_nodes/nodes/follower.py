@@ -1,0 +1,320 @@
+"""Follower node: one follower's controller, a thin adapter around :class:`~hydro_sync_nodes.engine.agents.FollowerAgent`.
+
+Subscribes ``/arm_<i>/joint_states``, the ``/arm_<j>/shared_state`` of its graph neighbours j
+only, and ``/leader/reference`` only if pinned; publishes ``/arm_<i>/shared_state``,
+``/arm_<i>/command`` and ``/arm_<i>/controller_state``. Messages are read and written as
+fixed-layout CDR bytes (:mod:`hydro_sync_nodes.nodes.wire`), so values pass bit for bit.
+
+Per step k (stamp ``k * dt_ns``), as in :func:`hydro_sync_nodes.engine.simulate.simulate`:
+
+1. ``joint_states`` k arrives: ``FollowerAgent.share`` turns it into the shared state
+   (``shared_state`` k carries the acceleration commanded in step k-1); with ``same_step`` it
+   is published at once, with ``previous_step`` (neighbours need it only in step k+1) right
+   after ``command`` k, or at once if step k has to wait;
+2. the control step waits until it has what step k needs: the reference of step k if pinned,
+   and each neighbour's ``shared_state`` of step k-1 (``neighbour_data: previous_step``; none
+   at k = 0) or of step k (``same_step``). Messages are buffered by stamp, since DDS does not
+   order messages across topics;
+3. ``FollowerAgent.control`` computes; ``command`` k and ``controller_state`` k are
+   published, stamped t_k.
+
+In ``lockstep`` mode step 2 waits as long as needed (the plant waits for every command). In
+``realtime`` mode it waits at most ``wait_budget`` control periods, then computes with the
+freshest data it has (the newest older reference; a neighbour's newest older state, or none if
+that neighbour missed its deadline); a step whose successor's ``joint_states`` arrives first is
+skipped; a neighbour whose stream missed its QoS deadline is not waited for at all (it counts
+as missing until its next message). The counts of such substitutions are logged and published
+in the node status.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_joint_name
+from ..core.types import AgentState, LeaderSample
+from ..engine.agents import FollowerAgent, Measurement
+from .base import EXIT_FAILURE, RunNode, main_for
+from .wire import joint_state_wire, stamp_ns, trajectory_wire
+
+__all__ = ['FollowerNode', 'main']
+
+
+class FollowerNode(RunNode):
+    kind = 'follower'
+
+    def __init__(self, index: int | None = None) -> None:
+        super().__init__(index)
+        sc = self.scenario
+        i = self.index
+        assert i is not None
+        self.agent = FollowerAgent(sc, i)
+        model = self.agent.model
+        plant = sc.true_plant(i)
+        self.nj = nj = model.n_joints
+        joints = [joint_name(i, j) for j in plant.joint_names]
+        measured = joints + [joint_name(i, e) for e in plant.extra_names]
+        self.same_step = sc.neighbour_data == 'same_step'
+        self.lag = 0 if self.same_step else 1
+        self.pinned = self.agent.pinned
+        self.neighbours = self.agent.neighbours
+        ctrl = self.agent.controller
+        self.diag_names = tuple(ctrl.diagnostic_names)
+
+        self.js_in = joint_state_wire(measured, len(measured), len(measured), 0)
+        self.shared_out = trajectory_wire(joints, nj, nj, nj)
+        self.cmd_out = joint_state_wire([joint_name(i, u) for u in plant.input_names], 0, 0, plant.n_inputs)
+        self.diag_out = joint_state_wire(list(self.diag_names), len(self.diag_names), 0, 0)
+        self.nb_in = {j: trajectory_wire([joint_name(j, n) for n in sc.true_plant(j).joint_names], nj, nj, nj)
+                      for j in self.neighbours}
+        ref_joints = [leader_joint_name(j) for j in sc.build_reference().joint_names]
+        self.ref_in = trajectory_wire(ref_joints, nj, nj, nj)
+        self._shared_f = self.shared_out.fields
+        self._effort = self.cmd_out.fields['effort']
+        self._diag = self.diag_out.fields['position']
+
+        self.js_buf: dict[int, tuple[Measurement, AgentState]] = {}
+        self.ref_buf: dict[int, LeaderSample] = {}
+        self.nb_buf: dict[int, dict[int, AgentState]] = {j: {} for j in self.neighbours}
+        self.nb_stale: dict[int, bool] = {j: False for j in self.neighbours}
+        self.next_k = 0
+        self.steps_done = 0
+        self.counts = {'reference_substituted': 0, 'neighbour_substituted': 0, 'steps_skipped': 0,
+                       'budget_expired': 0, 'deadline_missed': 0, 'bad_messages': 0}
+        self._waiting: int | None = None
+        self._shared_pending: bytes | None = None
+        self.n_shared = 0
+
+        me = self.index
+        self.pub_shared = self.publisher(arm_topic(me, 'shared_state'))
+        self.pub_cmd = self.publisher(arm_topic(me, 'command'))
+        self.pub_diag = self.publisher(arm_topic(me, 'controller_state'))
+        self.subscription(arm_topic(me, 'joint_states'), self._on_joint_states, liveliness=self._on_plant_liveliness)
+        for j in self.neighbours:
+            self.subscription(arm_topic(j, 'shared_state'), lambda data, j=j: self._on_shared(j, data),
+                              deadline=lambda ev, j=j: self._on_nb_deadline(j, ev))
+        if self.pinned:
+            self.subscription(TOPIC_REFERENCE, self._on_reference)
+        self.endpoints_done()
+        budget = max(float(self.param['wait_budget']), 0.0) * sc.dt
+        self._budget_timer = None
+        if self.mode == 'realtime':
+            self._budget_timer = self.create_timer(max(budget, 1e-6), self._on_budget, clock=self.steady)
+            self._budget_timer.cancel()
+        self.get_logger().info(
+            f'follower {me + 1} of {sc.n_followers}: controller {sc.controller.name}, neighbours '
+            f'{[j + 1 for j in self.neighbours]}, pinned {self.pinned}, {sc.neighbour_data}, {self.mode}')
+
+    # ------------------------------------------------------------------ inputs
+
+    def _step_of(self, data: bytes) -> int:
+        k, rest = divmod(stamp_ns(data), self.dt_ns)
+        return k if rest == 0 else -1
+
+    def _bad(self, what: str) -> None:
+        self.counts['bad_messages'] += 1
+        if self.counts['bad_messages'] <= 3:
+            self.get_logger().error(f'dropped a {what} message whose layout or stamp does not fit this run')
+
+    def _on_joint_states(self, data: bytes) -> None:
+        w = self.js_in
+        k = self._step_of(data)
+        if k < 0 or not w.matches(data):
+            self._bad('joint_states')
+            return
+        if k < self.next_k or k in self.js_buf:
+            return
+        nj = self.nj
+        pos, vel = w.read(data, 'position'), w.read(data, 'velocity')
+        m = Measurement(pos[:nj], vel[:nj], pos[nj:])
+        own = self.agent.share(m)
+        f = self._shared_f
+        f['positions'][:] = own.position
+        f['velocities'][:] = own.velocity
+        f['accelerations'][:] = own.acceleration
+        self.shared_out.set_stamp(k * self.dt_ns)
+        shared = self.shared_out.pack()
+        if self.same_step:
+            self.pub_shared.publish(shared)  # neighbours need it for this very step
+            self.n_shared += 1
+        else:
+            self._shared_pending = shared  # sent right after this step's command (or when it waits)
+        if self.mode == 'realtime' and k > self.next_k:
+            if self._waiting is not None:
+                self.counts['steps_skipped'] += 1
+                self._stop_budget()
+            self.js_buf.clear()
+            self.next_k = k
+        self.js_buf[k] = (m, own)
+        self._try_step()
+        self._flush_shared()
+
+    def _flush_shared(self) -> None:
+        if self._shared_pending is not None:
+            self.pub_shared.publish(self._shared_pending)
+            self._shared_pending = None
+            self.n_shared += 1
+
+    def _on_shared(self, j: int, data: bytes) -> None:
+        w = self.nb_in[j]
+        k = self._step_of(data)
+        if k < 0 or not w.matches(data):
+            self._bad(f'shared_state of follower {j + 1}')
+            return
+        self.nb_stale[j] = False
+        self.nb_buf[j][k] = AgentState(w.read(data, 'positions'), w.read(data, 'velocities'),
+                                       w.read(data, 'accelerations'))
+        if self.next_k in self.js_buf:
+            self._try_step()
+
+    def _on_reference(self, data: bytes) -> None:
+        w = self.ref_in
+        k = self._step_of(data)
+        if k < 0 or not w.matches(data):
+            self._bad('reference')
+            return
+        self.ref_buf[k] = LeaderSample(w.read(data, 'positions'), w.read(data, 'velocities'),
+                                       w.read(data, 'accelerations'))
+        if self.next_k in self.js_buf:
+            self._try_step()
+
+    def _on_nb_deadline(self, j: int, ev: Any) -> None:
+        if self.mode == 'realtime' and self.plant_state == 'running' and self.steps_done < self.n_steps:
+            self.nb_stale[j] = True
+            self.counts['deadline_missed'] += 1
+
+    def _on_plant_liveliness(self, ev: Any) -> None:
+        if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state == 'running':
+            self.fail(f'lost the plant (liveliness) at step {self.next_k}')
+
+    # ------------------------------------------------------------------ control step
+
+    def _try_step(self) -> None:
+        while True:
+            k = self.next_k
+            entry = self.js_buf.get(k)
+            if entry is None:
+                return
+            ref = None
+            if self.pinned:
+                ref = self.ref_buf.get(k)
+                if ref is None:
+                    self._start_budget(k)
+                    return
+            src = k - self.lag
+            nbs: dict[int, AgentState | None] = {}
+            for j in self.neighbours:
+                if src < 0:
+                    nbs[j] = None
+                    continue
+                s = self.nb_buf[j].get(src)
+                if s is None:
+                    if self.nb_stale[j]:  # realtime: a neighbour past its deadline is not waited for
+                        self.counts['neighbour_substituted'] += 1
+                        nbs[j] = None
+                        continue
+                    self._start_budget(k)
+                    return
+                nbs[j] = s
+            self._compute(k, entry, nbs, ref)
+
+    def _start_budget(self, k: int) -> None:
+        if self._budget_timer is not None and self._waiting != k:
+            self._waiting = k
+            self._budget_timer.reset()
+
+    def _stop_budget(self) -> None:
+        self._waiting = None
+        if self._budget_timer is not None:
+            self._budget_timer.cancel()
+
+    def _on_budget(self) -> None:
+        """Realtime: the wait budget of step ``_waiting`` ran out; compute with the freshest data."""
+        k = self._waiting
+        self._stop_budget()
+        if k is None or k != self.next_k or k not in self.js_buf:
+            return
+        self.counts['budget_expired'] += 1
+        ref = None
+        if self.pinned:
+            ref = self.ref_buf.get(k)
+            if ref is None:
+                older = [s for s in self.ref_buf if s <= k]
+                if not older:
+                    self.counts['steps_skipped'] += 1
+                    return
+                ref = self.ref_buf[max(older)]
+                self.counts['reference_substituted'] += 1
+        src = k - self.lag
+        nbs: dict[int, AgentState | None] = {}
+        for j in self.neighbours:
+            buf = self.nb_buf[j]
+            s = buf.get(src) if src >= 0 else None
+            if s is None and src >= 0:
+                older = [x for x in buf if x <= src]
+                s = None if (self.nb_stale[j] or not older) else buf[max(older)]
+                self.counts['neighbour_substituted'] += 1
+            nbs[j] = s
+        self._compute(k, self.js_buf[k], nbs, ref)
+
+    def _compute(self, k: int, entry: tuple[Measurement, AgentState], nbs: dict[int, AgentState | None],
+                 ref: LeaderSample | None) -> None:
+        m, own = entry
+        t = int(k * self.dt_ns) / 1e9
+        out = self.agent.control(t, own, m.extra, nbs, ref)
+        stamp = k * self.dt_ns
+        self._effort[:] = out.u
+        self.cmd_out.set_stamp(stamp)
+        self.pub_cmd.publish(self.cmd_out.pack())  # first: the plant waits for it
+        self._flush_shared()
+        d = out.diagnostics
+        self._diag[:] = [d[name] for name in self.diag_names]
+        self.diag_out.set_stamp(stamp)
+        self.pub_diag.publish(self.diag_out.pack())
+        if self._waiting is not None:
+            self._stop_budget()
+        # forget what no later step needs
+        del self.js_buf[k]
+        for s in [s for s in self.ref_buf if s <= k]:
+            del self.ref_buf[s]
+        keep_from = k + 1 - self.lag
+        for buf in self.nb_buf.values():
+            for s in [s for s in buf if s < keep_from]:
+                del buf[s]
+        self.next_k = k + 1
+        self.steps_done += 1
+        self.progress()
+        if self.next_k >= self.n_steps:
+            self._report_done()
+
+    def _report_done(self) -> None:
+        if self.state in ('done', 'failed'):
+            return
+        me = self.index
+        published = {arm_topic(me, 'shared_state'): self.n_shared, arm_topic(me, 'command'): self.steps_done,
+                     arm_topic(me, 'controller_state'): self.steps_done}
+        self.publish_status('done', steps=self.steps_done, counts=self.counts, published=published)
+        if self.mode == 'realtime':
+            self.get_logger().info(f'realtime counts: {self.counts}')
+
+    # ------------------------------------------------------------------ run end
+
+    def on_ready(self) -> None:
+        self.progress()
+
+    def on_plant_status(self, st: dict[str, Any]) -> None:
+        if st.get('state') == 'running':
+            self.progress()
+        elif self.run_over:
+            self._report_done()
+
+    def code_after_run(self) -> int:
+        return EXIT_FAILURE if self.state == 'failed' else 0
+
+
+def main(args: list[str] | None = None) -> int:
+    return main_for(FollowerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

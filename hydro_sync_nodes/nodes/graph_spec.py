@@ -1,0 +1,195 @@
+"""Which node publishes and subscribes which topic, with which QoS profile: the ROS graph as data.
+
+The nodes create their publishers and subscriptions from :func:`endpoints`, wait at start-up
+until every endpoint is matched as :func:`expected_matches` says, and
+``interfaces_doc/nodes.md`` holds the same tables (``test/nodes/test_nodes_doc.py`` compares
+them with :data:`DECLARATIONS`, :data:`~hydro_sync_nodes.nodes.qos.PROFILES` and
+:data:`~hydro_sync_nodes.nodes.params.PARAMETERS`).
+
+Topic templates use ``<i>`` for the follower a declaration belongs to and ``<j>`` for a graph
+neighbour of it (1-based in names). Scopes:
+
+- ``one``: a single topic without placeholder;
+- ``own``: ``<i>`` is the follower node's own number;
+- ``neighbours``: one endpoint per graph neighbour ``j`` of follower ``i`` (``a_ij > 0``, the
+  followers ``i`` receives from);
+- ``every``: one endpoint per follower ``i`` of the run (plant and recorder).
+
+Condition ``pinned``: the endpoint exists only if the follower is pinned to the leader (``b_i > 0``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ..contract import (
+    FOLLOWER_LEAVES,
+    MSG_CLOCK,
+    MSG_JOINT_STATE,
+    MSG_JOINT_TRAJECTORY,
+    TOPIC_CLOCK,
+    TOPIC_REFERENCE,
+)
+
+if TYPE_CHECKING:
+    from ..core.graph import Topology
+
+__all__ = [
+    'DECLARATIONS',
+    'KINDS',
+    'MSG_STRING',
+    'TOPIC_NODE_STATUS',
+    'Declaration',
+    'Endpoint',
+    'endpoints',
+    'expected_matches',
+    'node_name',
+    'node_names',
+    'system_endpoints',
+]
+
+KINDS = ('leader', 'follower', 'plant', 'recorder')
+TOPIC_NODE_STATUS = '/hydro_sync/node_status'
+MSG_STRING = 'std_msgs/msg/String'
+
+
+@dataclass(frozen=True)
+class Declaration:
+    """One publisher or subscription of a node kind.
+
+    Attributes:
+        kind: node kind (:data:`KINDS`).
+        direction: ``'pub'`` or ``'sub'``.
+        topic: topic template (``<i>``, ``<j>`` placeholders).
+        msgtype: ROS message type.
+        qos: profile name in :data:`~hydro_sync_nodes.nodes.qos.PROFILES`.
+        scope: ``one``, ``own``, ``neighbours`` or ``every`` (module docstring).
+        condition: ``''`` (always) or ``'pinned'``.
+        rate: how often messages flow (for the docs).
+        implicit: created by rclpy itself (the ``use_sim_time`` clock subscription), not by the node.
+    """
+
+    kind: str
+    direction: str
+    topic: str
+    msgtype: str
+    qos: str
+    scope: str
+    condition: str
+    rate: str
+    implicit: bool = False
+
+
+def _leaf(leaf: str) -> str:
+    return FOLLOWER_LEAVES[leaf][0]
+
+
+_RECORDED = [('/leader/reference', MSG_JOINT_TRAJECTORY, 'one')] + [
+    (f'/arm_<i>/{leaf}', _leaf(leaf), 'every') for leaf in FOLLOWER_LEAVES
+]
+
+DECLARATIONS: tuple[Declaration, ...] = (
+    Declaration('leader', 'pub', TOPIC_REFERENCE, MSG_JOINT_TRAJECTORY, 'stream', 'one', '', '1/dt'),
+    Declaration('leader', 'sub', TOPIC_CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
+    Declaration('follower', 'sub', '/arm_<i>/joint_states', MSG_JOINT_STATE, 'stream_in', 'own', '', '1/dt'),
+    Declaration('follower', 'sub', '/arm_<j>/shared_state', MSG_JOINT_TRAJECTORY, 'stream_in', 'neighbours', '', '1/dt'),
+    Declaration('follower', 'sub', TOPIC_REFERENCE, MSG_JOINT_TRAJECTORY, 'stream_in', 'one', 'pinned', '1/dt'),
+    Declaration('follower', 'pub', '/arm_<i>/shared_state', MSG_JOINT_TRAJECTORY, 'stream', 'own', '', '1/dt'),
+    Declaration('follower', 'pub', '/arm_<i>/command', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
+    Declaration('follower', 'pub', '/arm_<i>/controller_state', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
+    Declaration('plant', 'sub', '/arm_<i>/command', MSG_JOINT_STATE, 'stream_in', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', '/arm_<i>/joint_states', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', '/arm_<i>/plant_state', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', '/arm_<i>/plant_internals', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', TOPIC_CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
+    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, '', '1/dt') for topic, msgtype, scope in _RECORDED),
+    *(Declaration(kind, 'sub', TOPIC_CLOCK, MSG_CLOCK, 'time_source', 'one', '', '1/dt', implicit=True) for kind in KINDS),
+    *(Declaration(kind, 'pub', TOPIC_NODE_STATUS, MSG_STRING, 'status', 'one', '', 'on change, plant 4 Hz')
+      for kind in KINDS),
+    *(Declaration(kind, 'sub', TOPIC_NODE_STATUS, MSG_STRING, 'status_in', 'one', '', 'on change, plant 4 Hz')
+      for kind in KINDS),
+)
+"""Every endpoint of every node kind."""
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A concrete endpoint of one node: topic name without placeholders."""
+
+    direction: str
+    topic: str
+    msgtype: str
+    qos: str
+    implicit: bool = False
+
+
+def node_name(kind: str, index: int | None = None) -> str:
+    """ROS node name: ``leader``, ``plant``, ``recorder`` or ``follower_<i>`` (``index`` 0-based)."""
+    if kind not in KINDS:
+        raise ValueError(f'unknown node kind {kind!r}; expected one of {", ".join(KINDS)}')
+    if kind == 'follower':
+        if index is None:
+            raise ValueError('a follower node needs its follower index')
+        return f'follower_{index + 1}'
+    return kind
+
+
+def node_names(n_followers: int) -> list[str]:
+    """Every node of a run with ``n_followers`` followers."""
+    return ['recorder', 'plant', 'leader'] + [node_name('follower', i) for i in range(n_followers)]
+
+
+def endpoints(kind: str, topology: Topology, index: int | None = None) -> list[Endpoint]:
+    """Concrete endpoints of one node (``index``: 0-based follower, for followers only)."""
+    node_name(kind, index)  # validates
+    out = []
+    for d in DECLARATIONS:
+        if d.kind != kind:
+            continue
+        if d.condition == 'pinned' and not (index is not None and topology.local(index).pinned):
+            continue
+        if d.scope == 'one':
+            topics = [d.topic]
+        elif d.scope == 'own':
+            topics = [d.topic.replace('<i>', str(index + 1))]  # type: ignore[operator]
+        elif d.scope == 'neighbours':
+            topics = [d.topic.replace('<j>', str(j + 1)) for j in topology.neighbours(index)]  # type: ignore[arg-type]
+        else:
+            topics = [d.topic.replace('<i>', str(i + 1)) for i in range(topology.n)]
+        out.extend(Endpoint(d.direction, t, d.msgtype, d.qos, d.implicit) for t in topics)
+    return out
+
+
+def system_endpoints(topology: Topology) -> dict[str, list[Endpoint]]:
+    """``{node name: endpoints}`` for every node of a run."""
+    out = {name: endpoints(name, topology) for name in ('recorder', 'plant', 'leader')}
+    for i in range(topology.n):
+        out[node_name('follower', i)] = endpoints('follower', topology, i)
+    return out
+
+
+def expected_matches(topology: Topology, name: str) -> dict[tuple[str, str], int]:
+    """Matched peers each explicit endpoint of node ``name`` needs before the run may start.
+
+    Returns:
+        ``{(direction, topic): count}``: for a publisher, the subscriptions on its topic in
+        the whole system (implicit ones included); for a subscription, the publishers. The
+        status topic is left out (it is latched, so late joiners still get every state).
+        Counts are lower bounds: tools may add endpoints of their own.
+    """
+    system = system_endpoints(topology)
+    if name not in system:
+        raise ValueError(f'no node {name!r} in this run')
+    subs: dict[str, int] = {}
+    pubs: dict[str, int] = {}
+    for eps in system.values():
+        for e in eps:
+            table = subs if e.direction == 'sub' else pubs
+            table[e.topic] = table.get(e.topic, 0) + 1
+    out = {}
+    for e in system[name]:
+        if e.implicit or e.topic == TOPIC_NODE_STATUS:
+            continue
+        peers = subs if e.direction == 'pub' else pubs
+        out[(e.direction, e.topic)] = peers.get(e.topic, 0)
+    return out

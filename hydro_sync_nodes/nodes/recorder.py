@@ -1,0 +1,254 @@
+"""Recorder node: writes the run's rosbag2/MCAP bag, with the same contract as the offline engine.
+
+It subscribes raw (serialized bytes, no deserialization) to every topic of
+:func:`hydro_sync_nodes.contract.run_topics` and writes each message with its header stamp
+(sim time, parsed from the CDR bytes) as MCAP log time and publish time, so bags of the
+offline engine and of the distributed system compare directly (``read_run`` of both). Topics
+are registered in the contract order with the QoS their publishers offer.
+
+Crash safety comes from :class:`~hydro_sync_nodes.bag.writer.BagWriter`: small chunks
+(``chunk_size``), each handed to the OS when complete, and a flush at least every
+``flush_period`` s, so a crash of any node, this one included, loses at most the open chunk.
+
+The bag is closed (summary, ``metadata.yaml``) when the run is over: once the plant reported
+its end state and every other node its final state with the messages it sent (``published``),
+as soon as every topic holds that many (or 3 s after the last message, for publishers that
+died); 3 s after the last message once the plant was lost; on SIGINT/SIGTERM; or when nothing
+arrives for twice ``stall_timeout`` while the plant runs. The ``hydro_sync`` metadata record
+(:func:`~hydro_sync_nodes.engine.simulate.run_metadata` with ``engine: distributed``) is
+written then, with ``status``, ``mode``, ``run_stats`` (the plant's counts and latencies, the
+followers' substitution counts, messages per topic) and ``faults``. While recording, the node
+status carries ``steps``, the number of steps every topic holds (the lockstep plant's flow
+control).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from ..bag.typestore import jazzy_typestore
+from ..bag.writer import BagWriter
+from ..contract import METADATA_NAME, run_topics
+from ..core.errors import ConfigError
+from ..engine.simulate import run_metadata
+from . import graph_spec
+from .base import EXIT_FAILURE, EXIT_OK, RUN_TERMINAL, RunNode, main_for
+from .qos import profile, to_rosbags
+from .wire import stamp_ns
+
+__all__ = ['RecorderNode', 'main']
+
+_STATUS_PERIOD = 0.05  # progress report [s]
+_DRAIN = 3.0  # after the run, wait this long for missing messages (DDS repairs take one 0.1 s heartbeat) [s]
+
+
+class RecorderNode(RunNode):
+    kind = 'recorder'
+
+    def __init__(self) -> None:
+        super().__init__()
+        sc = self.scenario
+        compression = self.param['compression']
+        if compression not in ('zstd', 'lz4', 'none'):
+            raise ConfigError(f'recorder: parameter compression must be zstd, lz4 or none, got {compression!r}')
+        chunk = int(self.param['chunk_size'])
+        if chunk < 1024:
+            raise ConfigError(f'recorder: parameter chunk_size must be >= 1024 B, got {chunk}')
+        self.out = Path(self.param['out'])
+        self.bag = BagWriter(self.out, typestore=jazzy_typestore(), chunk_size=chunk, compression=compression)
+        self.bag.open()
+        self._bag_open = True
+        offered = to_rosbags(profile('stream', self.mode, sc.dt))
+        self.topics = list(run_topics(sc.n_followers).items())
+        self.counts = [0] * len(self.topics)
+        self._write = self.bag.write
+        plant_topics = {f'/arm_{i + 1}/plant_state' for i in range(sc.n_followers)}
+        for pos, (topic, msgtype) in enumerate(self.topics):
+            cid = self.bag.add_topic(topic, msgtype, offered)
+            live = partial(self._on_liveliness, topic in plant_topics, topic)
+            self.subscription(topic, partial(self._on_message, cid, pos), liveliness=live)
+        self.endpoints_done()
+        self.reason = ''  # why the recorder itself ended the run, if it did
+        self.final_status = ''
+        self._steps_reported = -1
+        self._last_message = time.monotonic()
+        self._last_total = 0
+        self._run_seen = False
+        self._dead_topics: set[str] = set()
+        self.gaps = 0
+        self._lost_plant_at: float | None = None
+        self._last_flush = time.monotonic()
+        self._written_since_flush = False
+        self.create_timer(_STATUS_PERIOD, self._on_status_timer, clock=self.steady)
+        self.get_logger().info(f'recording {len(self.topics)} topics to {self.out}')
+
+    def _on_message(self, cid: int, pos: int, data: bytes) -> None:
+        self.counts[pos] += 1
+        self._write(cid, stamp_ns(data), data)
+        self._written_since_flush = True
+
+    def _on_liveliness(self, is_plant: bool, topic: str, ev: Any) -> None:
+        if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state in ('running', *RUN_TERMINAL):
+            if is_plant and self._lost_plant_at is None and not self.run_over:
+                self._lost_plant_at = time.monotonic()
+                self.reason = f'failed: the plant was lost (liveliness) after {min(self.counts)} complete steps'
+                self.get_logger().error(self.reason)
+            elif not is_plant:
+                self._dead_topics.add(topic)
+                self.get_logger().warning(f'publisher of {topic} lost (liveliness)')
+
+    @property
+    def steps(self) -> int:
+        return min(self.counts)
+
+    def _on_status_timer(self) -> None:
+        if self.bag.summary is not None:
+            return
+        now = time.monotonic()
+        steps = self.steps
+        total = sum(self.counts)
+        if total != self._last_total:
+            gap = now - self._last_message
+            if gap > 0.5 and self.plant_state == 'running' and self.gaps < 5:
+                self.gaps += 1
+                self.get_logger().warning(f'messages resumed after {gap:.2f} s without any ({total} recorded)')
+            self._last_total = total
+            self._last_message = now
+            self.progress()
+        if steps != self._steps_reported and self.state in ('ready', 'running'):
+            self._steps_reported = steps
+            self.publish_status('running' if self.state == 'ready' else None, steps=steps)
+        if self._written_since_flush and now - self._last_flush >= self.param['flush_period']:
+            self.bag.flush()
+            self._last_flush = now
+            self._written_since_flush = False
+        if self.run_over:
+            quiet = now - max(self._last_message, self._terminal_since or now)
+            if (self._all_reported() and self._missing() == 0) or quiet > _DRAIN:
+                self._finish_recording()
+        elif self._lost_plant_at is not None and now - self._last_message > _DRAIN:
+            self._finish_recording()
+
+    def _published(self) -> dict[str, int]:
+        """Messages each topic's publisher reports it sent (from the final node states)."""
+        out: dict[str, int] = {}
+        for st in self.peers.values():
+            pub = st.get('published')
+            if isinstance(pub, dict):
+                out.update({str(t): int(n) for t, n in pub.items()})
+        return out
+
+    def _all_reported(self) -> bool:
+        """Every other node sent its final state, or (a follower) its publishers lost liveliness."""
+        for name in graph_spec.node_names(self.scenario.n_followers):
+            if name == 'recorder' or self.peers.get(name, {}).get('state') in ('done', 'failed', *RUN_TERMINAL):
+                continue
+            if name.startswith('follower_') and f'/arm_{name.split("_")[1]}/command' in self._dead_topics:
+                continue
+            return False
+        return True
+
+    def _missing(self) -> int:
+        published = self._published()
+        return sum(max(0, published[t] - n) for (t, _), n in zip(self.topics, self.counts) if t in published)
+
+    def on_watchdog(self, now: float) -> None:
+        limit = 2.0 * self.param['stall_timeout']
+        if self.plant_state == 'running' and now - self._last_message > limit and not self.reason:
+            self.reason = f'failed: the recorder got no message for {limit:g} s after {self.steps} complete steps'
+            self.get_logger().error(self.reason)
+            self._finish_recording()
+
+    # ------------------------------------------------------------------ closing
+
+    def _compose_status(self) -> str:
+        plant = self.peers.get('plant', {})
+        pstate = plant.get('state')
+        if self.reason:
+            status = self.reason
+        elif pstate in RUN_TERMINAL:
+            status = str(plant.get('status') or pstate)
+        else:
+            status = f'stopped: the run did not finish (plant state {pstate or "unknown"})'
+        missing = self._missing()
+        if missing:
+            total = sum(self._published().values())
+            if status == 'completed':
+                status = f'incomplete: the recorder missed {missing} of {total} messages of a completed run'
+            else:
+                status += f'; the recorder missed {missing} of {total} messages'
+        return status
+
+    def _metadata(self, status: str) -> dict[str, str]:
+        md = run_metadata(self.scenario, 'distributed')
+        md['status'] = status
+        md['mode'] = self.mode
+        plant = {k: v for k, v in self.peers.get('plant', {}).items()
+                 if k not in ('node', 'state', 'status', 'faults', 'published')}
+        followers = {name: st.get('counts') for name, st in sorted(self.peers.items())
+                     if name.startswith('follower_') and st.get('counts') is not None}
+        stats = {'plant': plant, 'followers': followers,
+                 'recorded': {topic: n for (topic, _), n in zip(self.topics, self.counts)}}
+        md['run_stats'] = json.dumps(stats, sort_keys=True)
+        md['faults'] = json.dumps(self.peers.get('plant', {}).get('faults', []))
+        return md
+
+    def _close_bag(self) -> None:
+        if not self._bag_open:
+            return
+        self._bag_open = False
+        status = self._compose_status()
+        self.final_status = status
+        md = self._metadata(status)
+        self.bag.set_metadata(METADATA_NAME, md)
+        self.bag.set_custom_data(METADATA_NAME, json.dumps(md, sort_keys=True))
+        summary = self.bag.close()
+        log = self.get_logger().info if status == 'completed' else self.get_logger().error
+        log(f'bag closed: {self.out} ({summary.message_count} messages); status: {status}')
+
+    def _finish_recording(self) -> None:
+        if self.bag.summary is not None:
+            return
+        self._close_bag()
+        self.publish_status('closed', bag=str(self.out), status=self.final_status, steps=self.steps,
+                            messages=sum(self.counts))
+        self._status_pub.wait_for_all_acked(_ack_timeout())
+        self.finish(EXIT_OK if not self.reason.startswith('failed: the recorder') else EXIT_FAILURE)
+
+    def on_plant_status(self, st: dict[str, Any]) -> None:
+        if st.get('state') == 'running' and not self._run_seen:
+            self._run_seen = True
+            self._last_message = time.monotonic()
+
+    def fail(self, message: str) -> None:
+        self.reason = f'failed: recorder: {message}'
+        super().fail(message)
+
+    def on_interrupt(self) -> int:
+        if self.bag.summary is None and not self.reason:
+            self.reason = f'stopped: interrupted after {self.steps} complete steps'
+        return super().on_interrupt()
+
+    def close(self) -> None:
+        self._close_bag()
+
+    def code_after_run(self) -> int:
+        return EXIT_FAILURE if self.state == 'failed' else EXIT_OK
+
+
+def _ack_timeout() -> Any:
+    from rclpy.duration import Duration
+
+    return Duration(seconds=2.0)
+
+
+def main(args: list[str] | None = None) -> int:
+    return main_for(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

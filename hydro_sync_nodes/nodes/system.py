@@ -1,0 +1,485 @@
+"""Start, watch and stop the processes of one distributed run (what ``hydrosync run`` calls).
+
+One run is: a recorder, a plant, a leader and one follower process per follower, each
+``python -m hydro_sync_nodes.nodes.<kind> --ros-args -p scenario:=... -p mode:=...``, on one
+``ROS_DOMAIN_ID`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. The scenario reaches
+every node as the resolved YAML written to ``<out>.run/config.yaml``; each node's output goes
+to ``<out>.run/<node>.log``, the plant's progress to ``<out>.run/status.json``, and the Fast
+DDS profile of the run (:data:`FASTDDS_PROFILES`) to ``<out>.run/fastdds.xml``.
+
+The nodes run the protocol themselves (start-up handshake, steps, end; see
+:mod:`hydro_sync_nodes.nodes.base`); this module only supervises: it waits for the recorder to
+close the bag, lets the others exit on their own, and stops stragglers with SIGINT, then
+SIGTERM, then SIGKILL of their process groups. Every wait has a wall-clock bound, and every
+child gets SIGTERM if this process dies (``PR_SET_PDEATHSIG``).
+"""
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..engine.scenario import Scenario
+
+__all__ = [
+    'FASTDDS_PROFILES',
+    'NodeProcess',
+    'ProcessGroup',
+    'RunResult',
+    'clean_stale_shm',
+    'free_domain_id',
+    'node_command',
+    'ros_env',
+    'run_system',
+]
+
+_PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+_PR_SET_PDEATHSIG = 1
+DOMAIN_RANGE = (1, 101)
+STOP_GRACE = 5.0  # after the recorder closed the bag, time the others get to exit by themselves [s]
+SIGINT_WAIT = 5.0
+SIGTERM_WAIT = 3.0
+SIGKILL_WAIT = 2.0
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec
+    try:
+        libc = ctypes.CDLL('libc.so.6', use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+def _port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.bind(('0.0.0.0', port))
+        except OSError:
+            return False
+    return True
+
+
+def _stale_shm_ports(domain: int, shm: Path = Path('/dev/shm')) -> bool:
+    """True if ``shm`` holds Fast DDS shared-memory port segments of ``domain`` (left by killed processes)."""
+    low = 7400 + 250 * domain
+    try:
+        names = [p.name for p in shm.iterdir() if p.name.startswith('fastrtps_port')]
+    except OSError:
+        return False
+    for name in names:
+        digits = name[len('fastrtps_port'):].split('_')[0]
+        if digits.isdigit() and low <= int(digits) < low + 250:
+            return True
+    return False
+
+
+def clean_stale_shm(shm: Path = Path('/dev/shm')) -> int:
+    """Remove Fast DDS shared-memory files whose owner is gone (what ``fastdds shm clean`` does).
+
+    A live segment ``fastrtps_<name>`` is flock-ed through ``fastrtps_<name>_el`` by its owner;
+    a segment whose lock can be taken, or a port segment without lock file, was left by a
+    process killed with SIGKILL. Call it when no Fast DDS process is starting (a segment is
+    created a moment before its lock is taken). Returns the number of files removed.
+    """
+    import fcntl
+
+    try:
+        names = {p.name for p in shm.iterdir()}
+    except OSError:
+        return 0
+    removed = 0
+    for name in sorted(names):
+        if not name.startswith('fastrtps_') or name.endswith('_el'):
+            continue
+        lock = shm / f'{name}_el'
+        related = [shm / name, lock, shm / f'sem.{name}_mutex']
+        fd = None
+        try:
+            if lock.name in names:
+                fd = os.open(lock, os.O_RDWR)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:
+                    continue  # held: a live process owns it
+            elif not name.startswith('fastrtps_port'):
+                continue
+            for path in related:
+                try:
+                    path.unlink()
+                    removed += 1
+                except FileNotFoundError:
+                    pass
+        except OSError:
+            continue
+        finally:
+            if fd is not None:
+                os.close(fd)
+    return removed
+
+
+def free_domain_id(rng: random.Random | None = None, low: int = DOMAIN_RANGE[0], high: int = DOMAIN_RANGE[1]) -> int:
+    """A random ``ROS_DOMAIN_ID`` in ``[low, high]`` that looks unused.
+
+    Fast DDS gives the first participant of domain d the unicast ports ``7410 + 250 d`` and
+    ``7411 + 250 d``; if either is bound, some process is on that domain already. A domain whose
+    shared-memory port segments (``/dev/shm/fastrtps_port<port>``) are still there, as processes
+    killed with SIGKILL leave them, is skipped too: a new participant reusing such a segment is
+    the one case seen here where discovery stayed incomplete (if every free domain has such
+    leftovers, one of them is taken). Heuristic: it cannot see participants in another
+    network namespace.
+    """
+    rng = rng or random.Random()
+    candidates = list(range(low, high + 1))
+    rng.shuffle(candidates)
+    free = [d for d in candidates if _port_free(7410 + 250 * d) and _port_free(7411 + 250 * d)]
+    for d in free:
+        if not _stale_shm_ports(d):
+            return d
+    if free:  # every free domain has leftovers: take one anyway (runs usually start fine beside them)
+        return free[0]
+    raise RuntimeError(f'no free ROS_DOMAIN_ID in {low}..{high}')
+
+
+FASTDDS_PROFILES = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Fast DDS settings of a hydro_sync_nodes run (written by hydro_sync_nodes.nodes.system). -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="hydro_sync_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <!-- announce every 0.1 s for 3 s: participants started a moment apart find each
+                 other at once instead of at the next 3 s lease announcement -->
+            <initialAnnouncements>
+              <count>30</count>
+              <period><sec>0</sec><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+    <data_writer profile_name="hydro_sync_writer" is_default_profile="true">
+      <times>
+        <!-- a reliable sample lost on the way is repaired after at most one heartbeat:
+             0.1 s instead of the default 3 s (the last messages of a run included) -->
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+  </profiles>
+</dds>
+"""
+"""Fast DDS XML profile of a run: faster initial discovery and a 0.1 s heartbeat (see the comments)."""
+
+_PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def ros_env(domain_id: int, base: dict[str, str] | None = None, profiles: Path | None = None) -> dict[str, str]:
+    """Environment of the node processes of one run.
+
+    ``profiles`` (a file holding :data:`FASTDDS_PROFILES`) becomes the Fast DDS default profile
+    file unless the environment names one already.
+    """
+    env = dict(os.environ if base is None else base)
+    if profiles is not None and not any(env.get(v) for v in _PROFILE_VARS):
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profiles)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    env.pop('ROS_STATIC_PEERS', None)
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(_PACKAGE_ROOT), env.get('PYTHONPATH', '')) if p)
+    return env
+
+
+def node_command(kind: str, scenario_yaml: Path, mode: str, *, follower: int | None = None,
+                 params: dict[str, Any] | None = None, python: str | None = None) -> list[str]:
+    """Command line of one node; ``follower`` is 1-based."""
+    argv = [python or sys.executable, '-m', f'hydro_sync_nodes.nodes.{kind}', '--ros-args',
+            '-p', f'scenario:={scenario_yaml}', '-p', f'mode:={mode}', '-p', 'use_sim_time:=true']
+    if follower is not None:
+        argv += ['-p', f'follower:={follower}']
+    for key, value in (params or {}).items():
+        text = ('true' if value else 'false') if isinstance(value, bool) else str(value)
+        argv += ['-p', f'{key}:={text}']
+    return argv
+
+
+@dataclass
+class NodeProcess:
+    """One started node process."""
+
+    name: str
+    argv: list[str]
+    log_path: Path
+    popen: subprocess.Popen[bytes]
+    signalled: bool = False
+
+    @property
+    def returncode(self) -> int | None:
+        return self.popen.poll()
+
+    @property
+    def running(self) -> bool:
+        return self.popen.poll() is None
+
+
+class ProcessGroup:
+    """Processes started in their own sessions, all stopped on :meth:`stop_all` or on exit."""
+
+    def __init__(self) -> None:
+        self.procs: list[NodeProcess] = []
+
+    def start(self, name: str, argv: Sequence[str], env: dict[str, str], log_path: Path) -> NodeProcess:
+        log = open(log_path, 'wb')  # noqa: SIM115 - the child owns it from here
+        try:
+            popen = subprocess.Popen(list(argv), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                     env=env, start_new_session=True, preexec_fn=_die_with_parent)
+        finally:
+            log.close()
+        proc = NodeProcess(name, list(argv), log_path, popen)
+        self.procs.append(proc)
+        return proc
+
+    def _signal(self, proc: NodeProcess, sig: int) -> None:
+        if proc.running:
+            proc.signalled = True
+            try:
+                os.killpg(proc.popen.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def _wait(self, procs: list[NodeProcess], timeout: float) -> list[NodeProcess]:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            alive = [p for p in procs if p.running]
+            if not alive:
+                return []
+            time.sleep(0.02)
+        return [p for p in procs if p.running]
+
+    def stop(self, procs: list[NodeProcess] | None = None) -> None:
+        """SIGINT, then SIGTERM, then SIGKILL to each process group that is still running."""
+        alive = [p for p in (self.procs if procs is None else procs) if p.running]
+        for sig, wait in ((signal.SIGINT, SIGINT_WAIT), (signal.SIGTERM, SIGTERM_WAIT), (signal.SIGKILL, SIGKILL_WAIT)):
+            if not alive:
+                break
+            for p in alive:
+                self._signal(p, sig)
+            alive = self._wait(alive, wait)
+        for p in self.procs:  # reap, and make sure nothing of a group survives its leader
+            if p.popen.poll() is not None:
+                try:
+                    os.killpg(p.popen.pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+
+    def stop_all(self) -> None:
+        self.stop(None)
+
+    def __enter__(self) -> ProcessGroup:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop_all()
+
+
+@dataclass
+class RunResult:
+    """Outcome of :func:`run_system`.
+
+    Attributes:
+        bag: the bag directory.
+        run_dir: config, logs and status of the run.
+        status: the run status recorded in the bag (``completed`` or why not).
+        ok: status is ``completed`` and every node ended cleanly.
+        exit_codes: per node, its exit code (negative: killed by that signal).
+        stats: the plant's final counts (``status.json``).
+        metadata: the bag's ``hydro_sync`` metadata, empty if the bag was not closed.
+        wall_time: wall time of the whole run, start-up and shutdown included [s].
+        domain_id: the ROS domain used.
+        problems: one line per thing that went wrong.
+        interrupted: the run was stopped by Ctrl-C (SIGINT to this process).
+    """
+
+    bag: Path
+    run_dir: Path
+    status: str
+    ok: bool
+    exit_codes: dict[str, int | None]
+    stats: dict[str, Any]
+    metadata: dict[str, str]
+    wall_time: float
+    domain_id: int
+    problems: list[str] = field(default_factory=list)
+    interrupted: bool = False
+
+
+def _last_line(path: Path) -> str:
+    try:
+        lines = [line for line in path.read_text(errors='replace').splitlines() if line.strip()]
+    except OSError:
+        return ''
+    return lines[-1][:300] if lines else '(no output)'
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _bag_metadata(bag: Path) -> dict[str, str]:
+    """The ``hydro_sync`` metadata from ``metadata.yaml`` (present once the recorder closed the bag)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load((bag / 'metadata.yaml').read_text())
+        text = doc['rosbag2_bagfile_information']['custom_data']['hydro_sync']
+        data = json.loads(text)
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def default_timeout(scenario: Scenario, mode: str, startup_timeout: float) -> float:
+    """Wall-clock bound of a whole run [s]: start-up, the run at a real-time factor of 0.05 (lockstep)
+    or about 1 (realtime), and shutdown."""
+    run = scenario.duration * (20.0 if mode == 'lockstep' else 2.0)
+    return startup_timeout + run + 60.0
+
+
+def run_system(
+    scenario: Scenario,
+    out: Path | str,
+    *,
+    mode: str = 'lockstep',
+    domain_id: int | None = None,
+    timeout: float | None = None,
+    startup_timeout: float = 60.0,
+    stall_timeout: float = 10.0,
+    node_params: dict[str, dict[str, Any]] | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+    on_started: Callable[[ProcessGroup], None] | None = None,
+) -> RunResult:
+    """Run ``scenario`` on the distributed system and record its bag at ``out``.
+
+    Args:
+        scenario: the scenario (overrides applied already).
+        out: bag directory to create; it must not exist. ``<out>.run/`` receives the config,
+            the node logs and the status file.
+        mode: ``'lockstep'`` or ``'realtime'``.
+        domain_id: ROS domain; a free random one in 1..101 when ``None``.
+        timeout: wall-clock bound of the whole run [s] (:func:`default_timeout` when ``None``).
+        startup_timeout, stall_timeout: passed to every node [s].
+        node_params: extra ROS parameters per node kind (``{'plant': {'max_catchup': 3}}``).
+        progress: called about 5 times a second with the plant's status (steps, sim_time, rtf, ...).
+        on_started: called once with the started processes (tests use it to inject faults).
+
+    Returns:
+        The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
+        recorder still closes the bag) and is reported as ``interrupted``.
+    """
+    from .qos import MODES
+
+    if mode not in MODES:
+        raise ValueError(f'unknown mode {mode!r}; expected one of {", ".join(MODES)}')
+    out = Path(out).absolute()
+    if out.exists():
+        raise FileExistsError(f'{out} exists already')
+    run_dir = out.parent / f'{out.name}.run'
+    run_dir.mkdir(parents=True, exist_ok=True)
+    config = run_dir / 'config.yaml'
+    config.write_text(scenario.resolved_yaml())
+    status_file = run_dir / 'status.json'
+    status_file.unlink(missing_ok=True)
+    domain = free_domain_id() if domain_id is None else int(domain_id)
+    profiles = run_dir / 'fastdds.xml'
+    profiles.write_text(FASTDDS_PROFILES)
+    env = ros_env(domain, profiles=profiles)
+    limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)
+    common = {'startup_timeout': startup_timeout, 'stall_timeout': stall_timeout}
+    extra = node_params or {}
+    specs: list[tuple[str, str, int | None, dict[str, Any]]] = [
+        ('recorder', 'recorder', None, {'out': str(out)}),
+        ('plant', 'plant', None, {'status_file': str(status_file)}),
+        ('leader', 'leader', None, {}),
+    ] + [(f'follower_{i + 1}', 'follower', i + 1, {}) for i in range(scenario.n_followers)]
+
+    problems: list[str] = []
+    interrupted = False
+    started = time.monotonic()
+    group = ProcessGroup()
+    closed_at: float | None = None
+    try:
+        for name, kind, number, own in specs:
+            argv = node_command(kind, config, mode, follower=number, params={**common, **own, **extra.get(kind, {})})
+            group.start(name, argv, env, run_dir / f'{name}.log')
+        if on_started is not None:
+            on_started(group)
+        procs = {p.name: p for p in group.procs}
+        recorder = procs['recorder']
+        next_progress = 0.0
+        startup_failed = False
+        while True:
+            now = time.monotonic()
+            if progress is not None and now >= next_progress:
+                next_progress = now + 0.2
+                st = _read_json(status_file)
+                if st:
+                    progress(st)
+            if not status_file.exists():  # start-up: a node that exits now ends the run at once
+                gone = [p for p in group.procs if p.returncode is not None]
+                if gone and not startup_failed:
+                    startup_failed = True
+                    problems.append('node(s) exited during start-up: ' + '; '.join(
+                        f'{p.name} (code {p.returncode}): {_last_line(p.log_path)}' for p in gone))
+                    group.stop_all()  # the recorder closes its (empty) bag on SIGINT
+            if not recorder.running:
+                closed_at = closed_at or now
+                if not any(p.running for p in group.procs):
+                    break
+                if now - closed_at > STOP_GRACE:
+                    problems.append(f'nodes still running {STOP_GRACE:g} s after the recorder ended: '
+                                    + ', '.join(p.name for p in group.procs if p.running))
+                    group.stop([p for p in group.procs if p.running])
+                    break
+            if now - started > limit:
+                problems.append(f'the run exceeded its wall-clock limit of {limit:g} s; stopping every node')
+                group.stop_all()
+                break
+            time.sleep(0.05)
+    except KeyboardInterrupt:
+        interrupted = True
+        problems.append('interrupted; stopping every node')
+    finally:
+        group.stop_all()
+    wall = time.monotonic() - started
+    codes = {p.name: p.returncode for p in group.procs}
+    metadata = _bag_metadata(out)
+    status = metadata.get('status', '')
+    if not status:
+        status = 'unknown: the recorder did not close the bag' if out.exists() else 'failed: no bag was written'
+        problems.append(status)
+    for name, code in codes.items():
+        if code != 0:
+            problems.append(f'{name} exited with code {code} (log: {run_dir / (name + ".log")})')
+    stats = _read_json(status_file)
+    if progress is not None and stats:
+        progress(stats)
+    ok = status == 'completed' and all(c == 0 for c in codes.values()) and not interrupted
+    return RunResult(bag=out, run_dir=run_dir, status=status, ok=ok, exit_codes=codes, stats=stats,
+                     metadata=metadata, wall_time=wall, domain_id=domain, problems=problems,
+                     interrupted=interrupted)

@@ -1,0 +1,166 @@
+"""Fixed-layout CDR messages: what the nodes put on and take off the wire, without message objects.
+
+Within one run every message on a contract topic has one shape (names and array lengths are
+fixed by the scenario), so each topic's CDR bytes are a constant template with a few variable
+slots: the header stamp and the ``float64`` arrays (plus ``time_from_start`` for a trajectory).
+A :class:`Wire` lays that template out once; publishing a step copies the values into numpy
+views of the template and sends ``bytes`` (rclpy publishes ``bytes`` as a serialized message),
+and reading a message checks its constant runs and cuts the arrays out with ``np.frombuffer``.
+
+The bytes are exactly those of :func:`hydro_sync_nodes.bag.cdr.encode_joint_state` /
+``encode_joint_trajectory`` (and so of rosbags' and Fast CDR's serialization: little-endian
+plain CDR, encapsulation ``00 01 00 00``, primitives aligned to their size from the start of
+the body, no alignment before an empty ``float64[]``); ``test/nodes/test_wire.py`` checks it.
+Values travel as IEEE doubles, so what a node reads is bit for bit what the sender had.
+"""
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ['CLOCK_SIZE', 'Wire', 'clock_bytes', 'joint_state_wire', 'stamp_ns', 'trajectory_wire']
+
+_ENCAP_LE = b'\x00\x01\x00\x00'
+_TIME = struct.Struct('<iI')
+_U32 = struct.Struct('<I')
+_NS = 1_000_000_000
+CLOCK_SIZE = 12
+
+
+def stamp_ns(data: bytes) -> int:
+    """``header.stamp`` [ns] of a little-endian CDR message whose first field is a header or a time.
+
+    Valid for ``JointState``, ``JointTrajectory`` and ``Clock``: the stamp is the 8 bytes after
+    the 4-byte encapsulation header.
+    """
+    sec, nanosec = _TIME.unpack_from(data, 4)
+    return sec * _NS + nanosec
+
+
+def clock_bytes(t_ns: int) -> bytes:
+    """Serialized ``rosgraph_msgs/msg/Clock`` of sim time ``t_ns`` [ns]."""
+    sec, nanosec = divmod(t_ns, _NS)
+    return _ENCAP_LE + _TIME.pack(sec, nanosec)
+
+
+class _Builder:
+    def __init__(self) -> None:
+        self.buf = bytearray(_ENCAP_LE)
+        self.slots: dict[str, tuple[int, int]] = {}  # name -> (byte offset, count of float64; 0 for a time)
+        self.times: dict[str, int] = {}
+
+    @property
+    def pos(self) -> int:
+        return len(self.buf) - 4
+
+    def align(self, size: int) -> None:
+        self.buf += bytes(-self.pos % size)
+
+    def u32(self, value: int) -> None:
+        self.align(4)
+        self.buf += _U32.pack(value)
+
+    def string(self, value: str) -> None:
+        raw = value.encode()
+        self.u32(len(raw) + 1)
+        self.buf += raw + b'\x00'
+
+    def strings(self, values: Sequence[str]) -> None:
+        self.u32(len(values))
+        for v in values:
+            self.string(v)
+
+    def time(self, name: str) -> None:
+        self.align(4)
+        self.times[name] = len(self.buf)
+        self.buf += bytes(8)
+
+    def float64s(self, name: str, count: int) -> None:
+        self.u32(count)
+        if count:
+            self.align(8)
+        self.slots[name] = (len(self.buf), count)
+        self.buf += bytes(8 * count)
+
+
+class Wire:
+    """One message shape: a template with writable float64 views, and a checked reader.
+
+    Attributes:
+        size: bytes per message.
+        buffer: the template being filled (``bytearray``).
+        fields: ``{field name: writable float64 view into buffer}``.
+    """
+
+    def __init__(self, builder: _Builder) -> None:
+        self.buffer = builder.buf
+        self.size = len(self.buffer)
+        self._slots = dict(builder.slots)
+        self._stamp_at = builder.times['stamp']
+        self.fields = {name: np.frombuffer(self.buffer, dtype='<f8', count=n, offset=off)
+                       for name, (off, n) in self._slots.items()}
+        # constant runs: everything outside the stamp and the float slots (time_from_start is 0)
+        variable = sorted([(off, off + 8 * n) for off, n in self._slots.values() if n]
+                          + [(self._stamp_at, self._stamp_at + 8)])
+        runs, start = [], 0
+        for lo, hi in variable:
+            if lo > start:
+                runs.append((start, bytes(self.buffer[start:lo])))
+            start = hi
+        if start < self.size:
+            runs.append((start, bytes(self.buffer[start:])))
+        self._const = tuple(runs)
+        self._read = {name: (off, n) for name, (off, n) in self._slots.items()}
+
+    def set_stamp(self, t_ns: int) -> None:
+        sec, nanosec = divmod(t_ns, _NS)
+        _TIME.pack_into(self.buffer, self._stamp_at, sec, nanosec)
+
+    def pack(self) -> bytes:
+        """The current message as ``bytes``."""
+        return bytes(self.buffer)
+
+    def matches(self, data: bytes) -> bool:
+        """True if ``data`` has this shape (size and every constant byte run)."""
+        if len(data) != self.size:
+            return False
+        return all(data[off:off + len(run)] == run for off, run in self._const)
+
+    def read(self, data: bytes, name: str) -> np.ndarray:
+        """Field ``name`` of a message of this shape, as a fresh float64 array."""
+        off, n = self._read[name]
+        return np.frombuffer(data, dtype='<f8', count=n, offset=off).copy()
+
+
+def joint_state_wire(names: Sequence[str], n_position: int, n_velocity: int, n_effort: int,
+                     frame_id: str = '') -> Wire:
+    """Layout of a ``sensor_msgs/msg/JointState``; fields ``position``, ``velocity``, ``effort``."""
+    b = _Builder()
+    b.time('stamp')
+    b.string(frame_id)
+    b.strings(list(names))
+    b.float64s('position', n_position)
+    b.float64s('velocity', n_velocity)
+    b.float64s('effort', n_effort)
+    return Wire(b)
+
+
+def trajectory_wire(joint_names: Sequence[str], n_positions: int, n_velocities: int, n_accelerations: int,
+                    n_effort: int = 0, frame_id: str = '') -> Wire:
+    """Layout of a one-point ``trajectory_msgs/msg/JointTrajectory`` with ``time_from_start`` 0.
+
+    Fields ``positions``, ``velocities``, ``accelerations``, ``effort`` (of the point).
+    """
+    b = _Builder()
+    b.time('stamp')
+    b.string(frame_id)
+    b.strings(list(joint_names))
+    b.u32(1)
+    b.float64s('positions', n_positions)
+    b.float64s('velocities', n_velocities)
+    b.float64s('accelerations', n_accelerations)
+    b.float64s('effort', n_effort)
+    b.time('time_from_start')
+    return Wire(b)

@@ -1,0 +1,162 @@
+"""Faults: a dead follower (lockstep and realtime), a dead recorder, Ctrl-C. Nothing hangs, the bag says what happened."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydro_sync_nodes.bag import read_run
+from hydro_sync_nodes.nodes.system import clean_stale_shm
+
+
+@pytest.fixture(autouse=True)
+def _remove_what_killed_processes_leave():
+    """Processes killed here leave Fast DDS segments in /dev/shm; remove them once all are stopped."""
+    yield
+    clean_stale_shm()
+
+
+def _kill_when(run_dir: Path, name: str, steps: int, killed: dict, timeout: float = 60.0):
+    """Start a thread that SIGKILLs node ``name`` once the plant reports ``steps`` steps."""
+
+    def watch(group):
+        proc = next(p for p in group.procs if p.name == name)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and proc.running:
+            try:
+                st = json.loads((run_dir / 'status.json').read_text())
+            except (OSError, ValueError):
+                st = {}
+            if int(st.get('steps', 0) or 0) >= steps:
+                os.killpg(proc.popen.pid, signal.SIGKILL)
+                killed['at'] = time.monotonic()
+                killed['step'] = int(st['steps'])
+                return
+            time.sleep(0.02)
+
+    return lambda group: threading.Thread(target=watch, args=(group,), daemon=True).start()
+
+
+def test_lockstep_dead_follower_fails_the_run_with_a_clear_error(kit, tmp_path):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=4.0)
+    out = tmp_path / 'dist'
+    killed: dict = {}
+    result = kit.distributed(sc, out, on_started=_kill_when(out.parent / 'dist.run', 'follower_2', 300, killed))
+    assert 'at' in killed, kit.log_tail(result)
+    assert time.monotonic() - killed['at'] < 10.0  # liveliness lease 1 s, then the bag is closed
+    assert result.status.startswith('failed: follower 2 lost (liveliness'), result.status
+    assert not result.ok and result.exit_codes['follower_2'] == -signal.SIGKILL
+    assert result.exit_codes['plant'] == 1  # the run failed
+    assert all(code == 0 for name, code in result.exit_codes.items() if name not in ('follower_2', 'plant')), \
+        kit.log_tail(result)
+    # the bag is closed and holds exactly what the offline engine computes, up to where the run stopped
+    offline = kit.offline_bag(sc, tmp_path / 'offline')
+    assert kit.assert_same_messages(offline, out, prefix_only=True) > 300 * 19
+    assert read_run(out).complete
+    assert 'follower 2 lost' in (result.run_dir / 'plant.log').read_text()
+
+
+def test_realtime_dead_follower_gets_its_valve_centred(kit, tmp_path):
+    # 200 Hz control (plant integrates at 1 kHz inside): a rate this machine sustains in realtime
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=3.0, dt=0.005, integrator__substeps=5)
+    out = tmp_path / 'dist'
+    killed: dict = {}
+    result = kit.distributed(sc, out, mode='realtime',
+                             on_started=_kill_when(out.parent / 'dist.run', 'follower_2', 200, killed))
+    assert 'at' in killed, kit.log_tail(result)
+    assert result.status.startswith('degraded: ') and 'follower 2 lost' in result.status, result.status
+    assert not result.ok and result.exit_codes['follower_2'] == -signal.SIGKILL
+    faults = json.loads(result.metadata['faults'])
+    assert any('follower 2 lost' in f for f in faults)
+    stats = json.loads(result.metadata['run_stats'])['plant']
+    assert stats['steps'] == sc.n_steps
+    assert stats['centred'][1] > 0.4 * sc.n_steps  # centred from its deadline on
+    assert stats['centred'][0] + stats['centred'][2] < 0.1 * sc.n_steps, stats['centred']
+    run = read_run(out)
+    applied = run.followers[1].plant_state.effort[:, 0]
+    lost_at = killed['step'] + int(1.5 / sc.dt)  # liveliness lease (1 s) plus margin
+    assert np.all(applied[lost_at:] == 0.0), 'the dead arm must have its valve centred'
+    assert np.any(applied[:killed['step']] != 0.0)
+    assert run.followers[0].command.stamps_ns.shape[0] > 0.7 * sc.n_steps  # the others kept commanding
+    assert 'follower 2 lost (liveliness)' in (result.run_dir / 'plant.log').read_text()
+
+
+def test_killed_recorder_leaves_a_readable_prefix_and_nothing_running(kit, tmp_path):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=4.0)
+    out = tmp_path / 'dist'
+    killed: dict = {}
+    result = kit.distributed(sc, out, on_started=_kill_when(out.parent / 'dist.run', 'recorder', 600, killed))
+    assert 'at' in killed, kit.log_tail(result)
+    assert time.monotonic() - killed['at'] < 15.0  # the others are stopped soon after
+    assert not result.ok and result.status.startswith('unknown: the recorder did not close the bag')
+    offline = kit.offline_bag(sc, tmp_path / 'offline')
+    recovered = kit.assert_same_messages(offline, out, allow_truncated=True, prefix_only=True)
+    assert recovered >= 200 * 19, recovered  # complete chunks survive the crash
+    assert not read_run(out, allow_truncated=True).complete
+
+
+def test_ctrl_c_stops_every_node_and_the_bag_says_so(kit, tmp_path):
+    out = tmp_path / 'dist'
+    run_dir = tmp_path / 'dist.run'
+    proc = subprocess.Popen(
+        [sys.executable, str(kit.REPO / 'scripts' / 'run_system.py'), str(kit.REPO / 'config/scenarios/s0_step_disturbances.yaml'),
+         '--out', str(out), '--duration', '10', '--stall-timeout', '5'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=kit.REPO, start_new_session=True)
+    try:
+        end = time.monotonic() + 60.0
+        steps = 0
+        while time.monotonic() < end and proc.poll() is None and steps < 300:
+            try:
+                steps = int(json.loads((run_dir / 'status.json').read_text()).get('steps', 0))
+            except (OSError, ValueError):
+                pass
+            time.sleep(0.05)
+        assert steps >= 300, 'the run did not start'
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, stdout + stderr
+    assert f'bag: {out}' in stdout
+    leftovers = subprocess.run(['pgrep', '-f', str(run_dir / 'config.yaml')], capture_output=True, text=True)
+    assert leftovers.stdout.strip() == ''
+    run = read_run(out)
+    assert run.complete and run.metadata['status'].startswith('stopped: interrupted'), run.metadata.get('status')
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=10.0)
+    offline = kit.offline_bag(sc, tmp_path / 'offline')
+    assert kit.assert_same_messages(offline, out, prefix_only=True) >= 300 * 19
+
+
+def test_lockstep_dead_plant_ends_every_node_and_closes_the_bag(kit, tmp_path):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=4.0)
+    out = tmp_path / 'dist'
+    killed: dict = {}
+    result = kit.distributed(sc, out, on_started=_kill_when(out.parent / 'dist.run', 'plant', 300, killed))
+    assert 'at' in killed, kit.log_tail(result)
+    assert time.monotonic() - killed['at'] < 15.0
+    assert result.status.startswith('failed: the plant was lost'), result.status
+    assert result.exit_codes['plant'] == -signal.SIGKILL and result.exit_codes['recorder'] == 0
+    for i in (1, 2, 3):
+        assert result.exit_codes[f'follower_{i}'] == 1
+        assert 'lost the plant' in (result.run_dir / f'follower_{i}.log').read_text()
+    offline = kit.offline_bag(sc, tmp_path / 'offline')
+    assert kit.assert_same_messages(offline, out, prefix_only=True) > 250 * 19
+
+
+def test_a_node_that_cannot_start_ends_the_run_at_once(kit, tmp_path):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=1.0)
+    start = time.monotonic()
+    result = kit.distributed(sc, tmp_path / 'dist', node_params={'leader': {'lookahead_steps': -1}})
+    assert time.monotonic() - start < 20.0
+    assert not result.ok and result.exit_codes['leader'] == 2
+    assert any('lookahead_steps must be >= 0' in p for p in result.problems), result.problems

@@ -1,0 +1,75 @@
+"""Lockstep distributed runs reproduce the offline engine's bag bit for bit (the main correctness claim).
+
+One short distributed run per case; each compares every message of every contract topic of
+both bags (``read_run``): stamps, names and values, exactly (NaN where the offline engine
+has NaN). Every position-stage controller of the registry runs S0; A0 (angle stage), S3
+(noise, delay, saturation, rate limit), a chain with ``neighbour_data: same_step`` and B0
+(3-DOF arm, ARC, dt 0.1 ms, RK4; started through the ``hydrosync run`` command) cover the rest.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from hydro_sync_nodes.core.controllers import CONTROLLERS
+from hydro_sync_nodes.engine.scenario import load_scenario
+from hydro_sync_nodes.engine.simulate import run_metadata
+
+POSITION_CONTROLLERS = sorted(name for name, cls in CONTROLLERS.items() if 'position' in cls.stages)
+
+
+def _check_run(kit, sc, tmp_path, **kwargs):
+    result = kit.distributed(sc, tmp_path / 'dist', **kwargs)
+    assert result.ok, f'{result.status}; {result.problems}\n{kit.log_tail(result)}'
+    offline = kit.offline_bag(sc, tmp_path / 'offline')
+    n = kit.assert_same_messages(offline, result.bag)
+    assert n == sc.n_steps * (1 + 6 * sc.n_followers)
+    md = result.metadata
+    assert md['engine'] == 'distributed' and md['mode'] == 'lockstep' and md['status'] == 'completed'
+    expected = run_metadata(sc, 'distributed')
+    for key in ('contract_version', 'scenario', 'controller', 'seed', 'n_followers', 'dt', 'neighbour_data',
+                'injection_times', 'metrics', 'config_yaml'):
+        assert md[key] == expected[key], key
+    stats = json.loads(md['run_stats'])
+    assert stats['plant']['steps'] == sc.n_steps and stats['plant']['rtf'] > 0
+    return result
+
+
+def test_every_position_stage_controller_is_covered():
+    assert set(POSITION_CONTROLLERS) >= {'nominal', 'ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc'}
+
+
+@pytest.mark.parametrize('controller', POSITION_CONTROLLERS)
+def test_s0_lockstep_bag_equals_offline_bag(kit, tmp_path, controller):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=0.25, controller={'name': controller})
+    _check_run(kit, sc, tmp_path)
+
+
+def test_a0_angle_stage_ftsmc_equals_offline(kit, tmp_path):
+    _check_run(kit, kit.scenario('a0_angle_stage.yaml', duration=0.2), tmp_path)
+
+
+def test_s3_nonideal_sensor_and_actuator_chain_equals_offline(kit, tmp_path):
+    _check_run(kit, kit.scenario('s3_nonideal.yaml', duration=0.2), tmp_path)
+
+
+def test_chain_same_step_waits_for_neighbours_of_the_same_step(kit, tmp_path):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=0.2, neighbour_data='same_step',
+                      topology={'preset': 'chain', 'n': 3, 'pinned': 'first'}, controller={'name': 'ftsmc'})
+    _check_run(kit, sc, tmp_path)
+
+
+def test_b0_arc_through_the_run_command_equals_offline(kit, tmp_path):
+    out = tmp_path / 'b0'
+    proc = subprocess.run(
+        [sys.executable, str(kit.REPO / 'scripts' / 'run_system.py'), str(kit.REPO / 'config/scenarios/b0_arc_arm.yaml'),
+         '--out', str(out), '--duration', '0.03', '--stall-timeout', '5', '--timeout', '90'],
+        capture_output=True, text=True, timeout=120, cwd=kit.REPO)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert f'bag: {out}' in proc.stdout
+    sc = load_scenario(out.parent / 'b0.run' / 'config.yaml')
+    assert sc.controller.name == 'arc' and sc.n_steps == 300
+    kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), out)

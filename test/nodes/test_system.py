@@ -1,0 +1,44 @@
+"""Process supervision pieces that need no ROS: domain choice, shared-memory leftovers, node commands."""
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+
+from hydro_sync_nodes.nodes.system import _stale_shm_ports, clean_stale_shm, free_domain_id, node_command, ros_env
+
+
+def test_clean_stale_shm_removes_only_unlocked_segments(tmp_path):
+    for name in ('fastrtps_live', 'fastrtps_dead', 'fastrtps_port7911', 'fastrtps_port7913'):
+        (tmp_path / name).write_bytes(b'x')
+    for name in ('fastrtps_live_el', 'fastrtps_dead_el', 'fastrtps_port7911_el', 'sem.fastrtps_port7913_mutex',
+                 'other_file'):
+        (tmp_path / name).write_bytes(b'')
+    fd = os.open(tmp_path / 'fastrtps_live_el', os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)  # "owned" by a live process
+        assert _stale_shm_ports(2, tmp_path)  # 7911 and 7913 are ports of domain 2
+        assert clean_stale_shm(tmp_path) == 6
+    finally:
+        os.close(fd)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['fastrtps_live', 'fastrtps_live_el', 'other_file']
+    assert not _stale_shm_ports(2, tmp_path)
+
+
+def test_free_domain_id_is_in_range_and_random():
+    rng = random.Random(3)
+    ids = {free_domain_id(rng) for _ in range(10)}
+    assert all(1 <= d <= 101 for d in ids) and len(ids) > 1
+
+
+def test_node_command_and_environment(tmp_path):
+    argv = node_command('follower', tmp_path / 'c.yaml', 'realtime', follower=2, params={'wait_budget': 0.5})
+    assert argv[1:3] == ['-m', 'hydro_sync_nodes.nodes.follower'] and '--ros-args' in argv
+    for p in (f'scenario:={tmp_path / "c.yaml"}', 'mode:=realtime', 'use_sim_time:=true', 'follower:=2',
+              'wait_budget:=0.5'):
+        assert p in argv
+    env = ros_env(17, base={'ROS_LOCALHOST_ONLY': '1', 'PATH': '/bin'}, profiles=tmp_path / 'p.xml')
+    assert env['ROS_DOMAIN_ID'] == '17' and env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert 'ROS_LOCALHOST_ONLY' not in env and env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(tmp_path / 'p.xml')
+    mine = ros_env(17, base={'FASTDDS_DEFAULT_PROFILES_FILE': '/etc/x.xml'}, profiles=tmp_path / 'p.xml')
+    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in mine  # a profile the user chose wins
