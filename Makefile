@@ -10,7 +10,7 @@ PIP_QUIET ?= -q
 .PHONY: venv test demo clean help
 
 help:
-	@echo "make demo   create .venv if needed, run the default scenario, record a bag, score it"
+	@echo "make demo   create .venv if needed, run the default scenario distributed (one process per node), record a bag, score it"
 	@echo "make test   create .venv if needed, run the test suite"
 	@echo "make clean  remove .venv and runs/"
 
@@ -26,8 +26,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q test
 
 demo: $(STAMP)
-	$(HYDRO) sim config/scenarios/s0_step_disturbances.yaml --out $(DEMO)/s0_offline --overwrite
-	$(HYDRO) score $(DEMO)/s0_offline --json $(DEMO)/s0_offline_score.json
+	$(HYDRO) run config/scenarios/s0_step_disturbances.yaml --out $(DEMO)/s0 --mode lockstep --overwrite
+	$(HYDRO) score $(DEMO)/s0 --json $(DEMO)/s0_score.json
 
 clean:
 	rm -rf $(VENV) runs
