@@ -18,9 +18,7 @@ lockstep distributed run reproduces this engine's bag.
 from __future__ import annotations
 
 import dataclasses
-import math
 import platform
-import time
 from typing import Callable
 
 import numpy as np
@@ -176,17 +174,4 @@ def _empty_log(p: Plant, c: Controller, internal_names: tuple[str, ...], K: int)
         true_velocity=np.empty((K, nj)),
         applied_input=np.empty((K, n_in)),
         internals=np.empty((K, len(internal_names))),
-    )
-
-
-def timed_simulate(scenario: Scenario, progress: ProgressFn | None = None) -> tuple[RunLog, float]:
-    """:func:`simulate` plus its wall time [s]."""
-    start = time.perf_counter()
-    log = simulate(scenario, progress=progress)
-    return log, time.perf_counter() - start
-
-
-def is_finite_run(log: RunLog) -> bool:
-    return log.metadata.get('status') == 'completed' and all(
-        math.isfinite(float(np.max(np.abs(f.true_position)))) for f in log.followers
     )
