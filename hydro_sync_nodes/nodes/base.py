@@ -329,6 +329,26 @@ def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
             except Exception:  # noqa: BLE001
                 traceback.print_exc()
                 code = code or EXIT_FAILURE
+            _bound_teardown(code)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+TEARDOWN_LIMIT = 2.0
+"""Seconds the middleware teardown may take once the node's own work (bag closed) is done [s]."""
+
+
+def _bound_teardown(code: int) -> None:
+    """Exit with ``code`` if ``destroy_node`` / ``try_shutdown`` hang (seen now and then with these wheels)."""
+    import os
+    import threading
+
+    def _exit() -> None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+    timer = threading.Timer(TEARDOWN_LIMIT, _exit)
+    timer.daemon = True
+    timer.start()

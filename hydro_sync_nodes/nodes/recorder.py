@@ -95,8 +95,11 @@ class RecorderNode(RunNode):
         if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state in ('running', *RUN_TERMINAL):
             if is_plant and self._lost_plant_at is None and not self.run_over:
                 self._lost_plant_at = time.monotonic()
-                self.reason = f'failed: the plant was lost (liveliness) after {min(self.counts)} complete steps'
-                self.get_logger().error(self.reason)
+                if self.plant_state == 'running':  # a plant that already reported its end keeps its status
+                    self.reason = f'failed: the plant was lost (liveliness) after {min(self.counts)} complete steps'
+                    self.get_logger().error(self.reason)
+                else:
+                    self.get_logger().info(f'the plant exited after reporting {self.plant_state!r}')
             elif not is_plant:
                 self._dead_topics.add(topic)
                 self.get_logger().warning(f'publisher of {topic} lost (liveliness)')
