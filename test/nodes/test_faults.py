@@ -113,13 +113,15 @@ def test_ctrl_c_stops_every_node_and_the_bag_says_so(kit, tmp_path):
     try:
         end = time.monotonic() + 60.0
         steps = 0
-        while time.monotonic() < end and proc.poll() is None and steps < 300:
+        # the plant runs at most recorder_window (256) steps ahead of the recorder, so 300 + 256 plant steps mean the
+        # recorder holds at least 300 complete steps when the interrupt arrives
+        while time.monotonic() < end and proc.poll() is None and steps < 300 + 256:
             try:
                 steps = int(json.loads((run_dir / 'status.json').read_text()).get('steps', 0))
             except (OSError, ValueError):
                 pass
             time.sleep(0.05)
-        assert steps >= 300, 'the run did not start'
+        assert steps >= 300 + 256, 'the run did not start'
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=30)
     finally:
