@@ -1,6 +1,7 @@
 """Bag -> :class:`RunTrace`: one pass over the bag, then arrays aligned on common stamps."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -18,12 +19,30 @@ def _select(stamps: np.ndarray, keep: np.ndarray) -> np.ndarray:
     return np.searchsorted(stamps, keep)
 
 
+def _held(stamps: np.ndarray, values: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, int]:
+    """``values`` held from the last stamp at or before each of ``at`` (zero before the first).
+
+    This is what the plant does with a command that did not arrive in its period. Returns the
+    rows and how many of ``at`` had no sample of their own.
+    """
+    width = values.shape[1] if values.ndim == 2 else 0
+    if stamps.size == 0:
+        return np.zeros((at.size, width)), int(at.size)
+    idx = np.searchsorted(stamps, at, side='right') - 1
+    out = values[np.maximum(idx, 0)].copy()
+    out[idx < 0] = 0.0
+    own = (idx >= 0) & (stamps[np.maximum(idx, 0)] == at)
+    return out, int(at.size - np.count_nonzero(own))
+
+
 def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTrace:
     """Read a bag for scoring.
 
     Samples are the stamps present on ``/leader/reference`` and on every follower's
-    ``plant_state`` and ``command`` (a live recording may miss a few messages at the very end
-    of a killed run); stamps are sim time, never wall clock.
+    ``plant_state`` (a live recording may miss a few messages at the very end of a killed run);
+    stamps are sim time, never wall clock. A step without its own ``command`` or
+    ``controller_state`` (a realtime follower that skipped it) holds the previous one, as the
+    plant did; how many were held is in ``metadata['held_commands']`` (JSON list per follower).
 
     Raises:
         BagFormatError: the bag is unreadable or lacks a needed topic (named in the message).
@@ -34,22 +53,27 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
     ref = data.reference
     common = ref.stamps_ns
     for f in data.followers:
+        if f.command.stamps_ns.size == 0:
+            raise BagFormatError(f'{path}: /arm_{f.index + 1}/command has no messages; nothing to score')
         common = np.intersect1d(common, f.plant_state.stamps_ns, assume_unique=True)
-        common = np.intersect1d(common, f.command.stamps_ns, assume_unique=True)
     if common.size < 2:
         raise BagFormatError(
             f'{path}: fewer than 2 samples are common to /leader/reference and every follower\'s '
-            f'plant_state and command; nothing to score'
+            f'plant_state; nothing to score'
         )
     t = np.array([ns_to_seconds(int(ns)) for ns in common])
     followers = []
+    held_commands = []
     for f in data.followers:
         ps = f.plant_state
         idx = _select(ps.stamps_ns, common)
-        cidx = _select(f.command.stamps_ns, common)
+        command, held = _held(f.command.stamps_ns, f.command.effort, common)
+        held_commands.append(held)
         cs = f.controller_state
-        ci = np.intersect1d(cs.stamps_ns, common, assume_unique=True)
-        diagnostics = cs.position[_select(cs.stamps_ns, common)] if ci.size == common.size else np.zeros((0, 0))
+        if cs.stamps_ns.size:
+            diagnostics, _ = _held(cs.stamps_ns, cs.position, common)
+        else:
+            diagnostics = np.zeros((0, 0))
         pi_ = f.plant_internals
         pi_common = np.intersect1d(pi_.stamps_ns, common, assume_unique=True)
         internals = pi_.position[_select(pi_.stamps_ns, common)] if pi_common.size == common.size else np.zeros((0, 0))
@@ -59,7 +83,7 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
                 joint_names=tuple(n[len(prefix):] if n.startswith(prefix) else n for n in ps.names),
                 position=ps.position[idx],
                 velocity=ps.velocity[idx],
-                command=f.command.effort[cidx],
+                command=command,
                 applied_input=ps.effort[idx],
                 diagnostic_names=cs.names if diagnostics.size else (),
                 diagnostics=diagnostics,
@@ -74,4 +98,6 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
                 f'{path}: /arm_{i + 1}/plant_state has {f.position.shape[1]} joints but '
                 f'/leader/reference has {reference.shape[1]}'
             )
-    return RunTrace(t=t, reference=reference, followers=followers, metadata=dict(data.metadata), source=str(path))
+    metadata = dict(data.metadata)
+    metadata['held_commands'] = json.dumps(held_commands)
+    return RunTrace(t=t, reference=reference, followers=followers, metadata=metadata, source=str(path))

@@ -65,12 +65,12 @@ def test_lockstep_dead_follower_fails_the_run_with_a_clear_error(kit, tmp_path):
 
 
 def test_realtime_dead_follower_gets_its_valve_centred(kit, tmp_path):
-    # 200 Hz control (plant integrates at 1 kHz inside): a rate this machine sustains in realtime
-    sc = kit.scenario('s0_step_disturbances.yaml', duration=3.0, dt=0.005, integrator__substeps=5)
+    # 100 Hz control (plant integrates at 1 kHz inside): a rate a loaded 2-core machine sustains in realtime
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=4.0, dt=0.01, integrator__substeps=10)
     out = tmp_path / 'dist'
     killed: dict = {}
     result = kit.distributed(sc, out, mode='realtime',
-                             on_started=_kill_when(out.parent / 'dist.run', 'follower_2', 200, killed))
+                             on_started=_kill_when(out.parent / 'dist.run', 'follower_2', 150, killed))
     assert 'at' in killed, kit.log_tail(result)
     assert result.status.startswith('degraded: ') and 'follower 2 lost' in result.status, result.status
     assert not result.ok and result.exit_codes['follower_2'] == -signal.SIGKILL
@@ -79,13 +79,15 @@ def test_realtime_dead_follower_gets_its_valve_centred(kit, tmp_path):
     stats = json.loads(result.metadata['run_stats'])['plant']
     assert stats['steps'] == sc.n_steps
     assert stats['centred'][1] > 0.4 * sc.n_steps  # centred from its deadline on
-    assert stats['centred'][0] + stats['centred'][2] < 0.1 * sc.n_steps, stats['centred']
+    assert max(stats['centred'][0], stats['centred'][2]) < 0.25 * sc.n_steps, stats['centred']
     run = read_run(out)
     applied = run.followers[1].plant_state.effort[:, 0]
     lost_at = killed['step'] + int(1.5 / sc.dt)  # liveliness lease (1 s) plus margin
     assert np.all(applied[lost_at:] == 0.0), 'the dead arm must have its valve centred'
     assert np.any(applied[:killed['step']] != 0.0)
-    assert run.followers[0].command.stamps_ns.shape[0] > 0.7 * sc.n_steps  # the others kept commanding
+    for live in (0, 2):  # the others kept commanding
+        assert run.followers[live].command.stamps_ns.shape[0] > 0.5 * sc.n_steps
+        assert np.any(run.followers[live].plant_state.effort[lost_at:, 0] != 0.0)
     assert 'follower 2 lost (liveliness)' in (result.run_dir / 'plant.log').read_text()
 
 

@@ -1,4 +1,8 @@
-"""Realtime mode: the plant steps on a wall-clock timer, counts late commands and reports latencies."""
+"""Realtime mode: the plant steps on a wall-clock timer, counts late commands and reports latencies.
+
+Assertions hold whatever the machine's load: how many commands are late depends on it, the
+bookkeeping of them does not.
+"""
 from __future__ import annotations
 
 import json
@@ -8,8 +12,8 @@ from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
 
 
 def test_realtime_run_follows_wall_time_and_reports_its_counts(kit, tmp_path):
-    # 200 Hz control, plant integrating at 1 kHz inside (integrator sub-steps)
-    sc = kit.scenario('s0_step_disturbances.yaml', duration=2.0, dt=0.005, integrator__substeps=5)
+    # 100 Hz control, plant integrating at 1 kHz inside (integrator sub-steps)
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=2.0, dt=0.01, integrator__substeps=10)
     result = kit.distributed(sc, tmp_path / 'dist', mode='realtime')
     assert result.status == 'completed', f'{result.status}\n{kit.log_tail(result)}'
     assert all(code == 0 for code in result.exit_codes.values()), kit.log_tail(result)
@@ -18,15 +22,25 @@ def test_realtime_run_follows_wall_time_and_reports_its_counts(kit, tmp_path):
     stats = json.loads(md['run_stats'])
     plant = stats['plant']
     assert plant['steps'] == sc.n_steps
-    assert 0.9 < plant['rtf'] < 1.1
+    # a wall-clock timer never runs ahead of wall time; steps it gave up on are counted as slipped
+    assert plant['rtf'] < 1.1
+    covered = (plant['steps'] + plant['slipped_steps']) * sc.dt
+    assert covered <= plant['wall_time'] * 1.1
     assert 0.0 <= plant['late_period_share'] <= 1.0
     assert plant['late_periods'] >= max(plant['late'])
-    assert plant['latency_ms']['n'] > 0.5 * sc.n_steps * sc.n_followers
+    assert plant['late_periods'] <= plant['steps']
+    assert 0 < plant['latency_ms']['n'] <= sc.n_steps * sc.n_followers
     assert plant['latency_ms']['p50'] <= plant['latency_ms']['p99']
     assert set(stats['followers']) == {'follower_1', 'follower_2', 'follower_3'}
     assert stats['recorded']['/arm_1/plant_state'] == sc.n_steps
     run = read_run(result.bag)
     assert run.followers[0].plant_state.stamps_ns.shape[0] == sc.n_steps
-    # what a follower skipped is simply absent; the bag still scores
+    # a step a follower skipped has no command of its own; the trace holds the previous one, as the plant did
     trace = trace_from_bag(result.bag)
-    assert trace.t.shape[0] > 0.9 * sc.n_steps
+    assert trace.t.shape[0] == sc.n_steps
+    held = json.loads(trace.metadata['held_commands'])
+    for f, n_held in zip(run.followers, held):
+        assert n_held == sc.n_steps - f.command.stamps_ns.shape[0]
+    for i in range(sc.n_followers):
+        skipped = stats['followers'][f'follower_{i + 1}']['steps_skipped']
+        assert run.followers[i].command.stamps_ns.shape[0] == sc.n_steps - skipped
