@@ -399,7 +399,9 @@ class ExcavatorArm(ConfiguredPlant):
 
         For ``direction >= 0``: ``P2 - Pr = rho^2 (Ps - P1)`` (the spec formula); for
         ``direction < 0`` the mirrored ``Ps - P2 = rho^2 (P1 - Pr)``; ``rho = A2 kq1 / (A1 kq2)``.
-        Clamped to ``[Pr, Ps]``.
+        Where that split leaves ``[Pr, Ps]``, the force balance wins: the pressure out of range
+        is clamped and the other one solved from ``A1 P1 - A2 P2 = load`` (then clamped too; only
+        a load beyond the cylinder's force range stays unbalanced).
         """
         p = self.params
         r2 = np.asarray(self._rho2)
@@ -410,7 +412,13 @@ class ExcavatorArm(ConfiguredPlant):
         p1_b = (load + p.a2 * (p.p_s + r2 * p.p_r)) / den
         p1 = np.where(fwd, p1_f, p1_b)
         p2 = np.where(fwd, p.p_r + r2 * (p.p_s - p1), p.p_s - r2 * (p1 - p.p_r))
-        return np.clip(p1, p.p_r, p.p_s), np.clip(p2, p.p_r, p.p_s)
+        p1_out = (p1 < p.p_r) | (p1 > p.p_s)
+        p2_out = ~p1_out & ((p2 < p.p_r) | (p2 > p.p_s))
+        p1 = np.clip(p1, p.p_r, p.p_s)
+        p2 = np.where(p1_out, (p.a1 * p1 - load) / p.a2, p2)
+        p2 = np.clip(p2, p.p_r, p.p_s)
+        p1 = np.where(p2_out, (load + p.a2 * p2) / p.a1, p1)
+        return np.clip(p1, p.p_r, p.p_s), p2
 
     def initial_state(self, positions: Any, velocities: Any) -> np.ndarray:
         """``[q, qd, P1, P2]`` with load-balanced pressures (spec 10.1).
