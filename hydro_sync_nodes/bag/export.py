@@ -183,15 +183,14 @@ def write_run(
             bag.set_metadata(METADATA_NAME, log.metadata)
             bag.set_custom_data(METADATA_NAME, json.dumps(log.metadata, sort_keys=True))
             ids = [bag.add_topic(topic, msgtype) for topic, msgtype, _ in messages]
-            write = bag.write
             for start in range(0, rows, BLOCK_STEPS):
                 block = slice(start, min(start + BLOCK_STEPS, rows))
                 block_stamps = stamps[block]
-                streams = [(cid, list(encode(block_stamps, block)))
-                           for cid, (_, _, encode) in zip(ids, messages, strict=True)]
-                for k, stamp in enumerate(block_stamps.tolist()):
-                    for cid, batch in streams:
-                        write(cid, stamp, batch[k])
+                n = block_stamps.shape[0]
+                batches = [list(encode(block_stamps, block)) for _, _, encode in messages]
+                # step-major, topic-minor: every message of step k before any of step k + 1
+                datas = [batch[k] for k in range(n) for batch in batches]
+                bag.write_many(ids * n, np.repeat(block_stamps, len(ids)).tolist(), datas)
     except BaseException:
         if bag.path.is_dir():  # a half-exported run would look complete: remove it
             shutil.rmtree(bag.path, ignore_errors=True)

@@ -190,6 +190,59 @@ class _McapWriter(Writer):
         if offset + 9 + size > self._limit:
             self._finalize()
 
+    def add_messages(self, channel_ids: list[int], log_times: list[int], datas: list[bytes]) -> None:
+        """``add_message(c, t, d, t)`` for each ``(c, t, d)`` in order (sequence 0); the same bytes, less work."""
+        if not self._lean:
+            for cid, t, data in zip(channel_ids, log_times, datas, strict=True):
+                super().add_message(cid, t, data, t, 0)  # type: ignore[arg-type]
+            return
+        if not (len(channel_ids) == len(log_times) == len(datas)):
+            raise ValueError('add_messages needs equally long channel, time and data lists')
+        if not log_times:
+            return
+        stats = self._stats
+        t_min, t_max = min(log_times), max(log_times)
+        if stats.message_count == 0 or t_min < stats.message_start_time:
+            stats.message_start_time = t_min
+        if t_max > stats.message_end_time:
+            stats.message_end_time = t_max
+        stats.message_count += len(log_times)
+        counts = stats.channel_message_counts
+        chunk = self._chunk
+        records = chunk.record_writer
+        indices = chunk.message_indices
+        limit = self._limit
+        pack = _MESSAGE_HEAD.pack
+        op = Opcode.MESSAGE
+        offset = records.count
+        n = chunk.num_messages
+        lo, hi = chunk.message_start_time, chunk.message_end_time
+        parts: list[bytes] = []
+        for cid, t, data in zip(channel_ids, log_times, datas):
+            if n == 0 or t < lo:
+                lo = t
+            if t > hi:
+                hi = t
+            index = indices.get(cid)
+            if index is None:
+                index = indices[cid] = _PackedMessageIndex(channel_id=cid, records=[])
+            index.records.append((t, offset))
+            counts[cid] += 1
+            n += 1
+            size = _MESSAGE_HEAD_LEN + len(data)
+            parts.append(pack(op, size, cid, 0, t, t))
+            parts.append(data)
+            offset += 9 + size
+            if offset > limit:
+                records.write(b''.join(parts))
+                parts.clear()
+                chunk.num_messages, chunk.message_start_time, chunk.message_end_time = n, lo, hi
+                self._finalize()
+                offset, n, lo, hi = records.count, 0, 0, 0
+        if parts:
+            records.write(b''.join(parts))
+        chunk.num_messages, chunk.message_start_time, chunk.message_end_time = n, lo, hi
+
 
 @dataclass(frozen=True)
 class BagSummary:
@@ -459,6 +512,41 @@ class BagWriter:
         if stamp_ns > self._end:
             self._end = stamp_ns
         mcap.add_message(cid, stamp_ns, data, stamp_ns, sequence)  # type: ignore[union-attr,arg-type]
+
+    def write_many(self, topic_ids: list[int], stamps_ns: list[int], datas: list[bytes]) -> None:
+        """:meth:`write` of each ``(topic id, stamp, data)`` in order (sequence 0), in one call.
+
+        Writes the same bytes as the loop of :meth:`write` at a fraction of its cost.
+
+        Raises:
+            BagFormatError: the bag is not open, an id is unknown, a time is negative, or the
+                lists differ in length (nothing is written then).
+        """
+        mcap = self._mcap
+        if mcap is None:
+            self._require_open()
+        if not (len(topic_ids) == len(stamps_ns) == len(datas)):
+            msg = (f'write_many needs equally long lists, got {len(topic_ids)} ids, {len(stamps_ns)} stamps '
+                   f'and {len(datas)} messages.')
+            raise BagFormatError(msg)
+        if not stamps_ns:
+            return
+        per_topic: dict[int, int] = {}
+        for cid in topic_ids:
+            per_topic[cid] = per_topic.get(cid, 0) + 1
+        unknown = next((c for c in per_topic if c not in self._counts), None)
+        if unknown is not None:
+            msg = f'topic {unknown!r} was not added to bag {self.path}.'
+            raise BagFormatError(msg)
+        lo, hi = min(stamps_ns), max(stamps_ns)
+        if lo < 0:
+            msg = f'message time {lo} ns is negative.'
+            raise BagFormatError(msg)
+        for cid, n in per_topic.items():
+            self._counts[cid] += n
+        self._start = min(self._start, lo)
+        self._end = max(self._end, hi)
+        mcap.add_messages(topic_ids, stamps_ns, datas)  # type: ignore[union-attr]
 
     def set_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write an MCAP metadata record now (it survives a later crash).

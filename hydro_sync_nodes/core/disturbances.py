@@ -6,6 +6,7 @@ side; each follower gets its own instance scaled by a per-follower gain.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,7 +72,7 @@ class StepDisturbance(Disturbance):
         return tuple(self.times)
 
     def value(self, t: float) -> np.ndarray:
-        return self._levels[int(np.searchsorted(self._times, t, side='right'))].copy()
+        return self._levels[bisect_right(self.times, t)].copy()
 
 
 @dataclass(frozen=True)

@@ -73,7 +73,9 @@ def integrate(
     if substeps < 1:
         raise ConfigError(f'substeps must be >= 1, got {substeps}')
     h = dt / substeps
-    x = np.array(x, dtype=float)
+    x = np.asarray(x, dtype=float)  # every stepper returns a new array: the caller's x is never written
+    if substeps == 1:
+        return plant.project(stepper(plant, t, x, u, d, h))
     for k in range(substeps):
         x = plant.project(stepper(plant, t + k * h, x, u, d, h))
     return x

@@ -118,11 +118,11 @@ class Actuator:
     def apply(self, u: np.ndarray, dt: float) -> np.ndarray:
         """Input that reaches the plant this step."""
         spec = self.spec
-        out = np.asarray(u, dtype=float)
-        if math.isfinite(spec.saturation):
+        out = np.array(u, dtype=float)
+        if spec.saturation != math.inf:
             out = np.clip(out, -spec.saturation, spec.saturation)
-        if math.isfinite(spec.rate_limit):
+        if spec.rate_limit != math.inf:
             step = spec.rate_limit * dt
             out = np.clip(out, self._last - step, self._last + step)
-        self._last = np.array(out, dtype=float)
-        return self._last.copy()
+        self._last = out
+        return out.copy()

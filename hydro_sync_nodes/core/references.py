@@ -6,6 +6,7 @@ and acceleration; ``joint_names`` names the joints.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,11 +106,11 @@ class MultiStep(Reference):
         object.__setattr__(self, '_times', np.array(self.times, dtype=float))
 
     def sample(self, t: float) -> LeaderSample:
-        k = int(np.searchsorted(self._times, t, side='right'))
+        k = bisect_right(self.times, t)
         w = self.prefilter_omega
         if w == 0.0:
-            z = np.zeros(self._levels.shape[1])
-            return LeaderSample(self._levels[k].copy(), z, z.copy())
+            n = self._levels.shape[1]
+            return LeaderSample(self._levels[k].copy(), np.zeros(n), np.zeros(n))
         pos = self._levels[0].copy()
         vel = np.zeros_like(pos)
         acc = np.zeros_like(pos)

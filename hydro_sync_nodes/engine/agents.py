@@ -107,14 +107,16 @@ class PlantSimulator:
         t = self.t
         steps = []
         diverged = None
+        dt, method, substeps = self.dt, self.method, self.substeps
         for i, (plant, act, dist) in enumerate(zip(self.plants, self.actuators, self.disturbances)):
             x = self.states[i]
-            u = act.apply(commands[i], self.dt)
+            u = act.apply(commands[i], dt)
             d = dist(t)
-            steps.append(PlantStep(plant.positions(x).copy(), plant.velocities(x).copy(), u, d,
+            # views of x are safe to hand out: integration returns a new state array
+            steps.append(PlantStep(plant.positions(x), plant.velocities(x), u, d,
                                    np.asarray(plant.internals(x, u), dtype=float)))
-            x_new = integrate(plant, t, x, u, d, self.dt, self.method, self.substeps)
-            if diverged is None and not np.all(np.isfinite(x_new)):
+            x_new = integrate(plant, t, x, u, d, dt, method, substeps)
+            if diverged is None and not np.isfinite(x_new).all():
                 diverged = i
             self.states[i] = x_new
         self.k += 1
@@ -157,7 +159,7 @@ class FollowerAgent:
         inp = ControlInput(t=t, dt=self.dt, own=own, neighbours=neighbours,
                            leader=leader if self.pinned else None, extra=extra)
         out = self.controller.step(inp)
-        self._last_acc = np.array(out.acceleration, dtype=float)
+        self._last_acc = np.array(out.acceleration, dtype=float)  # a copy: the controller may reuse its array
         return out
 
     def reset(self) -> None:

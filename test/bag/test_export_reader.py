@@ -350,7 +350,7 @@ def test_an_interrupted_export_leaves_no_bag(tmp_path, runlog, monkeypatch):
     def fail(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(writer.BagWriter, 'write', fail)
+    monkeypatch.setattr(writer.BagWriter, 'write_many', fail)
     with pytest.raises(KeyboardInterrupt):
         write_run(runlog, tmp_path / 'run')
     assert not (tmp_path / 'run').exists()

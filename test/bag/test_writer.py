@@ -52,6 +52,44 @@ def test_lean_add_message_writes_the_same_bytes_as_the_library(compression):
     assert outputs[0] == outputs[1]
 
 
+@pytest.mark.parametrize('compression', ['zstd', 'none'])
+def test_bulk_add_messages_writes_the_same_bytes_as_one_call_per_message(compression):
+    outputs = []
+    for bulk in (False, True):
+        buf = io.BytesIO()
+        w = _McapWriter(buf, chunk_size=1500, compression=CompressionType[compression.upper()],
+                        index_types=IndexType.ALL, enable_crcs=True, enable_data_crcs=True)
+        w.start(profile='ros2', library='x')
+        schema = w.register_schema(JS, 'ros2msg', b'def')
+        a = w.register_channel('/a', 'cdr', schema)
+        b = w.register_channel('/b', 'cdr', schema)
+        msgs = [(a if k % 3 else b, 10 * k - 7 * (k % 4), bytes(k % 70)) for k in range(500)]
+        if bulk:
+            for lo in (0, 1, 137, 320):  # uneven batches, some spanning several chunks
+                part = msgs[lo:{0: 1, 1: 137, 137: 320, 320: 500}[lo]]
+                w.add_messages([m[0] for m in part], [m[1] for m in part], [m[2] for m in part])
+        else:
+            for cid, t, data in msgs:
+                w.add_message(cid, t, data, t, 0)
+        w.finish()
+        outputs.append(buf.getvalue())
+    assert outputs[0] == outputs[1]
+
+
+def test_write_many_checks_its_input_before_writing(tmp_path, typestore):
+    with BagWriter(tmp_path / 'bag', typestore=typestore) as bag:
+        cid = bag.add_topic('/a', JS)
+        with pytest.raises(BagFormatError, match='equally long'):
+            bag.write_many([cid, cid], [1], [b'x', b'y'])
+        with pytest.raises(BagFormatError, match='was not added'):
+            bag.write_many([cid, 99], [1, 2], [b'x', b'y'])
+        with pytest.raises(BagFormatError, match='negative'):
+            bag.write_many([cid], [-1], [b'x'])
+        bag.write_many([cid, cid], [5, 3], [b'x', b'y'])
+    summary = bag.close()
+    assert summary.message_count == 2 and (summary.start_ns, summary.end_ns) == (3, 5)
+
+
 def test_bag_is_a_ros2_mcap_with_nested_schemas_and_indexes(tmp_path, typestore):
     with BagWriter(tmp_path / 'bag', typestore=typestore, chunk_size=4096) as bag:
         written = fill(bag, 200)

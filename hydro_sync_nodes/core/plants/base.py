@@ -7,6 +7,7 @@ The integrators in :mod:`hydro_sync_nodes.core.integrators` rely on this layout.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -28,15 +29,16 @@ class Plant(ABC):
     input_names: tuple[str, ...]
     internal_names: tuple[str, ...]
 
-    @property
+    # cached: the names are set once in ``__init__`` and these are read in every integration step
+    @cached_property
     def n_joints(self) -> int:
         return len(self.joint_names)
 
-    @property
+    @cached_property
     def n_states(self) -> int:
         return len(self.state_names)
 
-    @property
+    @cached_property
     def n_inputs(self) -> int:
         return len(self.input_names)
 
