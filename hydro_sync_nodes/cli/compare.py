@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import time
@@ -36,8 +37,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='gain sets to run: names of the config\'s sets ("spec": the Params defaults) or '
                    'directories of gain files (default: every set of the config)')
     p.add_argument('--duration', type=float, metavar='S', help='override every scenario\'s duration [s]')
-    p.add_argument('--jobs', type=int, default=1, metavar='N',
-                   help='parallel runs (processes); default 1, at most the number of cores is sensible')
+    p.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
+                   help='parallel runs (processes); default: the number of cores (%(default)s here); '
+                   'results do not depend on it')
     p.add_argument('--overwrite', action='store_true', help='replace the bags and results already in DIR')
     p.add_argument('--report', type=Path, metavar='FILE',
                    help='also write the paper comparison report (Markdown) and its figures')
@@ -58,7 +60,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.add_argument('--out', type=Path, metavar='DIR', help='gain file directory (default: tuning.out)')
     t.add_argument('--controllers', metavar='A,B,...', help='tune only these controllers')
     t.add_argument('--budget', type=int, metavar='N', help='candidates per controller (default: tuning.budget)')
-    t.add_argument('--jobs', type=int, default=1, metavar='N', help='parallel runs (processes); default 1')
+    t.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
+                   help='parallel runs (processes); default: the number of cores (%(default)s here)')
     t.add_argument('--quiet', action='store_true', help='no progress lines')
     t.set_defaults(func=run_tune)
 

@@ -42,10 +42,7 @@ class Sinusoid(Reference):
     omega: tuple[float, ...]
     offset: tuple[float, ...]
     phase: tuple[float, ...]
-    _a: np.ndarray = field(init=False, repr=False, compare=False)
-    _w: np.ndarray = field(init=False, repr=False, compare=False)
-    _c: np.ndarray = field(init=False, repr=False, compare=False)
-    _p: np.ndarray = field(init=False, repr=False, compare=False)
+    _rows: tuple[tuple[float, float, float, float], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = len(self.joint_names)
@@ -55,19 +52,20 @@ class Sinusoid(Reference):
                 raise ConfigError(f'reference {name} needs {n} values (one per joint), got {len(values)}')
             if not all(math.isfinite(v) for v in values):
                 raise ConfigError(f'reference {name} must be finite, got {list(values)}')
-        object.__setattr__(self, '_a', np.array(self.amplitude, dtype=float))
-        object.__setattr__(self, '_w', np.array(self.omega, dtype=float))
-        object.__setattr__(self, '_c', np.array(self.offset, dtype=float))
-        object.__setattr__(self, '_p', np.array(self.phase, dtype=float))
+        rows = tuple((float(a), float(w), float(c), float(p))
+                     for a, w, c, p in zip(self.amplitude, self.omega, self.offset, self.phase))
+        object.__setattr__(self, '_rows', rows)
 
     def sample(self, t: float) -> LeaderSample:
-        arg = self._w * t + self._p
-        s, c = np.sin(arg), np.cos(arg)
-        return LeaderSample(
-            position=self._c + self._a * s,
-            velocity=self._a * self._w * c,
-            acceleration=-self._a * self._w**2 * s,
-        )
+        # float math per joint: a handful of joints, sampled every control step
+        pos, vel, acc = [], [], []
+        for a, w, c, p in self._rows:
+            arg = w * t + p
+            s = math.sin(arg)
+            pos.append(c + a * s)
+            vel.append(a * w * math.cos(arg))
+            acc.append(-a * w * w * s)
+        return LeaderSample(position=np.array(pos), velocity=np.array(vel), acceleration=np.array(acc))
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ class Leader:
         return self.reference(self.time(k))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Measurement:
     """What follower i's sensor reports at one step (after delay and noise)."""
 
@@ -46,7 +46,7 @@ class Measurement:
     extra: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PlantStep:
     """What the plant did with follower i's command over one step (for the plant topics)."""
 

@@ -676,11 +676,22 @@ def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
         for t in tasks:
             report(execute(t, out_dir))
         return rows
+    # longest runs first, so that no long run starts last and leaves the other workers idle
+    order = sorted(tasks, key=lambda t: -estimated_cost(t))
     ctx = multiprocessing.get_context('spawn')
     with ctx.Pool(processes=min(jobs, total)) as pool:
-        for row in pool.imap(_execute_packed, [(t, out_dir) for t in tasks], chunksize=1):
+        for row in pool.imap_unordered(_execute_packed, [(t, out_dir) for t in order], chunksize=1):
             report(row)
+    position = {(t.gains, t.scenario, t.controller, t.seed): t.index for t in tasks}
+    rows.sort(key=lambda r: position[(r['gains'], r['scenario'], r['controller'], r['seed'])])
     return rows
+
+
+def estimated_cost(task: RunTask) -> float:
+    """Relative cost of a run for scheduling: plant integration steps, physical plants weighted up."""
+    sc = scenario_from_dict(task.data, f'{task.scenario}/{task.controller}')
+    weight = {'excavator_arm': 4.0, 'single_rod_cylinder': 2.0, 'two_link_arm': 1.5}.get(sc.plant.kind, 1.0)
+    return sc.n_steps * sc.n_followers * sc.integrator.substeps * weight
 
 
 # --------------------------------------------------------------------------------------------

@@ -1136,6 +1136,7 @@ def _section_reproduce(lines: list[str], info: Mapping[str, Any], cmd: str) -> N
     add('hydrosync report runs/comparison --out docs/paper_comparison.md   # report only, from saved results')
     add('```')
     add('')
-    add('`--jobs N` runs N simulations in parallel (default 1). Each run\'s bag is in `bags/` of the results '
-        'directory and `hydrosync score BAG` reproduces its row.')
+    add('`--jobs N` runs N simulations in parallel (default: the number of cores; the numbers do not '
+        'depend on it). Each run\'s bag is in `bags/` of the results directory and `hydrosync score BAG` '
+        'reproduces its row.')
     add('')

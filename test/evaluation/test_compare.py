@@ -110,7 +110,7 @@ def test_results_are_identical_across_reruns_except_wall_time(tmp_path):
 
 
 def test_parallel_jobs_give_the_rows_of_one_job(tmp_path):
-    config = load_comparison([S0], controllers='pid,dobc', duration=0.3)
+    config = load_comparison([S0], controllers='pid,dobc,smc,asmc', duration=0.3)
     one = run_comparison(config, tmp_path / 'one').runs()
     two = run_comparison(config, tmp_path / 'two', jobs=2).runs()
     assert [(r['controller'], r['rmse'], r['energy_u2']) for r in one] == \
