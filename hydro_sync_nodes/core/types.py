@@ -3,7 +3,10 @@
 Conventions (see ``docs/conventions.md``):
 - time is float seconds inside the core;
 - every per-joint vector has shape ``(n_joints,)`` and dtype float64;
-- follower indices are 0-based in code (``i``) and 1-based in topic names (``/arm_<i+1>``).
+- follower indices are 0-based in code (``i``) and 1-based in topic names (``/arm_<i+1>``);
+- the per-step values (``LeaderSample``, ``AgentState``, ``ControlInput``, ``ControlOutput``) are
+  read-only by contract; they are plain slotted dataclasses because they are built several times
+  per follower and step, where a frozen dataclass costs twice as much to construct.
 """
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ import numpy as np
 __all__ = ['AgentState', 'ControlInput', 'ControlOutput', 'LeaderSample', 'LocalGraph', 'PositionModel']
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class LeaderSample:
     """Leader reference at one instant: position, velocity, acceleration, each (n_joints,)."""
 
@@ -24,7 +27,7 @@ class LeaderSample:
     acceleration: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class AgentState:
     """What a follower knows of itself, or what a neighbour sent it (``/arm_<j>/shared_state``).
 
@@ -38,7 +41,7 @@ class AgentState:
     acceleration: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlInput:
     """Everything a follower controller may see at one control step.
 
@@ -61,7 +64,7 @@ class ControlInput:
     extra: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlOutput:
     """Result of one control step.
 
