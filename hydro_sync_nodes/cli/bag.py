@@ -12,13 +12,13 @@ from pathlib import Path
 
 from .common import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, error
 
-__all__ = ['add_parser', 'run_info', 'run_recover', 'run_verify']
+__all__ = ['add_parser', 'run_info', 'run_play', 'run_record', 'run_recover', 'run_verify']
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         'bag',
-        help='inspect, check and repair bags (info, verify, recover)',
+        help='inspect, check, repair, play and record bags (info, verify, recover, play, record)',
         description='Inspect, check and repair rosbag2/MCAP bags written by `hydrosync sim`, '
         '`hydrosync run` or the recorder. Exit 0 ok, 1 a damaged bag, 2 not a bag.',
     )
@@ -63,6 +63,45 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                          help='bag directory to create (default: BAG.recovered next to BAG)')
     recover.set_defaults(func=run_recover)
 
+    play = bag_sub.add_parser(
+        'play',
+        help='republish a bag into the live ROS graph with its recorded timing',
+        description='Republish the messages of a bag (the same serialized bytes) into the ROS graph of this '
+        'shell\'s ROS_DOMAIN_ID, with the recorded time between messages scaled by 1/RATE, like `ros2 bag '
+        'play`. Publishers are reliable, volatile, keep-last QUEUE. With --clock, /clock is published with '
+        'each recorded instant, so nodes on sim time (use_sim_time) follow the replay.',
+    )
+    play.add_argument('bag', type=Path, metavar='BAG', help='bag directory or .mcap file')
+    play.add_argument('--rate', type=float, default=1.0, metavar='R', help='playback speed factor (default 1)')
+    play.add_argument('--topics', nargs='+', metavar='TOPIC', help='play only these topics (default: all)')
+    play.add_argument('--start', type=float, default=0.0, metavar='S', help='skip the first S seconds of the bag')
+    play.add_argument('--loop', action='store_true', help='start over at the end until Ctrl-C')
+    play.add_argument('--clock', action='store_true', help='publish /clock with each recorded instant')
+    play.add_argument('--delay', type=float, default=0.5, metavar='S',
+                      help='wait S seconds after creating the publishers, for discovery (default 0.5)')
+    play.add_argument('--wait-for-subscribers', type=float, metavar='S',
+                      help='first wait up to S seconds until every topic has a subscriber (error if not)')
+    play.add_argument('--queue', type=int, default=1000, metavar='N', help='publisher history depth (default 1000)')
+    play.set_defaults(func=run_play)
+
+    rec = bag_sub.add_parser(
+        'record',
+        help='record topics of the live ROS graph into a new bag',
+        description='Subscribe (serialized, no decoding) to topics of the ROS graph of this shell\'s '
+        'ROS_DOMAIN_ID and write them to a new rosbag2/MCAP bag with crash-safe chunks. Stops on Ctrl-C, '
+        'after --duration, or once nothing arrived for --idle seconds. Without --topics every topic that '
+        'appears is recorded except /rosout, /parameter_events and /hydro_sync/*.',
+    )
+    rec.add_argument('out', type=Path, metavar='OUT', help='bag directory to create')
+    rec.add_argument('--topics', nargs='+', metavar='TOPIC', help='record only these topics (waited for)')
+    rec.add_argument('--duration', type=float, metavar='S', help='stop after S seconds')
+    rec.add_argument('--idle', type=float, metavar='S', help='stop once no message arrived for S seconds')
+    rec.add_argument('--stamp', choices=('receive', 'header'), default='receive',
+                     help='log time: arrival (wall clock, default) or the header stamp of stamped types')
+    rec.add_argument('--discovery', type=float, default=10.0, metavar='S',
+                     help='how long to wait for the topics of --topics to appear (default 10)')
+    rec.set_defaults(func=run_record)
+
 
 def run_info(args: argparse.Namespace) -> int:
     from ..bag.tools import bag_report, format_report
@@ -103,3 +142,27 @@ def run_recover(args: argparse.Namespace) -> int:
     for line in format_recover(result):
         print(line)
     return EXIT_OK
+
+
+def run_play(args: argparse.Namespace) -> int:
+    from ..nodes.player import load_playlist, play
+
+    if args.queue < 1:
+        from ..core.errors import ConfigError
+
+        raise ConfigError(f'--queue must be >= 1, got {args.queue}')
+    playlist = load_playlist(args.bag, topics=args.topics, start=args.start)
+    print(f'playing {len(playlist)} messages on {len(playlist.topics)} topics ({playlist.duration_s:.3f} s of '
+          f'recording at rate {args.rate:g})', flush=True)
+    result = play(playlist, rate=args.rate, loop=args.loop, clock=args.clock, delay=args.delay,
+                  wait_for_subscribers=args.wait_for_subscribers, queue_depth=args.queue,
+                  log=lambda m: print(m, flush=True))
+    return EXIT_OK if result.published else EXIT_FAILURE
+
+
+def run_record(args: argparse.Namespace) -> int:
+    from ..nodes.player import record
+
+    result = record(args.out, topics=args.topics, duration=args.duration, idle=args.idle, stamp=args.stamp,
+                    discovery=args.discovery, log=lambda m: print(m, flush=True))
+    return EXIT_OK if result.message_count else EXIT_FAILURE

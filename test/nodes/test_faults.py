@@ -103,6 +103,20 @@ def test_killed_recorder_leaves_a_readable_prefix_and_nothing_running(kit, tmp_p
     recovered = kit.assert_same_messages(offline, out, allow_truncated=True, prefix_only=True)
     assert recovered >= 200 * 19, recovered  # complete chunks survive the crash
     assert not read_run(out, allow_truncated=True).complete
+    # the user's path: recover, then score the recovered bag
+    fixed = tmp_path / 'recovered'
+    rec = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'bag', 'recover', str(out), '--out',
+                          str(fixed)], capture_output=True, text=True, timeout=60)
+    assert rec.returncode == 0, rec.stdout + rec.stderr
+    assert read_run(fixed).complete
+    assert kit.assert_same_messages(offline, fixed, prefix_only=True) == recovered
+    score = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'score', str(fixed), '--json',
+                            str(tmp_path / 'score.json')], capture_output=True, text=True, timeout=60)
+    assert score.returncode == 0, score.stdout + score.stderr
+    scored = json.loads((tmp_path / 'score.json').read_text())
+    runs = scored if isinstance(scored, list) else scored.get('runs', [scored])
+    rmse = runs[0]['followers']['1']['rmse']
+    assert rmse is not None and 0.0 < rmse < 1.0
 
 
 def test_ctrl_c_stops_every_node_and_the_bag_says_so(kit, tmp_path):

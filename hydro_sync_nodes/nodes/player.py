@@ -1,0 +1,438 @@
+"""Bag playback and generic recording: ``hydrosync bag play`` and ``hydrosync bag record``.
+
+:func:`load_playlist` reads a bag (any rosbag2/MCAP bag, not only run bags) into a time-ordered
+list of serialized messages; :func:`play` republishes them into the live ROS graph with the
+recorded timing scaled by ``rate``, optionally with ``/clock`` so that nodes on sim time (a
+follower with a new controller, the scorer's plots in a viewer) run against recorded data.
+:func:`record` subscribes raw to topics of the live graph and writes a bag with
+:class:`~hydro_sync_nodes.bag.writer.BagWriter` (crash-safe chunks, as the run recorder).
+
+Messages are republished as recorded: same CDR bytes, so a replay re-recorded with
+``stamp='header'`` holds exactly the messages of the original (see ``test/nodes/test_play.py``).
+"""
+from __future__ import annotations
+
+import heapq
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from ..bag.errors import BagFormatError
+from ..bag.reader import bag_files
+from ..bag.scan import scan_mcap
+from ..bag.typestore import jazzy_typestore
+from ..contract import TOPIC_CLOCK
+from ..core.errors import ConfigError
+from .wire import stamp_ns
+
+__all__ = ['PlayResult', 'Playlist', 'RecordResult', 'load_playlist', 'play', 'record']
+
+_CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+_SLEEP_SLICE = 0.05  # longest single sleep while waiting for a message's time [s]
+
+
+@dataclass
+class Playlist:
+    """The messages of a bag in log-time order.
+
+    Attributes:
+        topics: ``{topic: message type}`` of the topics played.
+        times_ns: log time of each message [ns], non-decreasing.
+        topic_of: index into ``names`` of each message's topic.
+        names: topic names, in first-appearance order.
+        data: CDR bytes of each message.
+    """
+
+    topics: dict[str, str]
+    names: list[str]
+    times_ns: list[int] = field(default_factory=list)
+    topic_of: list[int] = field(default_factory=list)
+    data: list[bytes] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.times_ns)
+
+    @property
+    def duration_s(self) -> float:
+        return (self.times_ns[-1] - self.times_ns[0]) / 1e9 if self.times_ns else 0.0
+
+
+def load_playlist(path: str | Path, *, topics: Sequence[str] | None = None, start: float = 0.0) -> Playlist:
+    """Read the messages to play from a bag (a truncated bag plays what its complete chunks hold).
+
+    Args:
+        path: bag directory or ``.mcap`` file.
+        topics: topics to play (default: every topic of the bag).
+        start: skip the first ``start`` seconds of the bag.
+
+    Raises:
+        BagFormatError: not a readable bag.
+        ConfigError: a requested topic is not in the bag, ``start`` is negative or past the end.
+    """
+    if not start >= 0.0:
+        raise ConfigError(f'--start must be >= 0 s, got {start}')
+    files, _ = bag_files(path)
+    scans = [scan_mcap(f, topics=topics, allow_truncated=True) for f in files]
+    types: dict[str, str] = {}
+    for scan in scans:
+        for ch in scan.channels.values():
+            types.setdefault(ch.topic, scan.schemas[ch.schema_id].name if ch.schema_id in scan.schemas else '')
+    if topics is not None:
+        missing = [t for t in topics if t not in types]
+        if missing:
+            raise ConfigError(f'{path}: the bag has no topic {", ".join(missing)} (it has {", ".join(sorted(types))})')
+    untyped = [t for t, ty in types.items() if not ty and (topics is None or t in topics)]
+    if untyped:
+        raise BagFormatError(f'{path}: no message type (schema) recorded for {", ".join(untyped)}')
+    streams = []
+    names: list[str] = []
+    for scan in scans:
+        for cid, raw in scan.messages.items():
+            topic = scan.channels[cid].topic
+            if topics is not None and topic not in topics:
+                continue
+            if topic not in names:
+                names.append(topic)
+            idx = names.index(topic)
+            streams.append([(t, idx, d) for t, d in zip(raw.log_times, raw.data)])
+    for s in streams:
+        s.sort(key=lambda m: m[0])
+    merged = list(heapq.merge(*streams, key=lambda m: m[0]))
+    if not merged:
+        raise ConfigError(f'{path}: no messages to play')
+    first = merged[0][0]
+    cut = first + int(round(start * 1e9))
+    if start > 0.0:
+        merged = [m for m in merged if m[0] >= cut]
+        if not merged:
+            raise ConfigError(f'{path}: --start {start} s is past the end of the bag')
+    out = Playlist(topics={n: types[n] for n in names}, names=names)
+    out.times_ns = [m[0] for m in merged]
+    out.topic_of = [m[1] for m in merged]
+    out.data = [m[2] for m in merged]
+    return out
+
+
+@dataclass
+class PlayResult:
+    """What a playback did.
+
+    Attributes:
+        published: messages published (all loops).
+        loops: passes over the bag.
+        wall_s: wall time from the first to the last message [s].
+        lateness_ms: 99th percentile and maximum of (publish time - scheduled time) [ms].
+        interrupted: stopped by SIGINT/SIGTERM.
+    """
+
+    published: int
+    loops: int
+    wall_s: float
+    lateness_ms: tuple[float, float]
+    interrupted: bool = False
+
+
+def _default_qos(depth: int) -> Any:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def _msg_class(msgtype: str) -> type:
+    from .base import msg_class
+
+    try:
+        return msg_class(msgtype)
+    except (ImportError, AttributeError, ValueError):
+        raise ConfigError(f'message type {msgtype} is not available in this ROS installation') from None
+
+
+class _StopFlag:
+    """Set by SIGINT/SIGTERM while a command runs (restores the previous handlers on exit)."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopFlag:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, lambda *_: self.event.set())
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+
+
+def _wait_for_subscribers(node: Any, pubs: dict[str, Any], timeout: float, stop: threading.Event) -> None:
+    end = time.monotonic() + timeout
+    while not stop.is_set():
+        waiting = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
+        if not waiting:
+            return
+        if time.monotonic() > end:
+            raise ConfigError(f'no subscriber appeared within {timeout:g} s on {", ".join(waiting)}')
+        time.sleep(0.02)
+
+
+def play(
+    playlist: Playlist,
+    *,
+    rate: float = 1.0,
+    loop: bool = False,
+    clock: bool = False,
+    delay: float = 0.0,
+    wait_for_subscribers: float | None = None,
+    queue_depth: int = 1000,
+    log: Callable[[str], None] | None = None,
+) -> PlayResult:
+    """Publish ``playlist`` into the ROS graph (``rclpy`` is initialised and shut down here).
+
+    Args:
+        rate: playback speed (2 = twice as fast as recorded), > 0.
+        loop: start over at the end until interrupted.
+        clock: publish ``/clock`` with each recorded instant (before that instant's messages).
+        delay: wait this long after creating the publishers (discovery) [s].
+        wait_for_subscribers: wait up to this many seconds until every topic has a subscriber.
+        queue_depth: history depth of the (reliable) publishers.
+
+    Raises:
+        ConfigError: bad options, a message type that cannot be imported, or no subscribers.
+    """
+    if not (rate > 0.0 and rate < float('inf')):
+        raise ConfigError(f'--rate must be a positive number, got {rate}')
+    if not delay >= 0.0:
+        raise ConfigError(f'--delay must be >= 0 s, got {delay}')
+    if clock and TOPIC_CLOCK in playlist.topics:
+        raise ConfigError(f'the bag holds {TOPIC_CLOCK} already; play it without --clock')
+    classes = {t: _msg_class(ty) for t, ty in playlist.topics.items()}
+    clock_cls = _msg_class(_CLOCK_TYPE) if clock else None
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # Ctrl-C is ours: stop cleanly
+    node = rclpy.create_node('hydrosync_player')
+    published, loops = 0, 0
+    late: list[float] = []
+    started = ended = time.monotonic()
+    try:
+        with _StopFlag() as stop:
+            qos = _default_qos(queue_depth)
+            pubs = {t: node.create_publisher(classes[t], t, qos) for t in playlist.names}
+            clock_pub = node.create_publisher(clock_cls, TOPIC_CLOCK, qos) if clock_cls is not None else None
+            if wait_for_subscribers is not None:
+                _wait_for_subscribers(node, pubs, wait_for_subscribers, stop.event)
+            if delay > 0.0:
+                stop.event.wait(delay)
+            order = [pubs[n] for n in playlist.names]
+            clock_msg = clock_cls() if clock_cls is not None else None
+            t_first = playlist.times_ns[0]
+            started = time.monotonic()
+            while not stop.event.is_set():
+                base = time.monotonic()
+                last_clock = -1
+                for t_ns, idx, data in zip(playlist.times_ns, playlist.topic_of, playlist.data):
+                    due = base + (t_ns - t_first) / 1e9 / rate
+                    now = time.monotonic()
+                    while now < due and not stop.event.is_set():
+                        stop.event.wait(min(due - now, _SLEEP_SLICE))
+                        now = time.monotonic()
+                    if stop.event.is_set():
+                        break
+                    if clock_pub is not None and t_ns != last_clock:
+                        clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+                        clock_pub.publish(clock_msg)
+                        last_clock = t_ns
+                    order[idx].publish(data)
+                    published += 1
+                    if len(late) < 1_000_000:
+                        late.append(now - due)
+                else:
+                    loops += 1
+                    if not loop:
+                        break
+                    continue
+                break
+            ended = time.monotonic()
+            interrupted = stop.event.is_set()
+            # let reliable writers hand out what they still hold before the node goes away
+            from rclpy.duration import Duration
+
+            settle = time.monotonic() + 2.0
+            now_only = Duration(seconds=0)
+            while time.monotonic() < settle and not stop.event.is_set():
+                if all(p.wait_for_all_acked(now_only) for p in pubs.values() if p.get_subscription_count()):
+                    break
+                time.sleep(0.02)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    import numpy as np
+
+    arr = np.array(late) * 1e3 if late else np.zeros(1)
+    result = PlayResult(published, loops, ended - started, (float(np.percentile(arr, 99)), float(arr.max())),
+                        interrupted)
+    if log is not None:
+        log(f'played {published} messages in {result.wall_s:.2f} s ({loops} pass{"es" if loops != 1 else ""}), '
+            f'lateness p99 {result.lateness_ms[0]:.2f} ms, max {result.lateness_ms[1]:.2f} ms')
+    return result
+
+
+# --------------------------------------------------------------------------------------------
+# record
+# --------------------------------------------------------------------------------------------
+
+_SKIP_TOPICS = ('/rosout', '/parameter_events')
+
+
+@dataclass
+class RecordResult:
+    """What a recording holds: messages per topic, and why it stopped."""
+
+    path: Path
+    counts: dict[str, int]
+    reason: str
+
+    @property
+    def message_count(self) -> int:
+        return sum(self.counts.values())
+
+
+def _stamped_by_header(msgtype: str, store: Any) -> bool:
+    """True when the message's first field is a ``std_msgs/Header`` or a ``builtin_interfaces/Time``."""
+    try:
+        fields = store.fielddefs[msgtype][1]
+    except KeyError:
+        return False
+    if not fields:
+        return False
+    _, (_kind, spec) = fields[0]
+    return spec in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
+
+
+def record(
+    out: str | Path,
+    *,
+    topics: Sequence[str] | None = None,
+    duration: float | None = None,
+    idle: float | None = None,
+    stamp: str = 'receive',
+    discovery: float = 10.0,
+    queue_depth: int = 1000,
+    log: Callable[[str], None] | None = None,
+) -> RecordResult:
+    """Record topics of the live graph into a new bag until interrupted or a stop condition.
+
+    Args:
+        out: bag directory to create (must not exist).
+        topics: topics to record (default: every topic that appears, except ``/rosout`` and
+            ``/parameter_events``); listed topics are waited for up to ``discovery`` seconds.
+        duration: stop after this many seconds [s].
+        idle: stop once no message has arrived for this long, after the first one [s].
+        stamp: log time of each message: ``'receive'`` (wall clock at arrival) or ``'header'``
+            (the message's header stamp, for types that start with a header or a time; others
+            keep the arrival time).
+
+    Raises:
+        ConfigError: bad options, ``out`` exists, or a listed topic never appeared.
+    """
+    from ..bag.writer import BagWriter
+
+    if stamp not in ('receive', 'header'):
+        raise ConfigError(f'--stamp must be receive or header, got {stamp!r}')
+    for name, value in (('--duration', duration), ('--idle', idle)):
+        if value is not None and not value > 0.0:
+            raise ConfigError(f'{name} must be > 0 s, got {value}')
+    out = Path(out)
+    if out.exists():
+        raise ConfigError(f'{out} exists already; choose a new bag directory')
+    store = jazzy_typestore()
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # Ctrl-C closes the bag
+    node = rclpy.create_node('hydrosync_bag_recorder')
+    counts: dict[str, int] = {}
+    lock = threading.Lock()
+    last_arrival = [0.0]
+    reason = 'interrupted'
+    bag = BagWriter(out, typestore=store)
+    try:
+        with _StopFlag() as stop, bag:
+            subscribed: dict[str, Any] = {}
+            qos = _default_qos(queue_depth)
+
+            def on_message(cid: int, topic: str, by_header: bool, data: bytes) -> None:
+                t = stamp_ns(data) if by_header else time.time_ns()
+                with lock:
+                    bag.write(cid, t, data)
+                    counts[topic] += 1
+                    last_arrival[0] = time.monotonic()
+
+            def discover() -> list[str]:
+                added = []
+                for name, types in node.get_topic_names_and_types():
+                    if name in subscribed or (topics is not None and name not in topics):
+                        continue
+                    if topics is None and (name in _SKIP_TOPICS or name.startswith('/hydro_sync/')):
+                        continue
+                    msgtype = types[0]
+                    cls = _msg_class(msgtype)
+                    with lock:
+                        cid = bag.add_topic(name, msgtype)
+                        counts[name] = 0
+                    by_header = stamp == 'header' and _stamped_by_header(msgtype, store)
+                    subscribed[name] = node.create_subscription(
+                        cls, name, lambda data, c=cid, n=name, h=by_header: on_message(c, n, h, data), qos, raw=True)
+                    added.append(name)
+                return added
+
+            from rclpy.experimental.events_executor import EventsExecutor
+
+            executor = EventsExecutor()
+            executor.add_node(node)
+            started = time.monotonic()
+            wanted_by = started + discovery
+            next_discovery = 0.0
+            while True:
+                now = time.monotonic()
+                if stop.event.is_set():
+                    reason = 'interrupted'
+                    break
+                if now >= next_discovery:
+                    for name in discover():
+                        if log is not None:
+                            log(f'recording {name}')
+                    next_discovery = now + 0.1
+                    if topics is not None and now > wanted_by:
+                        missing = [t for t in topics if t not in subscribed]
+                        if missing:
+                            raise ConfigError(f'topic {", ".join(missing)} did not appear within {discovery:g} s')
+                if duration is not None and now - started >= duration:
+                    reason = f'duration {duration:g} s reached'
+                    break
+                if idle is not None and last_arrival[0] and now - last_arrival[0] >= idle:
+                    reason = f'no message for {idle:g} s'
+                    break
+                executor.spin_once(timeout_sec=0.05)
+            executor.remove_node(node)
+    except BaseException:
+        if not any(counts.values()):
+            import shutil
+
+            bag.close()
+            shutil.rmtree(out, ignore_errors=True)  # nothing recorded: leave no empty bag behind
+        raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    result = RecordResult(out, dict(counts), reason)
+    if log is not None:
+        log(f'recorded {result.message_count} messages on {len(counts)} topics to {out} ({reason})')
+    return result
