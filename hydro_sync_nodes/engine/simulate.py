@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import platform
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -90,6 +90,7 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
     status = 'completed'
     done = K
     report_every = max(1, K // 100)
+    cols = [_FollowerColumns(log, nj) for log in logs]
     for k in range(K):
         tk = leader.time(k)
         ref = leader.sample(k)
@@ -98,30 +99,26 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         shared_now = [a.share(m) for a, m in zip(agents, measured)]
         source = shared_now if same_step else prev_shared
         commands = []
-        for a, m, log in zip(agents, measured, logs):
+        for a, m, c in zip(agents, measured, cols):
             own = shared_now[a.index]
             out = a.control(tk, own, m.extra, {j: source[j] for j in a.neighbours}, ref)
             commands.append(out.u)
-            log.measured_position[k] = own.position
-            log.measured_velocity[k] = own.velocity
-            log.measured_extra[k] = m.extra
-            log.shared_acceleration[k] = own.acceleration
-            log.command[k] = out.u
-            log.diagnostics[k] = [out.diagnostics[name] for name in a.controller.diagnostic_names]
+            c.controller_side(own, m.extra, out, a.controller.diagnostic_names)
         steps, diverged = plant.advance(commands)
-        for log, st in zip(logs, steps):
-            log.true_position[k] = st.true_position
-            log.true_velocity[k] = st.true_velocity
-            log.applied_input[k] = st.applied_input
-            log.internals[k, :nj] = st.disturbance
-            log.internals[k, nj:] = st.internals
+        for c, st in zip(cols, steps):
+            c.plant_side(st)
         prev_shared = shared_now
         if diverged is not None:
             done = k + 1
             status = f'diverged: follower {diverged + 1} state became non-finite after t = {tk:.6g} s'
             break
+        if (k + 1) % _FLUSH_STEPS == 0:
+            for c in cols:
+                c.flush(k + 1)
         if progress is not None and (k % report_every == 0 or k == K - 1):
             progress(k + 1, K)
+    for c in cols:
+        c.flush(done)
 
     if done < K:
         t = t[:done]
@@ -150,6 +147,64 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         metadata=metadata,
         extra=extra,
     )
+
+
+_FLUSH_STEPS = 512
+"""Steps buffered in lists before they are copied into the log arrays (one copy per block, not per value)."""
+
+
+class _Column:
+    """Rows of one log array, appended per step and copied into the array a block at a time."""
+
+    __slots__ = ('out', 'rows', 'start')
+
+    def __init__(self, out: np.ndarray) -> None:
+        self.out = out
+        self.rows: list = []
+        self.start = 0
+
+    def flush(self, end: int) -> None:
+        n, width = end - self.start, self.out.shape[1]
+        if n > 0 and width:
+            rows = self.rows
+            flat = np.concatenate(rows) if isinstance(rows[0], np.ndarray) else np.array(rows, dtype=float)
+            self.out[self.start:end] = flat.reshape(n, width)
+        self.rows.clear()
+        self.start = end
+
+
+class _FollowerColumns:
+    """The log of one follower, filled per step through block-buffered columns."""
+
+    def __init__(self, log: FollowerLog, nj: int) -> None:
+        self.mp, self.mv = _Column(log.measured_position), _Column(log.measured_velocity)
+        self.mx, self.sa = _Column(log.measured_extra), _Column(log.shared_acceleration)
+        self.cmd, self.diag = _Column(log.command), _Column(log.diagnostics)
+        self.tp, self.tv = _Column(log.true_position), _Column(log.true_velocity)
+        self.ui = _Column(log.applied_input)
+        self.dist, self.internal = _Column(log.internals[:, :nj]), _Column(log.internals[:, nj:])
+        self.all = (self.mp, self.mv, self.mx, self.sa, self.cmd, self.diag, self.tp, self.tv, self.ui, self.dist,
+                    self.internal)
+
+    def controller_side(self, own: AgentState, extra: np.ndarray, out: Any, names: tuple[str, ...]) -> None:
+        self.mp.rows.append(own.position)
+        self.mv.rows.append(own.velocity)
+        self.mx.rows.append(extra)
+        self.sa.rows.append(own.acceleration)
+        self.cmd.rows.append(out.u)
+        d = out.diagnostics
+        self.diag.rows.extend([d[name] for name in names])
+
+    def plant_side(self, st: Any) -> None:
+        self.tp.rows.append(st.true_position)
+        self.tv.rows.append(st.true_velocity)
+        self.ui.rows.append(st.applied_input)
+        self.dist.rows.append(st.disturbance)
+        self.internal.rows.append(st.internals)
+
+    def flush(self, end: int) -> None:
+        for c in self.all:
+            c.flush(end)
 
 
 _LOG_ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'shared_acceleration', 'command',

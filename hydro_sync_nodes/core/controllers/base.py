@@ -48,4 +48,9 @@ class Controller(ABC):
 
     @abstractmethod
     def step(self, inp: ControlInput) -> ControlOutput:
-        """Compute the command for one control period."""
+        """Compute the command for one control period.
+
+        The arrays of the returned output belong to the caller (the engine logs them later):
+        return arrays the controller does not modify afterwards (a held command may be returned
+        again, as long as it is not changed in place). ``inp`` must not be modified.
+        """
