@@ -37,22 +37,35 @@ from .graph import Topology
 
 __all__ = [
     'METRIC_DEFINITIONS',
+    'PRESSURE_LIMIT_RTOL',
+    'SATURATION_RTOL',
     'ST2_VARIANTS',
+    'ChatteringIndex',
     'ControlEnergy',
     'FollowerScore',
     'PeakError',
+    'PressureStats',
     'St2Result',
+    'SyncPair',
     'SyncScore',
+    'chamber_pressure_columns',
+    'chattering_index',
+    'clipped_share',
     'consensus_error',
     'control_energy',
+    'event_count',
     'peak_error',
+    'peak_per_injection',
+    'pressure_stats',
     'rmse',
     'score_follower',
     'settling_time',
     'st1',
     'st2',
     'st2_all',
+    'saturation_share',
     'sync_error',
+    'sync_pairs',
     'time_tolerance',
     'tracking_error',
 ]
@@ -68,6 +81,12 @@ DEFAULT_T_D = 3.0
 
 _REL_TOL = 1e-6
 _ULPS = 8.0
+#: Relative tolerance of "at the saturation limit": ``|u| >= limit * (1 - SATURATION_RTOL)``.
+SATURATION_RTOL = 1e-9
+#: Relative tolerance of "command differs from applied input".
+_CLIP_RTOL = 1e-12
+#: Width of the pressure-limit bands as a fraction of ``p_supply - p_tank`` (0.1 %).
+PRESSURE_LIMIT_RTOL = 1e-3
 
 METRIC_DEFINITIONS: dict[str, str] = {
     'rmse': (
@@ -154,6 +173,66 @@ METRIC_DEFINITIONS: dict[str, str] = {
         '(x_j - Delta_j)] + b_i (x_i - x_0 - Delta_i), i.e. eps = ((L + B) kron I_n) delta with '
         'delta_i = x_i - x_0 - Delta_i (spec 1.2). A signal with the shape of the positions, not a '
         'scalar; its RMS or peak is taken with the functions above. Unit: that of x.'
+    ),
+    'sync_pairs': (
+        'Synchronization error of each follower pair i < j separately: max over k and RMS over k of '
+        '|(x_i,k - Delta_i) - (x_j,k - Delta_j)| (the off-diagonal entries of the pairwise '
+        'matrices of sync_max / sync_rms). Unit: that of x. Requires at least two followers.'
+    ),
+    'saturation_share': (
+        'Fraction of samples at which the applied input is at the actuator saturation limit: '
+        '(1/K) * #{k : max_j |u_kj| >= u_sat * (1 - 1e-9)}, with u the input that reached the plant '
+        '(after saturation and rate limit) and u_sat the scenario\'s nonideal.saturation. A sample of '
+        'a vector input counts once if any channel is at the limit. Unitless, in [0, 1]. Not '
+        'defined (reported as null with the reason) when the scenario has no saturation (u_sat = inf).'
+    ),
+    'saturation_limit': (
+        'The actuator saturation |u| <= u_sat of the scenario (nonideal.saturation), read from the '
+        'resolved scenario recorded in the bag. Null when the scenario has none (inf). Unit: [u].'
+    ),
+    'clipped_share': (
+        'Fraction of samples at which the controller command differs from the applied input, i.e. '
+        'the actuator clipped it by saturation or rate limit: (1/K) * #{k : exists j with '
+        '|c_kj - u_kj| > 1e-12 * |c_kj|}, c the command and u the applied input. Unitless, in [0, 1]; '
+        '0 for an ideal actuator.'
+    ),
+    'chattering': (
+        'Chattering index of the applied input: total variation per second, per input channel j '
+        'TV_j = sum_{k=0}^{K-2} |u_{k+1,j} - u_kj| / (t_{K-1} - t_0); overall = sum_j TV_j (the total '
+        'variation in the 1-norm). Unit: [u]/s. chattering_command is the same index of the '
+        'controller command before the actuator.'
+    ),
+    'chattering_command': (
+        'Chattering index of the controller command c (before saturation and rate limit), defined '
+        'as chattering with c in place of u: sum_j sum_k |c_{k+1,j} - c_kj| / (t_{K-1} - t_0). Unit: [u]/s.'
+    ),
+    'events': (
+        'Number of controller events (ETASMC: updates of the held command): the last value of the '
+        'diagnostics column named "events". Null when the controller has no such column.'
+    ),
+    'peak_per_injection': (
+        'Peak absolute error after each disturbance injection: for injection j, max |e_k| over the '
+        'samples with t_j <= t_k < t_{j+1} (up to the end of the record for the last injection; '
+        'boundaries within the time tolerance), and the stamp of that peak. Vector errors use the '
+        'per-sample Euclidean norm. Unit: that of e; NaN for a window without samples.'
+    ),
+    'pressure_peak': (
+        'Peak chamber pressure max_k max_c P_c,k over the chamber-pressure internals of the plant '
+        '(internal names p1, p2, p1/<joint>, ... or containing "pressure"). Unit: [Pa]. Only for '
+        'plants that record chamber pressures.'
+    ),
+    'time_at_supply': (
+        'Time spent at the supply-pressure limit: dt * #{k : max_c P_c,k >= P_s - tol}, tol = 1e-3 * '
+        '(P_s - P_r), with P_s, P_r the supply and tank pressures of the plant parameters '
+        '(rectangle rule, dt the control period). Per chamber it counts that chamber only. Unit: [s].'
+    ),
+    'time_at_tank': (
+        'Time spent at the tank-pressure limit: dt * #{k : min_c P_c,k <= P_r + tol}, tol as in '
+        'time_at_supply. Unit: [s].'
+    ),
+    'time_at_pressure_limit': (
+        'Time during which any chamber is at either pressure limit: dt * #{k : exists c with '
+        'P_c,k >= P_s - tol or P_c,k <= P_r + tol}. Unit: [s].'
     ),
 }
 
@@ -888,3 +967,248 @@ def consensus_error(positions: Any, leader: Any, adjacency: Any, pinning: Any, o
     if topology.n != delta.shape[0]:
         raise ConfigError(f'topology has {topology.n} followers but positions has {delta.shape[0]} rows')
     return np.tensordot(topology.pinned_laplacian, delta, axes=(1, 0))
+
+
+class SyncPair(NamedTuple):
+    """Synchronization error of one follower pair (0-based rows ``i < j`` of the positions)."""
+
+    i: int
+    j: int
+    max_error: float
+    rms_error: float
+
+
+def sync_pairs(score: SyncScore) -> tuple[SyncPair, ...]:
+    """Every pair ``i < j`` of a :class:`SyncScore` with its max and RMS error, in row order."""
+    n = score.pairwise_max.shape[0]
+    return tuple(
+        SyncPair(i, j, float(score.pairwise_max[i, j]), float(score.pairwise_rms[i, j]))
+        for i in range(n - 1) for j in range(i + 1, n)
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Actuator, controller and plant-internal metrics
+# --------------------------------------------------------------------------------------------
+
+
+class ChatteringIndex(NamedTuple):
+    """Total variation per second of an input record.
+
+    Attributes:
+        per_channel: ``sum_k |u_{k+1,j} - u_kj| / (t_end - t_0)`` for each channel j [u/s].
+        overall: the sum over channels [u/s].
+    """
+
+    per_channel: tuple[float, ...]
+    overall: float
+
+
+@dataclass(frozen=True)
+class PressureStats:
+    """Chamber pressures of one plant against its supply and tank pressures.
+
+    Attributes:
+        names: the chamber-pressure columns, in order.
+        peak: max over time per chamber [Pa].
+        time_at_supply: time each chamber spent within ``tol`` of the supply pressure [s].
+        time_at_tank: time each chamber spent within ``tol`` of the tank pressure [s].
+        peak_overall: max over time and chambers [Pa].
+        peak_name: the chamber of ``peak_overall``.
+        time_at_supply_any: time any chamber was at the supply pressure [s].
+        time_at_tank_any: time any chamber was at the tank pressure [s].
+        time_at_limit_any: time any chamber was at either limit [s].
+        p_supply, p_tank: the limits [Pa].
+        tol: half-width of the limit bands [Pa], ``PRESSURE_LIMIT_RTOL * (p_supply - p_tank)``.
+    """
+
+    names: tuple[str, ...]
+    peak: tuple[float, ...]
+    time_at_supply: tuple[float, ...]
+    time_at_tank: tuple[float, ...]
+    peak_overall: float
+    peak_name: str
+    time_at_supply_any: float
+    time_at_tank_any: float
+    time_at_limit_any: float
+    p_supply: float
+    p_tank: float
+    tol: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe plain dict."""
+        return {f.name: _json_safe(getattr(self, f.name)) for f in fields(self)}
+
+
+def _as_2d(u: np.ndarray) -> np.ndarray:
+    return u[:, None] if u.ndim == 1 else u
+
+
+def saturation_share(u: Any, limit: Any, *, rtol: float = SATURATION_RTOL) -> float:
+    """Fraction of samples at which the applied input sits at the saturation limit.
+
+    A sample counts when ``max_j |u_kj| >= limit * (1 - rtol)`` (any channel at the limit).
+
+    Args:
+        u: (K,) or (K, m) input that reached the plant.
+        limit: saturation ``|u| <= limit`` (> 0); ``inf`` means no saturation.
+
+    Returns:
+        The share in [0, 1], or NaN when ``limit`` is infinite (the share is undefined).
+    """
+    uu = _as_2d(_check_signal('u', u))
+    try:
+        lim = float(limit)
+    except (TypeError, ValueError):
+        raise ConfigError(f'limit must be a number, got {limit!r}') from None
+    if math.isnan(lim) or lim <= 0.0:
+        raise ConfigError(f'limit must be > 0 (inf for none), got {lim!r}')
+    if math.isinf(lim):
+        return math.nan
+    at = np.max(np.abs(uu), axis=1) >= lim * (1.0 - rtol)
+    return float(np.count_nonzero(at) / uu.shape[0])
+
+
+def clipped_share(command: Any, applied: Any, *, rtol: float = _CLIP_RTOL) -> float:
+    """Fraction of samples at which the applied input differs from the controller command.
+
+    A sample counts when some channel has ``|c_kj - u_kj| > rtol * |c_kj|`` (clipped by the
+    saturation or the rate limit).
+
+    Args:
+        command: (K,) or (K, m) controller output.
+        applied: the input that reached the plant, same shape.
+    """
+    c = _as_2d(_check_signal('command', command))
+    a = _as_2d(_check_signal('applied', applied, c.shape[0]))
+    if a.shape != c.shape:
+        raise ConfigError(f'applied has shape {a.shape} but command has {c.shape}')
+    differs = np.any(np.abs(c - a) > rtol * np.abs(c), axis=1)
+    return float(np.count_nonzero(differs) / c.shape[0])
+
+
+def chattering_index(t: Any, u: Any) -> ChatteringIndex:
+    """Total variation per second of ``u``, per channel and summed over channels.
+
+    Args:
+        t: (K,) strictly increasing stamps [s], K >= 2.
+        u: (K,) or (K, m) input.
+
+    Returns:
+        ``ChatteringIndex(per_channel, overall)`` [u/s].
+    """
+    tt = _check_time(t)
+    if tt.size < 2:
+        raise ConfigError('t must hold at least 2 samples for a chattering index')
+    uu = _as_2d(_check_signal('u', u, tt.size))
+    duration = float(tt[-1] - tt[0])
+    per = np.sum(np.abs(np.diff(uu, axis=0)), axis=0) / duration
+    return ChatteringIndex(tuple(float(v) for v in per), float(np.sum(per)))
+
+
+def event_count(diagnostic_names: Sequence[str], diagnostics: Any) -> float | None:
+    """Last value of the diagnostics column ``'events'``; None without one (or without samples)."""
+    names = list(diagnostic_names)
+    if 'events' not in names:
+        return None
+    d = np.asarray(diagnostics, dtype=float)
+    if d.ndim != 2 or d.shape[0] == 0 or d.shape[1] != len(names):
+        return None
+    value = float(d[-1, names.index('events')])
+    return value if math.isfinite(value) else None
+
+
+def peak_per_injection(t: Any, e: Any, injection_times: Iterable[float]) -> tuple[PeakError, ...]:
+    """Peak ``|e|`` between each injection and the next (the last one: to the end of the record).
+
+    Window j holds the samples with ``t_j <= t_k < t_{j+1}`` (within the time tolerance: a
+    sample on ``t_{j+1}`` belongs to window j + 1).
+
+    Args:
+        t: (K,) strictly increasing stamps [s].
+        e: (K,) or (K, n) error; vectors use the per-sample Euclidean norm.
+        injection_times: strictly increasing instants [s].
+
+    Returns:
+        One :class:`PeakError` per injection (NaN for a window without samples).
+    """
+    tt = _check_time(t)
+    mag = _magnitude(_check_signal('e', e, tt.size))
+    times = _check_injections(injection_times)
+    tol = time_tolerance(tt)
+    bounds = [int(np.searchsorted(tt, x - tol, side='left')) for x in times] + [tt.size]
+    out = []
+    for lo, hi in zip(bounds, bounds[1:]):
+        if lo >= hi:
+            out.append(PeakError(math.nan, math.nan))
+            continue
+        k = lo + int(np.argmax(mag[lo:hi]))
+        out.append(PeakError(float(mag[k]), float(tt[k])))
+    return tuple(out)
+
+
+def chamber_pressure_columns(names: Sequence[str]) -> tuple[int, ...]:
+    """Indices of the chamber-pressure columns among plant internal names.
+
+    A column is a chamber pressure when a ``/``-separated part of its name is ``p1`` or ``p2``
+    (any case) or its name contains ``pressure`` (e.g. ``p1``, ``p2/boom``, ``pressure_a``).
+    """
+    out = []
+    for k, name in enumerate(names):
+        parts = [p.lower() for p in str(name).split('/')]
+        if any(p in ('p1', 'p2') for p in parts) or 'pressure' in str(name).lower():
+            out.append(k)
+    return tuple(out)
+
+
+def pressure_stats(
+    pressures: Any,
+    dt: float,
+    p_supply: float,
+    p_tank: float,
+    names: Sequence[str] | None = None,
+    *,
+    rtol: float = PRESSURE_LIMIT_RTOL,
+) -> PressureStats:
+    """Peak chamber pressure and the time spent at the supply and tank limits.
+
+    A chamber is at the supply limit when ``P >= p_supply - tol`` and at the tank limit when
+    ``P <= p_tank + tol``, ``tol = rtol * (p_supply - p_tank)``; times use the rectangle rule
+    (``dt`` per sample), like the control energy.
+
+    Args:
+        pressures: (K,) or (K, c) chamber pressures [Pa].
+        dt: control period [s] (> 0).
+        p_supply: supply pressure [Pa], > ``p_tank``.
+        p_tank: tank pressure [Pa].
+        names: the c column names (default ``P0, P1, ...``).
+    """
+    p = _as_2d(_check_signal('pressures', pressures))
+    h = _scalar('dt', dt)
+    ps, pr = _scalar('p_supply', p_supply), _scalar('p_tank', p_tank)
+    if h <= 0.0:
+        raise ConfigError(f'dt must be > 0, got {h!r}')
+    if ps <= pr:
+        raise ConfigError(f'p_supply must exceed p_tank = {pr!r}, got {ps!r}')
+    labels = tuple(names) if names is not None else tuple(f'P{c}' for c in range(p.shape[1]))
+    if len(labels) != p.shape[1]:
+        raise ConfigError(f'names has {len(labels)} entries but pressures has {p.shape[1]} columns')
+    tol = rtol * (ps - pr)
+    at_supply = p >= ps - tol
+    at_tank = p <= pr + tol
+    peak = p.max(axis=0)
+    c = int(np.argmax(peak))
+    return PressureStats(
+        names=labels,
+        peak=tuple(float(v) for v in peak),
+        time_at_supply=tuple(float(n * h) for n in at_supply.sum(axis=0)),
+        time_at_tank=tuple(float(n * h) for n in at_tank.sum(axis=0)),
+        peak_overall=float(peak[c]),
+        peak_name=labels[c],
+        time_at_supply_any=float(np.count_nonzero(at_supply.any(axis=1)) * h),
+        time_at_tank_any=float(np.count_nonzero(at_tank.any(axis=1)) * h),
+        time_at_limit_any=float(np.count_nonzero((at_supply | at_tank).any(axis=1)) * h),
+        p_supply=ps,
+        p_tank=pr,
+        tol=tol,
+    )

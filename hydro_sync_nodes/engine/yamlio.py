@@ -9,7 +9,7 @@ import yaml
 
 from ..core.errors import ConfigError
 
-__all__ = ['dump_yaml', 'load_yaml_file']
+__all__ = ['dump_yaml', 'load_yaml_file', 'load_yaml_text']
 
 
 class _Loader(yaml.SafeLoader):
@@ -57,6 +57,11 @@ def load_yaml_file(path: Path) -> Any:
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark is not None else ''
         problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
         raise ConfigError(f'{path}: invalid YAML{where}: {problem}') from None
+
+
+def load_yaml_text(text: str) -> Any:
+    """Parse YAML text with the config loader (``.inf``/``.nan`` and 1e3-style floats); raises ``yaml.YAMLError``."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
 
 
 def dump_yaml(data: Any) -> str:

@@ -5,12 +5,29 @@ lazily so that the rest of the evaluation package does not need it.
 """
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ['plot_arc', 'plot_recovery']
+if TYPE_CHECKING:
+    from .score import RunScore
+    from .trace import RunTrace
+
+__all__ = ['PLANT_UNITS', 'plot_arc', 'plot_diagnostics', 'plot_error_overlay', 'plot_errors', 'plot_inputs',
+           'plot_positions', 'plot_pressures', 'plot_recovery', 'plot_run']
+
+#: Plant kind -> (position unit, input label) for axis labels.
+PLANT_UNITS: dict[str, tuple[str, str]] = {
+    'normalized_cylinder': ('m, normalized', 'valve command [-]'),
+    'single_rod_cylinder': ('m', 'valve command [V]'),
+    'two_link_arm': ('rad', 'joint torque [N m]'),
+    'excavator_arm': ('rad', 'valve command [V]'),
+}
+_COLORS = ('tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown', 'tab:pink', 'tab:olive')
+_STYLES = ('-', '--', '-.', ':')
 
 _DPI = 110
 
@@ -140,3 +157,362 @@ def plot_recovery(
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
     return path
+
+
+# --------------------------------------------------------------------------------------------
+# Figures of one scored run (``hydrosync score --plot``)
+# --------------------------------------------------------------------------------------------
+
+
+def _figure(plt, rows: int, height: float = 2.4, width: float = 10.0):
+    fig, axes = plt.subplots(rows, 1, figsize=(width, height * rows + 0.6), sharex=True, constrained_layout=True,
+                             squeeze=False)
+    return fig, axes[:, 0]
+
+
+def _suptitle(fig, title: str) -> None:
+    if title:
+        fig.suptitle(title, fontsize=11)
+
+
+def _save(plt, fig, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def _cols(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    return a[:, None] if a.ndim == 1 else a
+
+
+def _legend(ax, **kw) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0, **kw)
+
+
+def plot_positions(
+    path: str | Path,
+    t: np.ndarray,
+    reference: np.ndarray,
+    positions: Sequence[np.ndarray],
+    joint_names: Sequence[str],
+    *,
+    unit: str = '',
+    title: str = '',
+) -> Path:
+    """Positions of each follower (one panel each) against the leader's reference, per joint.
+
+    Args:
+        t: (K,) time [s]; reference: (K, n); positions: per follower (K, n).
+    """
+    plt = _pyplot()
+    fig, axes = _figure(plt, len(positions))
+    ref = _cols(reference)
+    for i, (ax, x) in enumerate(zip(axes, positions)):
+        x = _cols(x)
+        for j, name in enumerate(joint_names):
+            c = _COLORS[j % len(_COLORS)]
+            ax.plot(t, x[:, j], color=c, lw=1.2, label=f'follower {i + 1} {name}')
+            ax.plot(t, ref[:, j], color='k', ls='--', lw=0.8,
+                    label=('reference $x_0$ (dashed)' if len(joint_names) == 1 else 'reference, each joint (dashed)')
+                    if j == 0 else None)
+        ax.set_ylabel(f'position [{unit}]' if unit else 'position')
+        ax.set_title(f'follower {i + 1}', fontsize=10)
+        ax.grid(alpha=0.3)
+        _legend(ax)
+    _suptitle(fig, title)
+    axes[-1].set_xlabel('time [s]')
+    axes[-1].set_xlim(float(t[0]), float(t[-1]))
+    return _save(plt, fig, path)
+
+
+def plot_errors(
+    path: str | Path,
+    t: np.ndarray,
+    errors: Sequence[np.ndarray],
+    *,
+    eps: float,
+    joint_names: Sequence[str] = (),
+    injections: Sequence[float] = (),
+    st1: Sequence[float] = (),
+    st2: Sequence[Sequence[tuple[float, float]]] = (),
+    unit: str = '',
+    title: str = '',
+) -> Path:
+    """Tracking errors of each follower with the ``±eps`` band, the ST1 instant and the ST2 instants.
+
+    A scalar error is drawn signed; a vector error as its norm ``|e|`` (what the band tests) with
+    the joint errors thin. The y axis shows the error after the initial transient; larger values
+    are clipped (the panel title says so).
+
+    Args:
+        errors: per follower (K,) or (K, n) errors.
+        injections: disturbance instants [s] (dotted lines).
+        st1: per follower ST1 [s] from ``t[0]`` (NaN: not settled; no line).
+        st2: per follower ``(t_j, ST2_j)`` pairs; a triangle marks ``t_j + ST2_j``.
+    """
+    plt = _pyplot()
+    fig, axes = _figure(plt, len(errors))
+    t = np.asarray(t, dtype=float)
+    t0, t_end = float(t[0]), float(t[-1])
+    later = t >= t0 + 0.1 * (t_end - t0)
+    for i, (ax, e) in enumerate(zip(axes, errors)):
+        e = _cols(e)
+        vector = e.shape[1] > 1
+        shown = np.sqrt(np.sum(e * e, axis=1)) if vector else e[:, 0]
+        if vector:
+            for j in range(e.shape[1]):
+                name = joint_names[j] if j < len(joint_names) else str(j)
+                ax.plot(t, e[:, j], color=_COLORS[(j + 1) % len(_COLORS)], lw=0.6, alpha=0.7, label=f'$e$ {name}')
+            ax.plot(t, shown, color='tab:blue', lw=1.1, label='$|e|$ (norm)')
+        else:
+            ax.plot(t, shown, color='tab:blue', lw=1.0, label=f'$e_{i + 1} = x_{i + 1} - x_0$')
+        ax.axhspan(-eps, eps, color='0.85', zorder=0, label=f'band ±{eps:g}')
+        tail = np.abs(e[later]) if np.any(later) else np.abs(e)
+        lim = max(3.0 * eps, 1.15 * float(np.max(tail)) if tail.size else 0.0)
+        peak = float(np.max(np.abs(e)))
+        lim = min(lim, 1.1 * peak) if peak > 0 else eps * 3
+        lim = max(lim, 2.0 * eps)
+        ax.set_ylim(-lim, lim)
+        for k, ti in enumerate(injections):
+            ax.axvline(ti, color='0.35', ls=':', lw=0.9, label='disturbance injection' if k == 0 else None)
+        s1 = st1[i] if i < len(st1) else math.nan
+        if math.isfinite(s1):
+            ax.axvline(t0 + s1, color='tab:green', ls='--', lw=1.0, label=f'ST1 = {s1:.3f} s')
+        pairs = list(st2[i]) if i < len(st2) else []
+        marks = [(tj + v, v) for tj, v in pairs if math.isfinite(v)]
+        if marks:
+            ax.plot([m[0] for m in marks], [-0.88 * lim] * len(marks), ls='none', marker='^', color='tab:red',
+                    ms=7, label='settled again ($t_j$ + ST2$_j$)')
+            for x_m, v in marks:
+                ax.annotate(f'ST2 {v:.2f} s', (x_m, -0.88 * lim), xytext=(4, 3), textcoords='offset points',
+                            fontsize=7, color='tab:red')
+        for tj, v in pairs:
+            if not math.isfinite(v) and t0 <= tj <= t_end:
+                ax.annotate('ST2 NaN', (tj, -0.88 * lim), xytext=(4, 3), textcoords='offset points', fontsize=7,
+                            color='0.3')
+        st1_text = f'ST1 = {s1:.3f} s' if math.isfinite(s1) else 'ST1 = NaN (not settled before t_d)'
+        clipped = ', initial transient clipped' if peak > lim else ''
+        ax.set_title(f'follower {i + 1}: {st1_text}{clipped}', fontsize=10)
+        ax.set_ylabel(f'error [{unit}]' if unit else 'error')
+        ax.grid(alpha=0.3)
+        _legend(ax)
+    _suptitle(fig, title)
+    axes[-1].set_xlabel('time [s]')
+    axes[-1].set_xlim(t0, t_end)
+    return _save(plt, fig, path)
+
+
+def plot_inputs(
+    path: str | Path,
+    t: np.ndarray,
+    commands: Sequence[np.ndarray],
+    applied: Sequence[np.ndarray],
+    *,
+    channel_names: Sequence[str] = (),
+    saturation: float | None = None,
+    label: str = 'input',
+    title: str = '',
+) -> Path:
+    """Controller command (thin, light) and applied input (solid) per channel, one panel per follower."""
+    plt = _pyplot()
+    fig, axes = _figure(plt, len(commands))
+    for i, (ax, c, a) in enumerate(zip(axes, commands, applied)):
+        c, a = _cols(c), _cols(a)
+        for j in range(c.shape[1]):
+            name = channel_names[j] if j < len(channel_names) else f'u{j + 1}'
+            col = _COLORS[j % len(_COLORS)]
+            ax.plot(t, c[:, j], color=col, ls='--', lw=0.8, alpha=0.55, label=f'command {name} (dashed)')
+            ax.plot(t, a[:, j], color=col, lw=1.0, label=f'applied {name}')
+        if saturation is not None and math.isfinite(saturation):
+            for sgn in (1, -1):
+                ax.axhline(sgn * saturation, color='k', ls=':', lw=1.1,
+                           label=f'saturation ±{saturation:g}' if sgn == 1 else None)
+        ax.set_ylabel(label)
+        ax.set_title(f'follower {i + 1}', fontsize=10)
+        ax.grid(alpha=0.3)
+        _legend(ax)
+    _suptitle(fig, title)
+    axes[-1].set_xlabel('time [s]')
+    axes[-1].set_xlim(float(t[0]), float(t[-1]))
+    return _save(plt, fig, path)
+
+
+def _diagnostic_groups(names: Sequence[str], joints: Sequence[str]) -> dict[str, list[tuple[int, str]]]:
+    """Group ``prefix/<joint>`` columns under ``prefix``; other columns stand alone."""
+    groups: dict[str, list[tuple[int, str]]] = {}
+    for k, name in enumerate(names):
+        head, _, leaf = name.rpartition('/')
+        key, member = (head, leaf) if head and leaf in joints else (name, '')
+        groups.setdefault(key, []).append((k, member))
+    return groups
+
+
+def plot_diagnostics(
+    path: str | Path,
+    t: np.ndarray,
+    names: Sequence[Sequence[str]],
+    diagnostics: Sequence[np.ndarray],
+    joint_names: Sequence[str],
+    *,
+    title: str = '',
+) -> Path | None:
+    """Controller diagnostics (sliding variables, adaptive gains, estimates), one panel per quantity.
+
+    Columns ``name/<joint>`` share a panel; followers are colours, joints line styles. Returns
+    None (no file) when no follower has diagnostics.
+    """
+    order: dict[str, None] = {}
+    per_follower = []
+    for n, d in zip(names, diagnostics):
+        g = _diagnostic_groups(n, joint_names) if np.size(d) else {}
+        per_follower.append(g)
+        order.update(dict.fromkeys(g))
+    if not order:
+        return None
+    plt = _pyplot()
+    fig, axes = _figure(plt, len(order), height=1.9)
+    for ax, key in zip(axes, order):
+        for i, (g, d) in enumerate(zip(per_follower, diagnostics)):
+            for m, (k, member) in enumerate(g.get(key, [])):
+                lab = f'follower {i + 1}' + (f' {member}' if member else '')
+                # one follower: a colour per joint; several: a colour per follower, a style per joint
+                color = _COLORS[(m if len(diagnostics) == 1 else i) % len(_COLORS)]
+                style = '-' if len(diagnostics) == 1 else _STYLES[m % len(_STYLES)]
+                ax.plot(t, np.asarray(d)[:, k], color=color, ls=style, lw=0.9, label=lab)
+        ax.set_title(key, fontsize=9, loc='left')
+        ax.grid(alpha=0.3)
+        ax.ticklabel_format(axis='y', style='sci', scilimits=(-3, 4), useOffset=False)
+        _legend(ax)
+    _suptitle(fig, title)
+    axes[-1].set_xlabel('time [s]')
+    axes[-1].set_xlim(float(t[0]), float(t[-1]))
+    return _save(plt, fig, path)
+
+
+def plot_pressures(
+    path: str | Path,
+    t: np.ndarray,
+    names: Sequence[Sequence[str]],
+    pressures: Sequence[np.ndarray],
+    *,
+    p_supply: float | None = None,
+    p_tank: float | None = None,
+    title: str = '',
+) -> Path:
+    """Chamber pressures [MPa] per follower with the supply and tank pressures."""
+    plt = _pyplot()
+    fig, axes = _figure(plt, len(pressures), height=2.8)
+    for i, (ax, n, p) in enumerate(zip(axes, names, pressures)):
+        p = _cols(p) / 1e6
+        for k, name in enumerate(n):
+            chamber = name.split('/')[0].upper()
+            ax.plot(t, p[:, k], color=_COLORS[k % len(_COLORS)], ls='-' if chamber == 'P1' else '--', lw=1.0,
+                    label=name)
+        if p_supply is not None:
+            ax.axhline(p_supply / 1e6, color='k', ls='-', lw=0.8, label=f'supply $P_s$ = {p_supply / 1e6:g} MPa')
+        if p_tank is not None:
+            ax.axhline(p_tank / 1e6, color='0.4', ls='-', lw=0.8, label=f'tank $P_r$ = {p_tank / 1e6:g} MPa')
+        ax.set_ylabel('pressure [MPa]')
+        ax.set_title(f'follower {i + 1} chamber pressures', fontsize=10)
+        ax.grid(alpha=0.3)
+        _legend(ax, ncol=1)
+    _suptitle(fig, title)
+    axes[-1].set_xlabel('time [s]')
+    axes[-1].set_xlim(float(t[0]), float(t[-1]))
+    return _save(plt, fig, path)
+
+
+def plot_error_overlay(
+    path: str | Path,
+    series: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    eps: float,
+    injections: Sequence[float] = (),
+    unit: str = '',
+    title: str = 'follower 1 tracking error of every run',
+) -> Path:
+    """Follower-1 error of several runs on one axis (vector errors as their norm), with the band."""
+    plt = _pyplot()
+    fig, axes = _figure(plt, 1, height=4.0)
+    ax = axes[0]
+    tail_max, peak, t_lo, t_hi = 0.0, 0.0, math.inf, -math.inf
+    for k, (label, (t, e)) in enumerate(series.items()):
+        t, e = np.asarray(t, dtype=float), _cols(e)
+        shown = np.sqrt(np.sum(e * e, axis=1)) if e.shape[1] > 1 else e[:, 0]
+        ax.plot(t, shown, color=plt.get_cmap('tab10')(k % 10), lw=0.9, label=label)
+        later = t >= t[0] + 0.1 * (t[-1] - t[0])
+        tail_max = max(tail_max, float(np.max(np.abs(shown[later]))) if np.any(later) else 0.0)
+        peak = max(peak, float(np.max(np.abs(shown))))
+        t_lo, t_hi = min(t_lo, float(t[0])), max(t_hi, float(t[-1]))
+    ax.axhspan(-eps, eps, color='0.85', zorder=0, label=f'band ±{eps:g}')
+    for k, ti in enumerate(injections):
+        ax.axvline(ti, color='0.35', ls=':', lw=0.9, label='disturbance injection' if k == 0 else None)
+    lim = max(3.0 * eps, 1.15 * tail_max)
+    ax.set_ylim(-lim, lim)
+    ax.set_title(title + (' (initial transient clipped)' if peak > lim else ''), fontsize=10)
+    ax.set_ylabel(f'error $e_1$ [{unit}]' if unit else 'error $e_1$ [unit of each run]')
+    ax.set_xlabel('time [s]')
+    ax.set_xlim(t_lo, t_hi)
+    ax.grid(alpha=0.3)
+    _legend(ax)
+    return _save(plt, fig, path)
+
+
+def _stem(name: str) -> str:
+    return re.sub(r'[^A-Za-z0-9_.-]+', '_', name).strip('_') or 'run'
+
+
+def plot_run(out_dir: str | Path, stem: str, trace: RunTrace, score: RunScore,
+             plant_kind: str | None = None) -> list[Path]:
+    """Every figure of one scored run: ``<stem>_positions``, ``_errors``, ``_inputs``, ``_diagnostics``
+    (if the controller has diagnostics) and ``_pressures`` (if the plant records chamber pressures)."""
+    from ..core.metrics import chamber_pressure_columns
+
+    out = Path(out_dir)
+    stem = _stem(stem)
+    unit, input_label = PLANT_UNITS.get(plant_kind or '', ('', 'input'))
+    fs = trace.followers
+    joints = fs[0].joint_names
+    title = f'{score.scenario} / {score.controller}, seed {score.seed}'
+    t = trace.t
+    errors = [f.position - trace.reference for f in fs]
+    paths = [plot_positions(out / f'{stem}_positions.png', t, trace.reference, [f.position for f in fs], joints,
+                            unit=unit, title=title)]
+    st1, st2 = [], []
+    for i in range(1, len(fs) + 1):
+        s = score.followers.get(i)
+        st1.append(s.st1 if s else math.nan)
+        if s is None:
+            st2.append(())
+        elif s.injection_times:
+            st2.append(tuple(zip(s.injection_times, s.st2_per_injection)))
+        else:
+            st2.append(((s.t_d, s.st2),))
+    injections = next((s.injection_times for s in score.followers.values()), ())
+    settings = score.settings
+    paths.append(plot_errors(out / f'{stem}_errors.png', t, errors, eps=settings.eps, joint_names=joints,
+                             injections=injections, st1=st1, st2=st2, unit=unit,
+                             title=f'{title}: tracking errors (eps = {settings.eps:g}, T_w = {settings.t_w:g} s)'))
+    details = next(iter(score.details.values()), None)
+    paths.append(plot_inputs(out / f'{stem}_inputs.png', t, [f.command for f in fs], [f.applied_input for f in fs],
+                             channel_names=joints if fs[0].command.shape[1] == len(joints) else (),
+                             saturation=details.saturation_limit if details else None, label=input_label,
+                             title=f'{title}: control inputs'))
+    diag = plot_diagnostics(out / f'{stem}_diagnostics.png', t, [f.diagnostic_names for f in fs],
+                            [f.diagnostics for f in fs], joints, title=f'{title}: controller diagnostics')
+    if diag is not None:
+        paths.append(diag)
+    cols = [chamber_pressure_columns(f.internal_names) if f.internals.size else () for f in fs]
+    if any(cols):
+        have = [i for i, c in enumerate(cols) if c]
+        stats = next((d.pressure for d in score.details.values() if d.pressure is not None), None)
+        paths.append(plot_pressures(
+            out / f'{stem}_pressures.png', t, [[fs[i].internal_names[k] for k in cols[i]] for i in have],
+            [fs[i].internals[:, list(cols[i])] for i in have],
+            p_supply=stats.p_supply if stats else None, p_tank=stats.p_tank if stats else None,
+            title=f'{title}: chamber pressures'))
+    return paths

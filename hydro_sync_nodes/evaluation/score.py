@@ -1,4 +1,9 @@
-"""Scores of a run: the paper's metrics per follower, their mean, and synchronization between followers."""
+"""Scores of a run: the paper's metrics per follower, their mean, and synchronization between followers.
+
+Beside the paper's metrics (:data:`PRIMARY_KEYS`) every follower gets :class:`FollowerDetails`:
+actuator saturation, chattering, controller events, per-injection peaks and, for plants that
+record them, chamber pressures against the supply and tank pressures.
+"""
 from __future__ import annotations
 
 import math
@@ -6,14 +11,20 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import yaml
 
 from ..core import metrics
 from ..core.errors import ConfigError
-from .trace import RunTrace
+from ..engine.yamlio import load_yaml_text
+from .trace import FollowerTrace, RunTrace
 
-__all__ = ['PRIMARY_KEYS', 'RunScore', 'ScoreSettings', 'score_trace']
+__all__ = ['DETAIL_KEYS', 'PRIMARY_KEYS', 'FollowerDetails', 'RunScore', 'ScoreSettings', 'format_details',
+           'format_table', 'scenario_config', 'score_trace']
 
 PRIMARY_KEYS = ('rmse', 'st1', 'st2', 'energy_u2', 'energy_l2', 'peak_error')
+#: Scalar keys of :meth:`FollowerDetails.scalars`, in order.
+DETAIL_KEYS = ('saturation_limit', 'saturation_share', 'clipped_share', 'chattering', 'chattering_command',
+               'events', 'pressure_peak', 'time_at_supply', 'time_at_tank', 'time_at_pressure_limit')
 
 
 @dataclass(frozen=True)
@@ -29,6 +40,63 @@ class ScoreSettings:
         return {'eps': self.eps, 't_w': self.t_w, 't_d': self.t_d, 'st2_variant': self.st2_variant}
 
 
+@dataclass(frozen=True)
+class FollowerDetails:
+    """Actuator, controller and plant-internal metrics of one follower (see ``metrics.METRIC_DEFINITIONS``).
+
+    Attributes:
+        saturation_limit: the scenario's actuator saturation (None: none, or unknown).
+        saturation_share: share of samples at that limit (None when it is undefined; see the note).
+        saturation_note: why ``saturation_share`` is None.
+        clipped_share: share of samples whose applied input differs from the command.
+        chattering: total variation per second of the applied input.
+        chattering_command: the same of the controller command.
+        events: last value of the ``events`` diagnostic (None without one).
+        peak_per_injection: peak ``|e|`` between each injection and the next.
+        pressure: chamber pressures (None for plants without them; see the note).
+        pressure_note: why ``pressure`` is None although the plant records chamber pressures.
+    """
+
+    saturation_limit: float | None
+    saturation_share: float | None
+    saturation_note: str | None
+    clipped_share: float
+    chattering: metrics.ChatteringIndex
+    chattering_command: metrics.ChatteringIndex
+    events: float | None
+    peak_per_injection: tuple[metrics.PeakError, ...] = ()
+    pressure: metrics.PressureStats | None = None
+    pressure_note: str | None = None
+
+    def scalars(self) -> dict[str, float | None]:
+        """The :data:`DETAIL_KEYS` values (None: not applicable to this run)."""
+        p = self.pressure
+        return {
+            'saturation_limit': self.saturation_limit,
+            'saturation_share': self.saturation_share,
+            'clipped_share': self.clipped_share,
+            'chattering': self.chattering.overall,
+            'chattering_command': self.chattering_command.overall,
+            'events': self.events,
+            'pressure_peak': p.peak_overall if p else None,
+            'time_at_supply': p.time_at_supply_any if p else None,
+            'time_at_tank': p.time_at_tank_any if p else None,
+            'time_at_pressure_limit': p.time_at_limit_any if p else None,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {k: _json_float(v) for k, v in self.scalars().items()}
+        out['saturation_note'] = self.saturation_note
+        out['chattering_per_channel'] = [_json_float(v) for v in self.chattering.per_channel]
+        out['chattering_command_per_channel'] = [_json_float(v) for v in self.chattering_command.per_channel]
+        out['peak_per_injection'] = [_json_float(p.value) for p in self.peak_per_injection]
+        out['peak_time_per_injection'] = [_json_float(p.time) for p in self.peak_per_injection]
+        out['pressure'] = self.pressure.to_dict() if self.pressure else None
+        if self.pressure_note:
+            out['pressure_note'] = self.pressure_note
+        return out
+
+
 @dataclass
 class RunScore:
     """Scores of one run.
@@ -38,6 +106,8 @@ class RunScore:
         mean: mean over followers of each primary metric (NaN if any follower's is NaN).
         sync: synchronization error between followers (None with a single follower).
         evaluated: the follower the paper's tables report (``metrics.follower`` of the config).
+        details: 1-based follower number -> :class:`FollowerDetails` (empty if not computed).
+        seed: the run's random seed from the bag metadata (``'?'`` if unknown).
     """
 
     source: str
@@ -50,6 +120,14 @@ class RunScore:
     evaluated: int = 1
     status: str = 'completed'
     extra: dict[str, Any] = field(default_factory=dict)
+    details: dict[int, FollowerDetails] = field(default_factory=dict)
+    seed: str = '?'
+
+    def sync_pairs(self) -> list[tuple[int, int, float, float]]:
+        """``(i, j, max, rms)`` for every follower pair i < j (1-based), empty with one follower."""
+        if self.sync is None:
+            return []
+        return [(p.i + 1, p.j + 1, p.max_error, p.rms_error) for p in metrics.sync_pairs(self.sync)]
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -63,17 +141,102 @@ class RunScore:
             'mean': {k: _json_float(v) for k, v in self.mean.items()},
             'sync': self.sync.to_dict() if self.sync is not None else None,
             **({'extra': self.extra} if self.extra else {}),
+            'seed': self.seed,
+            'follower_details': {str(i): d.to_dict() for i, d in self.details.items()},
+            'sync_pairs': [{'followers': [i, j], 'max_error': _json_float(mx), 'rms_error': _json_float(rms)}
+                           for i, j, mx, rms in self.sync_pairs()],
         }
 
 
-def _json_float(v: float) -> float | None:
+def _json_float(v: float | None) -> float | None:
     return None if v is None or not math.isfinite(v) else float(v)
 
 
+def scenario_config(trace: RunTrace) -> dict[str, Any] | None:
+    """The resolved scenario recorded in the bag (``metadata['config_yaml']``), None if absent or unreadable."""
+    raw = trace.metadata.get('config_yaml')
+    if not raw:
+        return None
+    try:
+        value = load_yaml_text(raw)
+    except yaml.YAMLError:
+        return None
+    return value if isinstance(value, dict) else None
+
+
+def _section(cfg: dict[str, Any] | None, *path: str) -> dict[str, Any]:
+    node: Any = cfg or {}
+    for key in path:
+        node = node.get(key) if isinstance(node, dict) else None
+    return node if isinstance(node, dict) else {}
+
+
+def _saturation(cfg: dict[str, Any] | None) -> tuple[float | None, str | None]:
+    """The actuator saturation of the scenario, or None and why."""
+    if cfg is None:
+        return None, 'the bag records no scenario config (config_yaml)'
+    for section in ('nonideal', 'actuator'):
+        value = _section(cfg, section).get('saturation')
+        if value is None:
+            continue
+        try:
+            limit = float(value)
+        except (TypeError, ValueError):
+            return None, f'{section}.saturation is not a number ({value!r})'
+        if math.isinf(limit):
+            return None, f'the scenario has no actuator saturation ({section}.saturation = inf)'
+        if not limit > 0.0:
+            return None, f'{section}.saturation must be > 0, got {limit!r}'
+        return limit, None
+    return None, 'the scenario has no actuator saturation (no nonideal.saturation)'
+
+
+def _pressures(
+    f: FollowerTrace, dt: float, cfg: dict[str, Any] | None
+) -> tuple[metrics.PressureStats | None, str | None]:
+    cols = metrics.chamber_pressure_columns(f.internal_names) if f.internals.size else ()
+    if not cols:
+        return None, None
+    params = _section(cfg, 'plant', 'params')
+    try:
+        p_s, p_r = float(params['p_s']), float(params['p_r'])
+    except (KeyError, TypeError, ValueError):
+        return None, 'the plant params in config_yaml give no supply/tank pressure (p_s, p_r)'
+    names = tuple(f.internal_names[c] for c in cols)
+    return metrics.pressure_stats(f.internals[:, list(cols)], dt, p_s, p_r, names), None
+
+
+def _details(
+    trace: RunTrace, f: FollowerTrace, e: np.ndarray, injections: tuple[float, ...], cfg: dict[str, Any] | None
+) -> FollowerDetails:
+    limit, note = _saturation(cfg)
+    share = metrics.saturation_share(f.applied_input, limit) if limit is not None else None
+    pressure, pressure_note = _pressures(f, trace.dt, cfg)
+    return FollowerDetails(
+        saturation_limit=limit,
+        saturation_share=share,
+        saturation_note=note,
+        clipped_share=metrics.clipped_share(f.command, f.applied_input),
+        chattering=metrics.chattering_index(trace.t, f.applied_input),
+        chattering_command=metrics.chattering_index(trace.t, f.command),
+        events=metrics.event_count(f.diagnostic_names, f.diagnostics),
+        peak_per_injection=metrics.peak_per_injection(trace.t, e, injections) if injections else (),
+        pressure=pressure,
+        pressure_note=pressure_note,
+    )
+
+
 def score_trace(
-    trace: RunTrace, settings: ScoreSettings | None = None, followers: list[int] | None = None
+    trace: RunTrace,
+    settings: ScoreSettings | None = None,
+    followers: list[int] | None = None,
+    *,
+    details: bool = True,
 ) -> RunScore:
-    """Score every follower (or the 1-based ``followers`` given) of a run."""
+    """Score every follower (or the 1-based ``followers`` given) of a run.
+
+    With ``details`` (default) each scored follower also gets its :class:`FollowerDetails`.
+    """
     settings = settings or ScoreSettings()
     n = len(trace.followers)
     if n == 0:
@@ -87,6 +250,8 @@ def score_trace(
     injections = tuple(t for t in trace.injection_times if t >= 0)
     dt = trace.dt
     scores: dict[int, metrics.FollowerScore] = {}
+    extended: dict[int, FollowerDetails] = {}
+    cfg = scenario_config(trace) if details else None
     for i in chosen:
         f = trace.followers[i - 1]
         e = f.position - trace.reference
@@ -97,6 +262,8 @@ def score_trace(
             trace.t, e, u, dt, t_d=settings.t_d, eps=settings.eps, t_w=settings.t_w,
             injection_times=injections, st2_variant=settings.st2_variant,
         )
+        if details:
+            extended[i] = _details(trace, f, e, injections, cfg)
     mean = {k: float(np.mean([getattr(s, k) for s in scores.values()])) for k in PRIMARY_KEYS}
     sync = None
     if n >= 2:
@@ -115,6 +282,8 @@ def score_trace(
         sync=sync,
         evaluated=evaluated if evaluated in scores else chosen[0],
         status=trace.metadata.get('status', 'completed'),
+        details=extended,
+        seed=str(trace.metadata.get('seed', '?')),
     )
 
 
@@ -141,4 +310,46 @@ def format_table(score: RunScore) -> str:
                  f't_d={score.settings.t_d:g} s')
     if score.status != 'completed':
         lines.append(f'run status: {score.status}')
+    return '\n'.join(lines)
+
+
+def _num(v: float | None, spec: str = '.4g') -> str:
+    if v is None:
+        return '-'
+    return 'NaN' if not math.isfinite(v) else format(v, spec)
+
+
+def format_details(score: RunScore) -> str:
+    """Plain-text block of the actuator, event, per-injection, pair and pressure metrics."""
+    if not score.details:
+        return ''
+    head = (f'{"follower":>8}  {"sat.share":>9}  {"clipped":>8}  {"TV(u) [1/s]":>11}  {"TV(cmd) [1/s]":>13}  '
+            f'{"events":>7}')
+    lines = [head, '-' * len(head)]
+    for i, d in score.details.items():
+        mark = '*' if i == score.evaluated else ' '
+        lines.append(f'{mark + str(i):>8}  {_num(d.saturation_share):>9}  {_num(d.clipped_share):>8}  '
+                     f'{_num(d.chattering.overall):>11}  {_num(d.chattering_command.overall):>13}  '
+                     f'{_num(d.events, ".0f"):>7}')
+    notes = sorted({d.saturation_note for d in score.details.values() if d.saturation_note})
+    lines.extend(f'saturation share: n/a, {n}' for n in notes)
+    first = next(iter(score.details.values()))
+    if first.peak_per_injection:
+        times = score.followers[next(iter(score.details))].injection_times
+        lines.append('per injection t_j [s]: ' + '  '.join(f'{t:g}' for t in times))
+        for i, d in score.details.items():
+            st2 = score.followers[i].st2_per_injection
+            lines.append(f'  follower {i}: ST2 [s] ' + ' '.join(_num(v, '.3f') for v in st2)
+                         + ' | peak|e| ' + ' '.join(_num(p.value, '.4g') for p in d.peak_per_injection))
+    for i, j, mx, rms in score.sync_pairs():
+        lines.append(f'sync pair {i}-{j}: max {mx:.5f}, rms {rms:.5f}')
+    for i, d in score.details.items():
+        if d.pressure is not None:
+            p = d.pressure
+            lines.append(f'follower {i} chamber pressures: peak {p.peak_overall / 1e6:.3f} MPa ({p.peak_name}); '
+                         f'at supply {p.time_at_supply_any:.4g} s, at tank {p.time_at_tank_any:.4g} s, '
+                         f'at either {p.time_at_limit_any:.4g} s (P_s {p.p_supply / 1e6:g} MPa, '
+                         f'P_r {p.p_tank / 1e6:g} MPa, band ±{p.tol / 1e3:g} kPa)')
+        elif d.pressure_note:
+            lines.append(f'follower {i} chamber pressures: {d.pressure_note}')
     return '\n'.join(lines)

@@ -1,0 +1,176 @@
+"""Cross-bag tables: one row per scored run, groups by (scenario, controller), mean/std over seeds, ranks.
+
+A run's row holds the metrics of its evaluated follower (the one the paper's tables report)
+and the run's synchronization error. Groups are ranked within their scenario: rank 1 is the
+best group mean of a metric, in the direction :data:`RANK_DIRECTIONS` gives.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from .score import RunScore
+
+__all__ = ['GROUP_DEFINITIONS', 'GROUP_METRICS', 'RANK_DIRECTIONS', 'CrossBagTable', 'GroupSummary', 'RunRow', 'group_runs',
+           'rank_values', 'run_row']
+
+#: Metric columns of a run row, in order.
+GROUP_METRICS: tuple[str, ...] = (
+    'rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2', 'peak_error', 'sync_max', 'sync_rms',
+    'chattering', 'saturation_share', 'clipped_share', 'events',
+)
+#: Direction in which a metric is better ('lower'); metrics missing here are not ranked.
+RANK_DIRECTIONS: dict[str, str] = {
+    'rmse': 'lower', 'st1': 'lower', 'st2': 'lower', 'st2_max': 'lower', 'energy_u2': 'lower',
+    'energy_l2': 'lower', 'peak_error': 'lower', 'sync_max': 'lower', 'sync_rms': 'lower', 'chattering': 'lower',
+}
+
+#: What the cross-bag statistics mean (merged into the metric definitions of ``hydrosync score``).
+GROUP_DEFINITIONS: dict[str, str] = {
+    'group_mean': (
+        'Cross-bag mean of a metric over the runs of one (scenario, controller) group, i.e. over its '
+        'seeds; each run contributes the value of its evaluated follower (sync_* and the run-level '
+        'values: the run). NaN if any run\'s value is NaN or not applicable.'
+    ),
+    'group_std': (
+        'Sample standard deviation (ddof = 1) of a metric over the runs of a group; NaN with a '
+        'single run or when the mean is NaN.'
+    ),
+    'rank': (
+        'Rank of a group mean among the groups of the same scenario, 1 = best. Lower is better for '
+        'rmse, st1, st2, st2_max, energy_u2, energy_l2, peak_error, sync_max, sync_rms and chattering '
+        '(the ranked metrics); ties share a rank (1, 1, 3) and NaN ranks last. saturation_share, '
+        'clipped_share and events are not ranked.'
+    ),
+}
+
+
+def _value(v: Any) -> float:
+    """A metric value as float: None (not applicable) and non-numbers become NaN."""
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+@dataclass(frozen=True)
+class RunRow:
+    """One scored run: identity and the :data:`GROUP_METRICS` of its evaluated follower (NaN: undefined)."""
+
+    source: str
+    scenario: str
+    controller: str
+    seed: str
+    status: str
+    follower: int
+    values: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {'source': self.source, 'scenario': self.scenario, 'controller': self.controller, 'seed': self.seed,
+                'status': self.status, 'follower': self.follower,
+                **{k: _json(v) for k, v in self.values.items()}}
+
+
+@dataclass(frozen=True)
+class GroupSummary:
+    """Runs of one (scenario, controller): mean and sample std (ddof 1) over them, and ranks.
+
+    Attributes:
+        n: number of runs.
+        seeds: their seeds, in row order.
+        mean: per metric, NaN if any run's value is NaN.
+        std: per metric, sample standard deviation; NaN with a single run or any NaN value.
+        ranks: per ranked metric, the rank of ``mean`` among the groups of the same scenario.
+    """
+
+    scenario: str
+    controller: str
+    n: int
+    seeds: tuple[str, ...]
+    mean: dict[str, float]
+    std: dict[str, float]
+    ranks: dict[str, int]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {'scenario': self.scenario, 'controller': self.controller, 'n': self.n, 'seeds': list(self.seeds),
+                'mean': {k: _json(v) for k, v in self.mean.items()},
+                'std': {k: _json(v) for k, v in self.std.items()}, 'ranks': dict(self.ranks)}
+
+
+@dataclass(frozen=True)
+class CrossBagTable:
+    """Run rows (input order) and their groups (sorted by scenario, then controller)."""
+
+    rows: tuple[RunRow, ...]
+    groups: tuple[GroupSummary, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            'metrics': list(GROUP_METRICS),
+            'rank_directions': {k: f'{d} is better' for k, d in RANK_DIRECTIONS.items()},
+            'rows': [r.to_dict() for r in self.rows],
+            'groups': [g.to_dict() for g in self.groups],
+        }
+
+
+def _json(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def run_row(score: RunScore) -> RunRow:
+    """The cross-bag row of a scored run (its evaluated follower)."""
+    i = score.evaluated
+    s = score.followers[i]
+    values = {k: _value(getattr(s, k)) for k in ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
+                                                   'peak_error')}
+    values['sync_max'] = _value(score.sync.max_error) if score.sync is not None else math.nan
+    values['sync_rms'] = _value(score.sync.rms_error) if score.sync is not None else math.nan
+    d = score.details.get(i)
+    scalars = d.scalars() if d is not None else {}
+    for k in ('chattering', 'saturation_share', 'clipped_share', 'events'):
+        values[k] = _value(scalars.get(k))
+    return RunRow(score.source, score.scenario, score.controller, score.seed, score.status, i,
+                  {k: values[k] for k in GROUP_METRICS})
+
+
+def rank_values(values: Sequence[float], direction: str = 'lower') -> list[int]:
+    """Competition ranks (1 = best; ties share the rank, e.g. 1, 1, 3); NaN ranks after every number."""
+    if direction not in ('lower', 'higher'):
+        raise ValueError(f"direction must be 'lower' or 'higher', got {direction!r}")
+    sign = 1.0 if direction == 'lower' else -1.0
+    keys = [(1, 0.0) if math.isnan(v) else (0, sign * v) for v in values]
+    return [1 + sum(1 for other in keys if other < key) for key in keys]
+
+
+def _mean_std(vals: np.ndarray) -> tuple[float, float]:
+    if vals.size == 0 or np.any(np.isnan(vals)):
+        return math.nan, math.nan
+    mean = float(np.mean(vals))
+    std = float(np.std(vals, ddof=1)) if vals.size >= 2 else math.nan
+    return mean, std
+
+
+def group_runs(rows: Iterable[RunRow]) -> CrossBagTable:
+    """Group run rows by (scenario, controller), summarize each group and rank groups per scenario."""
+    rows = tuple(rows)
+    keys = sorted({(r.scenario, r.controller) for r in rows})
+    partial = []
+    for scenario, controller in keys:
+        members = [r for r in rows if (r.scenario, r.controller) == (scenario, controller)]
+        mean, std = {}, {}
+        for k in GROUP_METRICS:
+            mean[k], std[k] = _mean_std(np.array([r.values[k] for r in members], dtype=float))
+        partial.append((scenario, controller, members, mean, std))
+    groups = []
+    for scenario in sorted({k[0] for k in keys}):
+        same = [p for p in partial if p[0] == scenario]
+        ranks: list[dict[str, int]] = [{} for _ in same]
+        for metric, direction in RANK_DIRECTIONS.items():
+            for slot, r in zip(ranks, rank_values([p[3][metric] for p in same], direction)):
+                slot[metric] = r
+        for (sc, controller, members, mean, std), rk in zip(same, ranks):
+            groups.append(GroupSummary(sc, controller, len(members), tuple(m.seed for m in members), mean, std, rk))
+    return CrossBagTable(rows, tuple(groups))
