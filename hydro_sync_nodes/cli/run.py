@@ -75,8 +75,10 @@ def _progress_line(enabled: bool) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..nodes.security import refuse_secure_mode
     from ..nodes.system import run_system
 
+    refuse_secure_mode()  # before anything is created or replaced
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError(f'--domain-id must be 0..232, got {args.domain_id}')
     for name in ('timeout', 'startup_timeout', 'stall_timeout'):

@@ -6,6 +6,7 @@ reproduce the offline bag exactly.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,6 +81,9 @@ class PlantSimulator:
             for i, p in enumerate(self.plants)
         ]
         self.k = 0
+        self.rejected = [0] * self.n
+        """Commands per follower that were not finite, of the wrong length, or outside the input range."""
+        self._accepted = [np.zeros(p.n_inputs) for p in self.plants]
 
     @property
     def t(self) -> float:
@@ -97,8 +101,29 @@ class PlantSimulator:
             out.append(Measurement(pos, vel, extra))
         return out
 
+    def screen(self, i: int, command: np.ndarray) -> np.ndarray:
+        """The command follower ``i``'s plant gets: ``command`` if it is a valid valve command,
+        else the last accepted one (zero before any), counted in :attr:`rejected`.
+
+        Valid: the plant's input length, every entry finite and ``|u| <= input_range``.
+        """
+        u = np.asarray(command, dtype=float)
+        plant = self.plants[i]
+        if u.shape != (plant.n_inputs,) or not np.isfinite(u).all() or (
+                plant.input_range != math.inf and np.abs(u).max() > plant.input_range):
+            self.rejected[i] += 1
+            return self._accepted[i]
+        self._accepted[i] = u
+        return u
+
+    def rejection_faults(self) -> list[str]:
+        """One line per follower with rejected commands (the run's ``faults``), empty if none."""
+        return [f'follower {i + 1}: {n} command{"s" if n != 1 else ""} rejected (not finite, wrong length or '
+                f'outside the input range; the previous command was held)'
+                for i, n in enumerate(self.rejected) if n]
+
     def advance(self, commands: list[np.ndarray]) -> tuple[list[PlantStep], int | None]:
-        """Apply the commands of the current step, integrate to the next step.
+        """Screen (:meth:`screen`) and apply the commands of the current step, integrate to the next step.
 
         Returns:
             What each plant did over the step, and the 0-based index of the first follower whose
@@ -110,7 +135,7 @@ class PlantSimulator:
         dt, method, substeps = self.dt, self.method, self.substeps
         for i, (plant, act, dist) in enumerate(zip(self.plants, self.actuators, self.disturbances)):
             x = self.states[i]
-            u = act.apply(commands[i], dt)
+            u = act.apply(self.screen(i, commands[i]), dt)
             d = dist(t)
             # views of x are safe to hand out: integration returns a new state array
             steps.append(PlantStep(plant.positions(x), plant.velocities(x), u, d,

@@ -18,6 +18,7 @@ lockstep distributed run reproduces this engine's bag.
 from __future__ import annotations
 
 import dataclasses
+import json
 import platform
 from typing import Any, Callable
 
@@ -127,7 +128,12 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
             for name in _LOG_ARRAYS:
                 setattr(log, name, getattr(log, name)[:done])
     metadata = run_metadata(scenario, 'offline')
+    faults = plant.rejection_faults()
+    if faults and status == 'completed':
+        status = 'degraded: ' + '; '.join(faults)
     metadata['status'] = status
+    if faults:
+        metadata['faults'] = json.dumps(faults)
     extra = {}
     bounds = [getattr(a.controller, 'reaching_time_bound', None) for a in agents]
     if all(callable(b) for b in bounds):
@@ -180,6 +186,8 @@ class _FollowerColumns:
         self.mp, self.mv = _Column(log.measured_position), _Column(log.measured_velocity)
         self.mx, self.sa = _Column(log.measured_extra), _Column(log.shared_acceleration)
         self.cmd, self.diag = _Column(log.command), _Column(log.diagnostics)
+        self.n_inputs = log.command.shape[1]
+        self.nan_command = np.full(self.n_inputs, np.nan)
         self.tp, self.tv = _Column(log.true_position), _Column(log.true_velocity)
         self.ui = _Column(log.applied_input)
         self.dist, self.internal = _Column(log.internals[:, :nj]), _Column(log.internals[:, nj:])
@@ -191,7 +199,9 @@ class _FollowerColumns:
         self.mv.rows.append(own.velocity)
         self.mx.rows.append(extra)
         self.sa.rows.append(own.acceleration)
-        self.cmd.rows.append(out.u)
+        u = out.u
+        # a command of the wrong length is rejected by the plant; its row says NaN
+        self.cmd.rows.append(u if len(u) == self.n_inputs else self.nan_command)
         d = out.diagnostics
         self.diag.rows.extend([d[name] for name in names])
 

@@ -52,6 +52,8 @@ def load_yaml_file(path: Path) -> Any:
         raise ConfigError(f'{path}: cannot read ({exc.strerror})') from None
     try:
         return yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+    except RecursionError:
+        raise ConfigError(f'{path}: invalid YAML: nested too deeply') from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark is not None else ''
@@ -60,8 +62,15 @@ def load_yaml_file(path: Path) -> Any:
 
 
 def load_yaml_text(text: str) -> Any:
-    """Parse YAML text with the config loader (``.inf``/``.nan`` and 1e3-style floats); raises ``yaml.YAMLError``."""
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+    """Parse YAML text with the config loader (``.inf``/``.nan`` and 1e3-style floats).
+
+    Raises:
+        yaml.YAMLError: the text is not YAML, or is nested too deeply to parse.
+    """
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+    except RecursionError:
+        raise yaml.YAMLError('nested too deeply') from None
 
 
 def dump_yaml(data: Any) -> str:

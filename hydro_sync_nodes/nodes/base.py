@@ -40,6 +40,7 @@ from ..core.errors import ConfigError
 from ..engine.scenario import Scenario, load_scenario
 from . import graph_spec, params
 from .qos import MODES, profile, to_rclpy
+from .security import refuse_secure_mode
 
 __all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'RunNode', 'main_for',
            'msg_class']
@@ -296,6 +297,11 @@ class RunNode(Node):
 def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
     """Run one node until it finishes or is interrupted; returns the process exit code."""
     argv = list(sys.argv if args is None else args)
+    try:
+        refuse_secure_mode()
+    except ConfigError as exc:
+        print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     rclpy.init(args=argv)
     node: RunNode | None = None
     code = EXIT_FAILURE

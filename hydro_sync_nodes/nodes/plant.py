@@ -185,7 +185,12 @@ class PlantNode(RunNode):
 
     def _advance(self, commands: list[np.ndarray]) -> None:
         k = self.k
+        before = list(self.sim.rejected)
         steps, diverged = self.sim.advance(commands)
+        if self.sim.rejected != before and sum(before) < 3:  # the first few are logged, all are counted
+            who = [i + 1 for i, (a, b) in enumerate(zip(before, self.sim.rejected)) if a != b]
+            self.get_logger().error(f'step {k}: rejected the command of follower(s) {who} (not finite, wrong '
+                                    f'length or outside the input range); holding the previous one')
         self.k = k + 1
         if diverged is None and self.k < self.n_steps:
             self._publish_measurement(self.k)
@@ -209,6 +214,7 @@ class PlantNode(RunNode):
             t = int(k * self.dt_ns) / 1e9
             self._end_run('failed', f'diverged: follower {diverged + 1} state became non-finite after t = {t:.6g} s')
         elif self.k >= self.n_steps:
+            self.faults.extend(self.sim.rejection_faults())
             self._end_run('completed', 'completed' if not self.faults else 'degraded: ' + '; '.join(self.faults))
         else:
             self._status()
@@ -352,6 +358,7 @@ class PlantNode(RunNode):
             'rtf': round(sim_t / wall, 4) if wall > 0 else None,
             'latency_ms': _percentiles_ms(self.latency[first:end].ravel()),
             'stale_episodes': self.stale_episodes,
+            'rejected_commands': list(self.sim.rejected),
             **{key: value for key, value in self.counts.items()},
         }
         out['published'] = {arm_topic(i, leaf): (self.n_measured if leaf == 'joint_states' else self.k)

@@ -26,6 +26,7 @@ from ..bag.scan import scan_mcap
 from ..bag.typestore import jazzy_typestore
 from ..contract import TOPIC_CLOCK
 from ..core.errors import ConfigError
+from .security import refuse_secure_mode
 from .wire import stamp_ns
 
 __all__ = ['PlayResult', 'Playlist', 'RecordResult', 'load_playlist', 'play', 'record']
@@ -209,6 +210,7 @@ def play(
         raise ConfigError(f'--delay must be >= 0 s, got {delay}')
     if clock and TOPIC_CLOCK in playlist.topics:
         raise ConfigError(f'the bag holds {TOPIC_CLOCK} already; play it without --clock')
+    refuse_secure_mode()
     classes = {t: _msg_class(ty) for t, ty in playlist.topics.items()}
     clock_cls = _msg_class(_CLOCK_TYPE) if clock else None
 
@@ -348,6 +350,7 @@ def record(
     for name, value in (('--duration', duration), ('--idle', idle)):
         if value is not None and not value > 0.0:
             raise ConfigError(f'{name} must be > 0 s, got {value}')
+    refuse_secure_mode()
     out = Path(out)
     if out.exists():
         raise ConfigError(f'{out} exists already; choose a new bag directory')

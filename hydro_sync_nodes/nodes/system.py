@@ -393,9 +393,11 @@ def run_system(
         recorder still closes the bag) and is reported as ``interrupted``.
     """
     from .qos import MODES
+    from .security import refuse_secure_mode
 
     if mode not in MODES:
         raise ValueError(f'unknown mode {mode!r}; expected one of {", ".join(MODES)}')
+    refuse_secure_mode()
     out = Path(out).absolute()
     if out.exists():
         raise FileExistsError(f'{out} exists already')

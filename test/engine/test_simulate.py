@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,8 @@ from hydro_sync_nodes.core.types import ControlOutput
 from hydro_sync_nodes.engine.agents import FollowerAgent
 from hydro_sync_nodes.engine.scenario import scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _short(data: dict, **changes) -> dict:
@@ -102,19 +105,68 @@ def test_parameter_perturbation_changes_the_plant_but_not_the_controller_model(s
 
 def test_a_diverging_run_keeps_its_data_and_says_where_it_stopped(monkeypatch, s0_dict):
     sc = scenario_from_dict(_short(s0_dict))
-    original = FollowerAgent.control
+    from hydro_sync_nodes.engine import agents
 
-    def explode(self, t, own, extra, neighbours, leader):
-        out = original(self, t, own, extra, neighbours, leader)
-        if self.index == 1 and t >= 0.1:
-            return ControlOutput(u=np.array([np.inf]), acceleration=out.acceleration, diagnostics=out.diagnostics)
-        return out
+    original = agents.integrate
 
-    monkeypatch.setattr(FollowerAgent, 'control', explode)
+    def explode(plant, t, x, u, d, dt, method, substeps):
+        out = original(plant, t, x, u, d, dt, method, substeps)
+        return out * np.inf if t >= 0.1 and plant is explode.second else out
+
+    monkeypatch.setattr(agents, 'integrate', explode)
+    sim_init = agents.PlantSimulator.__init__
+
+    def init(self, scenario):
+        sim_init(self, scenario)
+        explode.second = self.plants[1]
+
+    monkeypatch.setattr(agents.PlantSimulator, '__init__', init)
     log = simulate(sc)
     assert log.metadata['status'].startswith('diverged: follower 2')
     assert len(log.t) == 101
     assert np.all(np.isfinite(log.followers[0].true_position))
+
+
+@pytest.mark.parametrize('bad', [np.inf, np.nan, 'short'])
+def test_an_invalid_command_is_rejected_and_the_previous_one_held(monkeypatch, s0_dict, bad):
+    sc = scenario_from_dict(_short(s0_dict))
+    original = FollowerAgent.control
+    sent = {}
+
+    def corrupt(self, t, own, extra, neighbours, leader):
+        out = original(self, t, own, extra, neighbours, leader)
+        if self.index == 1 and 0.1 <= t < 0.15:
+            u = np.zeros(0) if bad == 'short' else np.array([bad])
+            return ControlOutput(u=u, acceleration=out.acceleration, diagnostics=out.diagnostics)
+        if self.index == 1:
+            sent[round(t * 1000)] = float(out.u[0])
+        return out
+
+    monkeypatch.setattr(FollowerAgent, 'control', corrupt)
+    log = simulate(sc)
+    assert len(log.t) == sc.n_steps  # the run goes on: nothing invalid was integrated
+    assert log.metadata['status'] == ('degraded: follower 2: 50 commands rejected (not finite, wrong length or '
+                                      'outside the input range; the previous command was held)')
+    applied = log.followers[1].applied_input[:, 0]
+    assert np.all(np.isfinite(log.followers[1].true_position))
+    assert np.all(applied[100:150] == sent[99])  # held: the last accepted command, step 99
+    assert applied[150] == sent[150]
+
+
+def test_commands_outside_the_valve_range_are_rejected():
+    from hydro_sync_nodes.core.plants import make_plant
+    from hydro_sync_nodes.engine.agents import PlantSimulator
+    from hydro_sync_nodes.engine.scenario import load_scenario
+
+    assert make_plant('normalized_cylinder', {}).input_range == np.inf
+    sim = PlantSimulator(load_scenario(REPO / 'config/scenarios/b0_arc_arm.yaml'))
+    assert sim.plants[0].input_range == sim.plants[0].params.u_max == 10.0
+    ok = np.array([10.0, -3.0, 0.5])
+    assert np.array_equal(sim.screen(0, ok), ok) and sim.rejected == [0]
+    assert np.array_equal(sim.screen(0, np.array([10.5, 0.0, 0.0])), ok) and sim.rejected == [1]
+    assert np.array_equal(sim.screen(0, np.array([1.0, 2.0])), ok) and sim.rejected == [2]
+    assert sim.rejection_faults() == ['follower 1: 2 commands rejected (not finite, wrong length or outside the '
+                                      'input range; the previous command was held)']
 
 
 def test_injection_times_and_metadata_are_recorded(s0_dict):

@@ -6,6 +6,7 @@ The integrators in :mod:`hydro_sync_nodes.core.integrators` rely on this layout.
 """
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from functools import cached_property
 from typing import ClassVar
@@ -78,6 +79,15 @@ class Plant(ABC):
         Sensors report them alongside the joint states (``/arm_<i>/joint_states``).
         """
         return self.state_names[2 * self.n_joints :]
+
+    @property
+    def input_range(self) -> float:
+        """Largest accepted ``|u|`` per input (the valve's command range); ``inf`` when unbounded.
+
+        A command outside it is not a physical valve position: the plant simulator rejects it
+        (holds the previous command) instead of integrating it.
+        """
+        return math.inf
 
     def extra_states(self, x: np.ndarray) -> np.ndarray:
         """Extra (actuator) states, (n_states - 2 n_joints,)."""

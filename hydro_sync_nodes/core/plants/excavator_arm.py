@@ -376,6 +376,11 @@ class ExcavatorArm(ConfiguredPlant):
             )
         )
 
+    @property
+    def input_range(self) -> float:
+        """``u_max`` [V]: the valve driver's command range."""
+        return float(self.params.u_max)
+
     def project(self, x: np.ndarray) -> np.ndarray:
         """Clamp the six chamber pressures to ``[Pr, Ps]`` (``x`` itself when already inside)."""
         p = self.params

@@ -275,6 +275,11 @@ class SingleRodCylinder(ConfiguredPlant):
         dp2 = beta * (a2 * vx - q2) / (p.vh2 - a2 * xp)
         return np.array((vx, acc, dp1, dp2))
 
+    @property
+    def input_range(self) -> float:
+        """``u_max`` [V]: the valve driver's command range."""
+        return float(self.params.u_max)
+
     def project(self, x: np.ndarray) -> np.ndarray:
         """Clamp the rod into the stroke (velocity into a stop set to 0) and pressures to ``[Pr, Ps]``."""
         p = self.params
