@@ -357,10 +357,10 @@ class _ContractTopics:
 
 
 def _hydro_metadata(scans: list[McapScan], info: dict[str, Any] | None) -> dict[str, str]:
-    for scan in scans:
-        for name, data in scan.metadata:
-            if name == METADATA_NAME:
-                return dict(data)
+    # the last record wins: a recorder writes a provisional one at start and the final one at close
+    records = [data for scan in scans for name, data in scan.metadata if name == METADATA_NAME]
+    if records:
+        return dict(records[-1])
     custom = (info or {}).get('custom_data') or {}
     text = custom.get(METADATA_NAME) if isinstance(custom, dict) else None
     if isinstance(text, str):

@@ -1303,7 +1303,7 @@ def bag_report(path: Path | str) -> BagReport:
                 first = start if first is None else min(first, start)
                 last = end if last is None else max(last, end)
             for name, data in records:
-                if name == METADATA_NAME and not metadata:
+                if name == METADATA_NAME:  # the last record wins (provisional one at start, final at close)
                     metadata = dict(data)
                 if name not in names:
                     names.append(name)
@@ -1700,7 +1700,8 @@ def _check_metadata_yaml(bag: _Bag, walks: list[_FileWalk], problems: _Problems)
 def _check_run(bag: _Bag, walks: list[_FileWalk], problems: _Problems) -> None:
     """The ``hydro_sync`` record and, for a run, the full set of contract topics."""
     where = walks[0].f.name if len(walks) == 1 else str(bag.path)
-    record = next((data for w in walks for _, _, name, data in w.metadata if name == METADATA_NAME), None)
+    records = [data for w in walks for _, _, name, data in w.metadata if name == METADATA_NAME]
+    record = records[-1] if records else None
     if record is None:
         problems.add(where, None, f'the bag has no {METADATA_NAME!r} metadata record')
     else:
@@ -2015,7 +2016,7 @@ def _carry_metadata(bag: _Bag, walks: list[_FileWalk], rebuild: _Rebuild) -> dic
     for walk in walks:
         for _, _, name, data in walk.metadata:
             if name == METADATA_NAME:
-                hydro = dict(data) if hydro is None else hydro
+                hydro = dict(data)  # the last record wins
             elif name != 'rosbag2':
                 key = (name, json.dumps(data, sort_keys=True))
                 if key not in written:

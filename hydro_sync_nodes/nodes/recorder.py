@@ -10,7 +10,9 @@ Crash safety comes from :class:`~hydro_sync_nodes.bag.writer.BagWriter`: small c
 (``chunk_size``), each handed to the OS when complete, and a flush at least every
 ``flush_period`` s, so a crash of any node, this one included, loses at most the open chunk.
 
-The bag is closed (summary, ``metadata.yaml``) when the run is over: once the plant reported
+A provisional ``hydro_sync`` record (the run's config, ``status: unknown: ...``) is written when the
+bag opens, so even a bag left by a killed recorder says what run it holds; readers take the last
+record. The bag is closed (summary, ``metadata.yaml``) when the run is over: once the plant reported
 its end state and every other node its final state with the messages it sent (``published``),
 as soon as every topic holds that many (or 3 s after the last message, for publishers that
 died); 3 s after the last message once the plant was lost; on SIGINT/SIGTERM; or when nothing
@@ -62,6 +64,11 @@ class RecorderNode(RunNode):
         self.bag = BagWriter(self.out, typestore=jazzy_typestore(), chunk_size=chunk, compression=compression)
         self.bag.open()
         self._bag_open = True
+        # provisional record, in the file at once: a recorder killed later leaves the run's config in the bag
+        provisional = run_metadata(sc, 'distributed')
+        provisional.update(status='unknown: the recorder did not close the bag', mode=self.mode)
+        self.bag.set_metadata(METADATA_NAME, provisional)
+        self.bag.flush()
         offered = to_rosbags(profile('stream', self.mode, sc.dt))
         self.topics = list(run_topics(sc.n_followers).items())
         self.counts = [0] * len(self.topics)

@@ -110,6 +110,9 @@ def test_killed_recorder_leaves_a_readable_prefix_and_nothing_running(kit, tmp_p
     assert rec.returncode == 0, rec.stdout + rec.stderr
     assert read_run(fixed).complete
     assert kit.assert_same_messages(offline, fixed, prefix_only=True) == recovered
+    carried = read_run(fixed).metadata  # the provisional record written when the bag opened
+    assert carried['status'] == 'unknown: the recorder did not close the bag' and 'recovered_from' in carried
+    assert carried['config_yaml'] == sc.resolved_yaml() and carried['engine'] == 'distributed'
     score = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'score', str(fixed), '--json',
                             str(tmp_path / 'score.json')], capture_output=True, text=True, timeout=60)
     assert score.returncode == 0, score.stdout + score.stderr
