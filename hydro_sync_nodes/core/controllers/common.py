@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -14,9 +13,7 @@ __all__ = [
     'ERROR_MODES',
     'MIN_DT',
     'SWITCHES',
-    'ConsensusErrors',
     'check_dt',
-    'consensus_errors',
     'local_errors',
     'make_switch',
     'sat',
@@ -25,66 +22,6 @@ __all__ = [
 ]
 
 ACCEL_SOURCES = ('leader', 'shared')
-
-
-@dataclass(frozen=True)
-class ConsensusErrors:
-    """Local neighbourhood errors of one follower at one step (spec 1.2), each (n_joints,).
-
-    Attributes:
-        e_p: ``sum_j a_ij (x_i - x_j) + b_i (x_i - x_0)`` over the neighbours whose data is present.
-        e_v: the same with velocities.
-        accel_feedforward: ``sum_j a_ij a_hat_j + b_i a_0`` (the equivalent-control acceleration term).
-        degree: effective ``d_i`` (weights of present neighbours plus ``b_i`` if leader data is present).
-        tracking_p, tracking_v: ``x_i - x_0`` and ``v_i - v_0`` if leader data is present, else NaN.
-    """
-
-    e_p: np.ndarray
-    e_v: np.ndarray
-    accel_feedforward: np.ndarray
-    degree: float
-    tracking_p: np.ndarray
-    tracking_v: np.ndarray
-
-
-def consensus_errors(inp: ControlInput, local: LocalGraph, accel_source: str = 'leader') -> ConsensusErrors:
-    """Compute the consensus errors from what the follower received.
-
-    Missing neighbours (``None``: no data yet, or a lost link) are left out, and their weight is
-    removed from the effective degree. ``accel_source`` selects the neighbour acceleration estimate
-    ``a_hat_j``: ``'leader'`` uses ``a_0`` when this follower has leader data (spec default) and the
-    neighbour's shared commanded acceleration otherwise; ``'shared'`` always uses the shared value.
-    A NaN shared acceleration counts as 0.
-    """
-    x, v = inp.own.position, inp.own.velocity
-    e_p = np.zeros_like(x)
-    e_v = np.zeros_like(v)
-    acc = np.zeros_like(x)
-    degree = 0.0
-    leader = inp.leader if local.pinning > 0.0 else None
-    for j, a_ij in local.neighbour_weights.items():
-        nb = inp.neighbours.get(j)
-        if nb is None:
-            continue
-        e_p += a_ij * (x - nb.position)
-        e_v += a_ij * (v - nb.velocity)
-        if accel_source == 'leader' and leader is not None:
-            acc += a_ij * leader.acceleration
-        else:
-            acc += a_ij * np.nan_to_num(nb.acceleration, nan=0.0)
-        degree += a_ij
-    if leader is not None:
-        b = local.pinning
-        tp = x - leader.position
-        tv = v - leader.velocity
-        e_p += b * tp
-        e_v += b * tv
-        acc += b * leader.acceleration
-        degree += b
-    else:
-        tp = np.full_like(x, np.nan)
-        tv = np.full_like(v, np.nan)
-    return ConsensusErrors(e_p, e_v, acc, degree, tp, tv)
 
 
 def sat(s: np.ndarray) -> np.ndarray:
@@ -142,8 +79,12 @@ def local_errors(
 
     ``mode='tracking'``: ``e_p = x_i - x_0``, ``e_v = v_i - v_0``, feedforward ``a_0`` and
     ``degree = 1`` when leader data is present; ``degree = 0`` (and zero lists) otherwise.
-    ``mode='consensus'``: exactly the quantities of :func:`consensus_errors` (same missing-neighbour
-    and ``accel_source`` rules), unnormalized; ``degree = 0`` means no information at all.
+    ``mode='consensus'``: spec 1.2's ``e_p = sum_j a_ij (x_i - x_j) + b_i (x_i - x_0)``, the same
+    with velocities, the feedforward ``sum_j a_ij a_hat_j + b_i a_0`` and the effective degree
+    (weights of present neighbours plus ``b_i`` with leader data), unnormalized. Missing neighbours
+    (``None``) are left out; ``accel_source='leader'`` uses ``a_0`` as ``a_hat_j`` when leader data is
+    present, else (and with ``'shared'``) the neighbour's shared acceleration, NaN counting as 0;
+    ``degree = 0`` means no information at all.
     """
     x = inp.own.position.tolist()
     v = inp.own.velocity.tolist()

@@ -14,7 +14,7 @@ from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
-from .common import ACCEL_SOURCES, check_dt, consensus_errors
+from .common import ACCEL_SOURCES, check_dt, local_errors
 
 __all__ = ['NominalController', 'NominalParams']
 
@@ -64,9 +64,10 @@ class NominalController(Controller):
     def step(self, inp: ControlInput) -> ControlOutput:
         check_dt(inp.dt)
         p = self.params
-        err = consensus_errors(inp, self.local, p.accel_source)
-        if err.degree > 0.0:
-            a_cmd = (err.accel_feedforward - p.kp * err.e_p - p.kd * err.e_v) / err.degree
+        e_p_l, e_v_l, ff_l, degree = local_errors(inp, self.local, 'consensus', p.accel_source)
+        e_p, e_v = np.array(e_p_l), np.array(e_v_l)
+        if degree > 0.0:
+            a_cmd = (np.array(ff_l) - p.kp * e_p - p.kd * e_v) / degree
         else:
             a_cmd = -p.kd * inp.own.velocity  # no information at all: brake
         q, qd = inp.own.position, inp.own.velocity
@@ -75,5 +76,5 @@ class NominalController(Controller):
             u = (m.mass * a_cmd + m.damping * qd) / m.gain
         else:
             u = self.model.mass_matrix(q) @ a_cmd + self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
-        diag = dict(zip(self.diagnostic_names, np.concatenate([err.e_p, err.e_v]).tolist()))
+        diag = dict(zip(self.diagnostic_names, e_p_l + e_v_l))
         return ControlOutput(u=np.asarray(u, dtype=float), acceleration=a_cmd, diagnostics=diag)
