@@ -5,13 +5,15 @@ PY     := $(VENV)/bin/python
 HYDRO  := $(VENV)/bin/hydrosync
 STAMP  := $(VENV)/.installed
 DEMO   ?= runs/demo
+BENCH  ?= runs/bench
 PIP_QUIET ?= -q
 
-.PHONY: venv test demo clean help
+.PHONY: venv test demo bench clean help
 
 help:
 	@echo "make demo   create .venv if needed, run the default scenario distributed (one process per node), record a bag, score it"
 	@echo "make test   create .venv if needed, run the test suite"
+	@echo "make bench  create .venv if needed, run every benchmark (about 10 min), write $(BENCH)/bench.json and docs/performance.md"
 	@echo "make clean  remove .venv and runs/"
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
@@ -28,6 +30,10 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(HYDRO) run config/scenarios/s0_step_disturbances.yaml --out $(DEMO)/s0 --mode lockstep --overwrite
 	$(HYDRO) score $(DEMO)/s0 --json $(DEMO)/s0_score.json
+
+bench:  # uses the venv as it is (a benchmark does not reinstall); creates it if missing
+	@test -x $(PY) || $(MAKE) venv
+	$(PY) bench/run_all.py --out $(BENCH)
 
 clean:
 	rm -rf $(VENV) runs

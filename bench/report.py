@@ -1,0 +1,483 @@
+"""``docs/performance.md`` from ``bench.json``: every figure with its target, the machine, the date.
+
+Usage::
+
+    .venv/bin/python bench/report.py runs/bench/bench.json [--out docs/performance.md]
+
+:func:`render` is a pure function of the JSON written by ``bench/run_all.py``; a section whose
+benchmark failed or was skipped says so instead of showing numbers.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+MET, MISSED, NA = 'met', 'missed', 'n/a'
+
+
+# --------------------------------------------------------------------------- formatting helpers
+
+def fmt(v: Any, digits: int = 2, unit: str = '') -> str:
+    if v is None:
+        return 'n/a'
+    if isinstance(v, bool):
+        return 'yes' if v else 'no'
+    if isinstance(v, int):
+        text = f'{v:,}'
+    elif isinstance(v, float):
+        text = f'{v:,.{digits}f}'
+    else:
+        text = str(v)
+    return f'{text} {unit}'.rstrip() if unit else text
+
+
+def pct(v: Any, digits: int = 1) -> str:
+    return 'n/a' if v is None else f'{100 * float(v):.{digits}f} %'
+
+
+def verdict(value: Any, target: float, higher_is_better: bool = True) -> str:
+    if value is None:
+        return NA
+    ok = float(value) >= target if higher_is_better else float(value) <= target
+    return MET if ok else MISSED
+
+
+def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> list[str]:
+    out = ['| ' + ' | '.join(header) + ' |', '|' + '|'.join('---' for _ in header) + '|']
+    out += ['| ' + ' | '.join(str(c) for c in row) + ' |' for row in rows]
+    return out + ['']
+
+
+def text_histogram(rows: list[dict[str, Any]], width: int = 40) -> list[str]:
+    if not rows:
+        return ['(no samples)']
+    peak = max([r['count'] for r in rows] + [1])
+    out = []
+    for r in rows:
+        label = f'{r["lo_ms"]:g}-{r["hi_ms"]:g} ms' if r.get('hi_ms') is not None else f'>= {r["lo_ms"]:g} ms'
+        out.append(f'{label:>13} {r["count"]:>7} {100 * r["share"]:6.2f} % ' + '#' * int(round(width * r['count'] / peak)))
+    return out
+
+
+def missed_from_status(status: str | None) -> tuple[int, int] | None:
+    """``(missed, total)`` from a run status like ``'...the recorder missed 190 of 64409 messages...'``."""
+    import re
+
+    m = re.search(r'recorder missed (\d+) of (\d+) messages', status or '')
+    return (int(m.group(1)), int(m.group(2))) if m else None
+
+
+def section_state(data: dict[str, Any], key: str) -> tuple[dict[str, Any] | None, str]:
+    """The result of benchmark ``key`` and a line to print when there is none."""
+    entry = (data.get('benchmarks') or {}).get(key) or {}
+    if entry.get('skipped'):
+        return None, f'Not measured in this run: {entry["skipped"]}.'
+    if entry.get('error'):
+        return None, f'Not measured: the benchmark failed ({entry["error"]}).'
+    result = entry.get('result')
+    if not result:
+        return None, 'Not measured in this run.'
+    return result, ''
+
+
+def phase_note(data: dict[str, Any], key: str) -> str:
+    entry = (data.get('benchmarks') or {}).get(key) or {}
+    ph = entry.get('phase') or {}
+    cpu = ph.get('cpu') or {}
+    if not ph:
+        return ''
+    return (f'_Measured in {fmt(ph.get("wall_s"), 0)} s of wall time; machine busy {pct(cpu.get("busy"))}, steal '
+            f'{pct(cpu.get("steal"))}; load average {fmt((ph.get("load_before") or [None])[0])} before, '
+            f'{fmt((ph.get("load_after") or [None])[0])} after._')
+
+
+# --------------------------------------------------------------------------- figures
+
+def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """(figure, value, target, verdict) rows of the summary table."""
+    rows: list[tuple[str, str, str, str]] = []
+    lock, _ = section_state(data, 'lockstep')
+    if lock:
+        rows.append(('Lockstep S0 (3 followers, 1 kHz): real-time factor', fmt(lock.get('rtf')), '>= 1.0',
+                     verdict(lock.get('rtf'), lock.get('target_rtf', 1.0))))
+        rows.append(('Lockstep S0: share of the echo ceiling (N = 3)', pct(lock.get('ceiling_share')), '>= 60 %',
+                     verdict(lock.get('ceiling_share'), lock.get('target_ceiling_share', 0.6))))
+    rt, _ = section_state(data, 'realtime')
+    if rt:
+        case = (rt.get('by_case') or {}).get('1kHz') or {}
+        rows.append(('Realtime 1 kHz, 3 followers: periods on time', pct(case.get('on_time_share'), 2), '>= 99.5 %',
+                     verdict(case.get('on_time_share'), case.get('target_on_time', 0.995))))
+        lat = case.get('latency_ms') or {}
+        rows.append(('Realtime 1 kHz: state-to-command latency p99', fmt(lat.get('p99'), 3, 'ms'), '<= 1 ms',
+                     verdict(lat.get('p99'), case.get('target_p99_ms', 1.0), higher_is_better=False)))
+    sc, _ = section_state(data, 'scale')
+    if sc:
+        for row in sc.get('rows', []):
+            if row['n'] == 10:
+                rows.append((f'Lockstep N = 10, {row["topology"]}: real-time factor', fmt(row.get('rtf')), '>= 0.5',
+                             verdict(row.get('rtf'), sc.get('target_n10_rtf', 0.5))))
+        rows.append(('Several follower nodes in one process', 'not available yet', 'option exists', MISSED))
+    rec, _ = section_state(data, 'recorder')
+    if rec and rec.get('from_run'):
+        fr = rec['from_run']
+        rows.append(('Recorder: messages dropped in a lockstep run', fmt(fr.get('dropped')), '0',
+                     verdict(fr.get('dropped'), 0, higher_is_better=False)))
+    if rt:
+        for name, case in (rt.get('by_case') or {}).items():
+            missed = missed_from_status(case.get('status'))
+            n = missed[0] if missed else (0 if case.get('status') == 'completed' else None)
+            rows.append((f'Recorder: messages dropped in the realtime {case.get("control_hz")} Hz run', fmt(n), '0',
+                         verdict(n, 0, higher_is_better=False)))
+    eng, _ = section_state(data, 'engine')
+    if eng:
+        comp = eng.get('comparison') or {}
+        rows.append(('Full controller comparison, wall time (recorded)', fmt(comp.get('wall_time_s'), 0, 's'),
+                     '<= 10 s', verdict(comp.get('wall_time_s'), 10.0, higher_is_better=False)))
+    return rows
+
+
+def render(data: dict[str, Any]) -> str:
+    m = data.get('machine') or {}
+    v = data.get('versions') or {}
+    run = data.get('run') or {}
+    cpu = run.get('cpu') or {}
+    L: list[str] = ['# Performance', '']
+    L += [f'Generated by `make bench` (`bench/run_all.py`) from `{data.get("json_path", "runs/bench/bench.json")}` '
+          f'on {data.get("date", "?")}. Every number below comes from that file; rerun `make bench` to refresh it. '
+          'The figures are noisy (a 2-core virtual machine with CPU steal), so each target that compares two '
+          'things is a ratio of two measurements taken side by side in the same run.', '']
+    L += ['## Machine', '']
+    L += table(('fact', 'value'), [
+        ('CPUs', f'{m.get("cpu_count")} ({m.get("cpu_model") or "unknown model"})'),
+        ('platform', m.get('platform', '')),
+        ('load average before / after (1, 5, 15 min)',
+         f'{run.get("load_before")} / {run.get("load_after")}'),
+        ('CPU during the whole run', f'busy {pct(cpu.get("busy"))}, idle {pct(cpu.get("idle"))}, '
+                                     f'steal {pct(cpu.get("steal"), 2)} (`/proc/stat`)'),
+        ('wall time of `make bench`', fmt(run.get('wall_s'), 0, 's')),
+        ('Python and packages', ', '.join(f'{k} {val}' for k, val in v.items())),
+    ])
+    L += ['## Targets', '']
+    L += table(('figure', 'value', 'target', 'met?'), headline(data))
+
+    # 1 ceiling
+    L += ['## 1. Ceiling: bare lockstep echo (`bench/echo_ceiling.py`)', '']
+    L += ['One plant process publishes step k on every `/arm_<i>/joint_states`, N follower processes answer on '
+          '`/arm_<i>/command`, the next step goes out when all N answers are in. Same executor (EventsExecutor), '
+          'QoS profiles (`stream` / `stream_in`), message layout (`nodes/wire.py`) and Fast DDS profile as the system; '
+          'no model, no controller, no recorder, no leader, no neighbour exchange.', '']
+    echo, why = section_state(data, 'echo')
+    if echo:
+        rows = []
+        for n, row in sorted((echo.get('by_n') or {}).items(), key=lambda kv: int(kv[0])):
+            lat = row.get('step_latency_ms') or {}
+            rows.append((n, fmt(row.get('steps_per_s'), 0), fmt(row.get('rtf_at_1ms')), fmt(lat.get('p50'), 3),
+                         fmt(lat.get('p99'), 3), fmt(2 * int(n))))
+        L += [f'{fmt(echo.get("steps"))} measured steps after {fmt(echo.get("warmup"))} of warm-up, per N.', '']
+        L += table(('N followers', 'steps/s', 'RTF at dt = 1 ms', 'round trip p50 [ms]', 'p99 [ms]',
+                    'deliveries per step'), rows)
+        L += [phase_note(data, 'echo'), '']
+    else:
+        L += [why, '']
+    timed, why = section_state(data, 'echo_timed')
+    if timed and timed.get('latency_hist'):
+        lat, tick = timed.get('step_latency_ms') or {}, timed.get('tick_lateness_ms') or {}
+        L += [f'Timer-driven echo at {fmt(timed.get("rate_hz"), 0)} Hz with {timed.get("n")} followers (the plant '
+              'publishes on a steady timer and does not wait): publish-to-last-answer latency p50 '
+              f'{fmt(lat.get("p50"), 3)} ms, p99 {fmt(lat.get("p99"), 3)} ms, max {fmt(lat.get("max"), 3)} ms; '
+              f'tick lateness p50 {fmt(tick.get("p50"), 3)} ms, p99 {fmt(tick.get("p99"), 3)} ms; answers later than '
+              f'one period {pct(timed.get("late_share_over_period"), 2)}; missing {timed.get("missing_replies")}.', '']
+        L += ['```', *text_histogram(timed['latency_hist']), '```', '']
+
+    # 2 lockstep
+    L += ['## 2. Lockstep system on S0 (`bench/lockstep_system.py`)', '']
+    lock, why = section_state(data, 'lockstep')
+    if lock:
+        c = lock.get('cpu') or {}
+        L += [f'S0, {lock.get("n_followers")} followers, dt {fmt(1e3 * lock.get("dt_s", 0.001), 0)} ms, '
+              f'{fmt(lock.get("duration_s"), 0)} s of sim time: status `{lock.get("status")}`.', '']
+        L += table(('figure', 'value', 'target', 'met?'), [
+            ('real-time factor (run phase)', fmt(lock.get('rtf'), 3), '>= 1.0', verdict(lock.get('rtf'), 1.0)),
+            ('steps/s', fmt(lock.get('steps_per_s'), 0), '', ''),
+            ('echo ceiling N = 3, measured directly before [steps/s]', fmt(lock.get('ceiling_steps_per_s'), 0), '', ''),
+            ('echo ceiling N = 3 of section 1 [steps/s]', fmt(lock.get('ceiling_echo_section'), 0), '', ''),
+            ('share of the ceiling', pct(lock.get('ceiling_share')), '>= 60 %', verdict(lock.get('ceiling_share'), 0.6)),
+            ('CPU cores busy during the run phase', fmt(c.get('cores_used')), '', ''),
+            ('wall time incl. start-up and shutdown', fmt(lock.get('wall_total_s'), 1, 's'), '', ''),
+        ])
+        share = c.get('per_process_share_of_core') or {}
+        if share:
+            L += ['CPU per process during the run phase (share of one core):', '']
+            L += table(('process', 'CPU s', 'share of a core'),
+                       [(k, fmt((c.get('per_process_s') or {}).get(k)), pct(val)) for k, val in share.items()])
+        L += [phase_note(data, 'lockstep'), '']
+    else:
+        L += [why, '']
+
+    # 3 realtime
+    L += ['## 3. Realtime mode (`bench/realtime_system.py`)', '']
+    rt, why = section_state(data, 'realtime')
+    if rt:
+        rows = []
+        for name, case in (rt.get('by_case') or {}).items():
+            lat, tick = case.get('latency_ms') or {}, case.get('tick_lateness_ms') or {}
+            rows.append((f'{case.get("control_hz")} Hz control, plant {case.get("plant_hz")} Hz '
+                         f'({case.get("substeps")} sub-step{"s" if case.get("substeps") != 1 else ""})',
+                         case.get('status'), pct(case.get('on_time_share'), 2),
+                         verdict(case.get('on_time_share'), 0.995) if name == '1kHz' else 'reference',
+                         fmt(lat.get('p50'), 3), fmt(lat.get('p99'), 3),
+                         verdict(lat.get('p99'), 1.0, False) if name == '1kHz' else 'reference',
+                         fmt(lat.get('max'), 2), fmt(tick.get('p99'), 3), fmt(case.get('slipped_steps'))))
+        L += [f'S0 with 3 followers, {fmt(rt.get("duration_s"), 0)} s each. Targets (1 kHz): periods on time >= '
+              '99.5 %, latency p99 <= 1 ms. A period is late when at least one arm had no command of that step '
+              'when it was integrated.', '']
+        L += table(('case', 'status', 'periods on time', 'met?', 'latency p50 [ms]', 'p99 [ms]', 'met?', 'max [ms]',
+                    'tick lateness p99 [ms]', 'slipped steps'), rows)
+        for name, case in (rt.get('by_case') or {}).items():
+            hist = case.get('hist_window_latency_p99') or []
+            n = sum(r['count'] for r in hist)
+            if n:
+                L += [f'{case.get("control_hz")} Hz: latency p99 over the last 2000 steps, as the plant reported it '
+                      f'about five times a second ({n} reports; the plant publishes percentiles, not samples):', '']
+                L += ['```', *text_histogram(hist), '```', '']
+        L += [phase_note(data, 'realtime'), '']
+    else:
+        L += [why, '']
+
+    # 4 scale
+    L += ['## 4. Scale: followers and topology (`bench/scale.py`)', '']
+    sc, why = section_state(data, 'scale')
+    if sc:
+        rows = []
+        for row in sc.get('rows', []):
+            c = row.get('cpu') or {}
+            ph = c.get('run_phase_s') or {}
+            d = row.get('deliveries_per_step') or {}
+            status = row['status'] if row['status'] == 'completed' else 'failed (see below)'
+            rows.append((row['topology'], row['n'], fmt(row['duration_s'], 1), status, fmt(row.get('rtf'), 3),
+                         verdict(row.get('rtf'), 0.5) if row['n'] == 10 else '', fmt(row.get('steps_per_s'), 0),
+                         fmt(row.get('cpu_ms_per_step'), 2), fmt(c.get('cores_used')), fmt(ph.get('plant')),
+                         fmt(ph.get('recorder')), fmt(ph.get('leader')), fmt(ph.get('follower_mean')),
+                         d.get('total', ''), d.get('published', '')))
+        L += ['Lockstep, dt 1 ms; `chain`: follower 1 pinned, `all_to_all`: every follower pinned. CPU seconds are '
+              'those of the run phase (`/proc/<pid>/stat`, start-up excluded). Deliveries: messages per step summed '
+              'over topics as publishers x subscriptions (`/clock` reaches every node through `use_sim_time`). '
+              'Target: N = 10 >= 0.5x real time.', '']
+        L += table(('topology', 'N', 'sim s', 'status', 'RTF', 'met?', 'steps/s', 'CPU ms/step', 'cores busy',
+                    'plant CPU s', 'recorder CPU s', 'leader CPU s', 'CPU s per follower', 'deliveries/step',
+                    'messages published/step'), rows)
+        for row in sc.get('rows', []):
+            if row['status'] != 'completed':
+                L += [f'- {row["topology"]} N = {row["n"]}: `{row["status"][:300]}`']
+        if any(row['status'] != 'completed' for row in sc.get('rows', [])):
+            L += ['']
+        if sc.get('n30'):
+            L += [f'N = 30: {sc["n30"]}.', '']
+        L += [f'Several follower nodes in one process: {sc.get("multi_follower_process")}.', '']
+        L += [phase_note(data, 'scale'), '']
+    else:
+        L += [why, '']
+
+    # 5 engine
+    L += ['## 5. Offline engine (`bench/offline_engine.py`)', '']
+    eng, why = section_state(data, 'engine')
+    if eng:
+        rows = [(c, fmt(r['sim_s'], 2), fmt(r['rtf_no_bag'], 1), fmt(r['write_s'], 2), fmt(r['rtf_with_bag'], 1),
+                 fmt(r['steps_per_s'], 0), fmt(r['bag_msg_per_s'], 0))
+                for c, r in (eng.get('by_controller') or {}).items()]
+        L += [f'S0, {fmt(eng.get("duration_s"), 0)} s at 1 ms, 3 followers; runs made as `hydrosync compare` makes them. '
+              'Simulated seconds per wall second (runs x sim s / s for one run at a time):', '']
+        L += table(('controller', 'simulate [s]', 'sim s per s', '+ bag [s]', 'sim s per s with bag', 'steps/s',
+                    'bag msg/s'), rows)
+        comp = eng.get('comparison')
+        if comp and comp.get('wall_time_s'):
+            L += [f'The full comparison (`{comp.get("command")}`; {comp.get("n_runs")} runs, {comp.get("jobs")} jobs on '
+                  f'{comp.get("cpu_count")} CPUs) took {fmt(comp.get("wall_time_s"), 0)} s of wall time and '
+                  f'{fmt(comp.get("cpu_time_s"), 0)} s of CPU as recorded in `{comp.get("source")}` '
+                  f'({comp.get("file_date", "")}); it is not rerun here. Target <= 10 s: '
+                  f'{verdict(comp.get("wall_time_s"), 10.0, False)}, {fmt(comp.get("gap_factor"), 1)}x over. '
+                  f'At about {fmt(comp.get("per_run_s"), 1)} s per 20 s run the per-step Python engine cannot get '
+                  'there with 2 cores: 10 s for all runs needs a vectorized batch engine that steps every run '
+                  '(scenario x controller x seed) of a comparison as one array per time step, about '
+                  f'{fmt(comp.get("gap_factor"), 0)}x less wall time than now.', '']
+        else:
+            L += ['No recorded full comparison (`runs/comparison/results.json`) to quote.', '']
+        L += [phase_note(data, 'engine'), '']
+    else:
+        L += [why, '']
+
+    # 6 recorder
+    L += ['## 6. Recorder (`bench/recorder.py`)', '']
+    rec, why = section_state(data, 'recorder')
+    if rec:
+        fr = rec.get('from_run') or {}
+        wc = rec.get('writer_ceiling') or {}
+        rows = []
+        if fr:
+            rows += [('messages recorded in the lockstep S0 run', fmt(fr.get('recorded')), '', ''),
+                     ('messages dropped', fmt(fr.get('dropped')), '0', verdict(fr.get('dropped'), 0, False)),
+                     ('messages written per second (run phase)', fmt(fr.get('msg_per_s'), 0), '', ''),
+                     ('recorder CPU, share of a core', pct(fr.get('recorder_core_share')), '', '')]
+        if wc:
+            rows += [('writer ceiling, `BagWriter.write` per message [msg/s]', fmt((wc.get('write') or {}).get('msg_per_s'), 0),
+                      '', ''),
+                     ('writer ceiling, `BagWriter.write_many` [msg/s]',
+                      fmt((wc.get('write_many') or {}).get('msg_per_s'), 0), '', ''),
+                     ('messages per step (S0)', fmt(wc.get('messages_per_step'), 0), '', ''),
+                     ('per-message writing at 1 kHz real time, share of a core', pct(wc.get('write_core_share_at_1kHz')),
+                      '', '')]
+        rt_rec, _ = section_state(data, 'realtime')
+        for name, case in ((rt_rec or {}).get('by_case') or {}).items():
+            missed = missed_from_status(case.get('status'))
+            n = missed[0] if missed else (0 if case.get('status') == 'completed' else None)
+            of = f' of {fmt(missed[1])}' if missed else ''
+            rows.append((f'messages dropped in the realtime {case.get("control_hz")} Hz run (section 3)', f'{fmt(n)}{of}',
+                         '0', verdict(n, 0, False)))
+        L += table(('figure', 'value', 'target', 'met?'), rows)
+        L += [f'Cost on the RTF: {rec.get("without_recorder")}; the offline writer ceiling and the recorder '
+              "process's CPU share stand in for it.", '']
+        L += [phase_note(data, 'recorder'), '']
+    else:
+        L += [why, '']
+
+    # 7 scorer
+    L += ['## 7. Scorer (`bench/bench_scorer.py`)', '']
+    scr, why = section_state(data, 'scorer')
+    if scr:
+        rows = [(label, fmt(f.get('best_msg_per_s'), 0), fmt(f.get('median_msg_per_s'), 0))
+                for label, f in (scr.get('figures') or {}).items()]
+        L += [f'S0 bag of {fmt(scr.get("messages"))} messages ({fmt(scr.get("duration_s"), 0)} s), '
+              f'{scr.get("repeat")} repeats.', '']
+        L += table(('reader', 'best msg/s', 'median msg/s'), rows)
+        L += [f'Ratio ours / rosbags (messages per second): {fmt(scr.get("ratio_best"))}x best, '
+              f'{fmt(scr.get("ratio_median"))}x median.', '']
+        L += [phase_note(data, 'scorer'), '']
+    else:
+        L += [why, '']
+
+    L += where_the_time_goes(data)
+    return '\n'.join(L).rstrip() + '\n'
+
+
+def where_the_time_goes(data: dict[str, Any]) -> list[str]:
+    L = ['## Where the time goes', '']
+    prof, why = section_state(data, 'profile')
+    echo, _ = section_state(data, 'echo')
+    lock, _ = section_state(data, 'lockstep')
+    sc, _ = section_state(data, 'scale')
+    if not prof:
+        return L + [why, '']
+    L += [f'A lockstep S0 run ({fmt(prof.get("duration_s"), 0)} s, {fmt(prof.get("steps"))} steps) with '
+          f'{" and ".join(f"`{n}`" for n in prof.get("nodes", {}))} started under `python -m cProfile` '
+          '(`bench/profile_nodes.py`; cProfile measures wall time and slows Python code, so the shares matter, '
+          'not the absolute times). Per node, per step:', '']
+    rows = []
+    for name, s in (prof.get('nodes') or {}).items():
+        if s.get('error'):
+            rows.append((name, s['error'], '', '', '', ''))
+            continue
+        b = s.get('breakdown') or {}
+
+        def us(k: str) -> str:
+            return fmt((b.get(k) or {}).get('us_per_step'), 0)
+
+        rows.append((name, us('callbacks'), us('publish'), us('time_source'), us('executor'),
+                     fmt((b.get('startup_imports') or {}).get('s'), 1)))
+    L += table(('node', 'Python callbacks [us/step]', 'of which rclpy publish [us/step]',
+                '`/clock` time source [us/step]', 'executor: waiting + C++ take [us/step]', 'start-up imports [s]'),
+               rows)
+    for name, s in (prof.get('nodes') or {}).items():
+        if s.get('error'):
+            continue
+        L += [f'`{name}`, top functions by own time (start-up and rare calls left out):', '']
+        L += table(('own us/step', 'share', 'calls', 'function'),
+                   [(fmt(r['tot_us_per_step'], 1), pct(r['tot_share']), fmt(r['ncalls']), f'`{r["function"]}`')
+                    for r in s.get('top_tottime', [])[:10]])
+        L += [f'`{name}`, top functions by cumulative time:', '']
+        L += table(('cumulative us/step', 'share', 'calls', 'function'),
+                   [(fmt(r['cum_us_per_step'], 1), pct(r['cum_share']), fmt(r['ncalls']), f'`{r["function"]}`')
+                    for r in s.get('top_cumtime', [])[:10]])
+    L += ['What the figures say:', '']
+    points = []
+    if echo and lock and lock.get('steps_per_s') and lock.get('ceiling_steps_per_s'):
+        points.append(f'The system makes {fmt(lock["steps_per_s"], 0)} steps/s where the bare echo over the same '
+                      f'transport makes {fmt(lock["ceiling_steps_per_s"], 0)} (measured directly before it): the '
+                      'one round trip on the critical path is not the limit; the other messages of a step and '
+                      'the Python work around them are. The machine is CPU-bound during a lockstep run '
+                      f'({fmt((lock.get("cpu") or {}).get("cores_used"))} of 2 cores busy).')
+    if sc:
+        for row in sc.get('rows', []):
+            if row['n'] == 3 and row['topology'] == 'all_to_all':
+                d = row.get('deliveries_per_step') or {}
+                points.append(f'A step of S0 (3 followers, all-to-all) publishes {d.get("published")} messages and '
+                              f'delivers {d.get("total")} (the echo: 3 and 6): `joint_states` {d.get("joint_states")}, '
+                              f'`command` {d.get("command")}, `shared_state` {d.get("shared_state")}, '
+                              f'`/clock` {d.get("/clock")}, `plant_state` + `plant_internals` '
+                              f'{(d.get("plant_state") or 0) + (d.get("plant_internals") or 0)}, `controller_state` '
+                              f'{d.get("controller_state")}, reference {d.get("/leader/reference")}.')
+        tens = [r for r in sc.get('rows', []) if r['n'] == 10 and r.get('cpu_ms_per_step')]
+        for r in tens:
+            points.append(f'N = 10 {r["topology"]}: {fmt(r["cpu_ms_per_step"], 1)} CPU ms per step on '
+                          f'{fmt(r["cpu"].get("cores_used"))} busy cores, {r["deliveries_per_step"]["total"]} '
+                          'deliveries per step: CPU-bound on 2 cores, so the RTF falls with the message count.')
+        for r in sc.get('rows', []):
+            if r['status'] != 'completed' and 'liveliness' in r['status']:
+                points.append(f'{r["topology"]} N = {r["n"]} failed at start: a follower lost liveliness (the 1 s '
+                              'lease of `LIVELINESS_LEASE`, `nodes/qos.py`) while '
+                              f'{r["n"] + 3} processes shared 2 cores; the lease is too short for that many processes '
+                              'on this machine.')
+    rt, _ = section_state(data, 'realtime')
+    case = ((rt or {}).get('by_case') or {}).get('1kHz') or {}
+    if case and lock and lock.get('steps_per_s'):
+        points.append(f'Realtime at 1 kHz needs 1000 complete steps per second; lockstep, where nothing waits for '
+                      f'the clock, reaches {fmt(lock["steps_per_s"], 0)}. So at 1 kHz commands arrive late '
+                      f'(periods on time {pct(case.get("on_time_share"), 1)}, {fmt(case.get("slipped_steps"))} steps '
+                      'slipped); at 200 Hz with 5 plant sub-steps the same machine has five times the time per period.')
+    plant = (prof.get('nodes') or {}).get('plant') or {}
+    b = plant.get('breakdown') or {}
+    if b.get('publish') and b.get('callbacks'):
+        points.append(f'In the plant, rclpy `publish` takes {fmt(b["publish"]["us_per_step"], 0)} of '
+                      f'{fmt(b["callbacks"]["us_per_step"], 0)} us of callback time per step (it publishes '
+                      '3N + 1 messages a step, 2N of them only for the recorder); the model step itself '
+                      '(`engine/agents.py advance`) is a small part.')
+    rec, _ = section_state(data, 'recorder')
+    fr = (rec or {}).get('from_run') or {}
+    wc = (rec or {}).get('writer_ceiling') or {}
+    w_rate = (wc.get('write') or {}).get('msg_per_s')
+    if fr.get('msg_per_s') and fr.get('recorder_core_share') and w_rate:
+        per_msg = 1e6 * fr['recorder_core_share'] / fr['msg_per_s']
+        points.append(f'The recorder spends about {fmt(per_msg, 0)} us of CPU per message in the run '
+                      f'({pct(fr["recorder_core_share"], 0)} of a core at {fmt(fr["msg_per_s"], 0)} msg/s), of which '
+                      f'`BagWriter.write` needs about {fmt(1e6 / w_rate, 1)} us (its offline ceiling): the rest is one '
+                      'executor wake-up and Python callback per message on 1 + 6N topics. At 1 kHz that is '
+                      f'{fmt(per_msg * (wc.get("messages_per_step") or 0) / 1000, 2)} of a core for N = 3.')
+    fol = (prof.get('nodes') or {}).get('follower_1') or {}
+    fb = fol.get('breakdown') or {}
+    if fb.get('publish') and fb.get('callbacks'):
+        points.append(f'In a follower, `publish` of `command`, `shared_state` and `controller_state` takes '
+                      f'{fmt(fb["publish"]["us_per_step"], 0)} of {fmt(fb["callbacks"]["us_per_step"], 0)} us of '
+                      f'callback time per step, the controller (`engine/agents.py control`) far less; rclpy\'s '
+                      f'`use_sim_time` `/clock` callback adds {fmt((fb.get("time_source") or {}).get("us_per_step"), 0)} '
+                      'us per step in every node, for a clock no node reads in lockstep (stamps come from the step '
+                      'number).')
+    L += [f'- {p}' for p in points] + ['']
+    return L
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('json', type=Path, help='bench.json written by bench/run_all.py')
+    parser.add_argument('--out', type=Path, default=Path('docs/performance.md'), help='Markdown file to write')
+    args = parser.parse_args()
+    data = json.loads(args.json.read_text())
+    args.out.write_text(render(data))
+    print(f'wrote {args.out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""Lockstep speed against the number of followers, on a chain and on an all-to-all graph (prints figures).
+
+Usage::
+
+    .venv/bin/python bench/scale.py [--followers 3 10] [--topologies chain all_to_all] [--json FILE]
+
+Each run is S0 with N followers on a preset topology (``chain``: follower 1 pinned;
+``all_to_all``: every follower pinned), initial positions repeated from S0's, for a short
+simulated duration (shorter for larger N). Figures: the plant's real-time factor, the CPU
+seconds of every node process during the run phase (``/proc/<pid>/stat``), and the messages
+the graph delivers per step (:func:`deliveries_per_step`, from
+:mod:`hydro_sync_nodes.nodes.graph_spec`). Target: N = 10 at 1 kHz >= 0.5x real time.
+
+Several follower nodes in one process (one executor, intra-process hops) would need a change
+of the node launcher; it is not available yet and is reported as such.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import rtf_of, run_distributed, scaled_scenario, write_json  # noqa: E402
+from lockstep_system import cpu_summary  # noqa: E402
+
+TARGET_N10_RTF = 0.5
+DURATIONS = {3: 2.0, 10: 1.0, 30: 0.3}
+MULTI_FOLLOWER_PROCESS = ('not available: every follower runs in its own process '
+                          '(hydro_sync_nodes.nodes.system.run_system starts one per follower)')
+
+
+def deliveries_per_step(topology: Any) -> dict[str, int]:
+    """Messages per step on the per-step topics: publishers x matched subscriptions, per topic kind.
+
+    ``/clock`` reaches the leader and the ``use_sim_time`` clock subscription of every node.
+    """
+    from hydro_sync_nodes.nodes import graph_spec
+
+    pubs: dict[str, int] = {}
+    subs: dict[str, int] = {}
+    for eps in graph_spec.system_endpoints(topology).values():
+        for e in eps:
+            if e.topic == graph_spec.TOPIC_NODE_STATUS:
+                continue
+            table = pubs if e.direction == 'pub' else subs
+            table[e.topic] = table.get(e.topic, 0) + 1
+    out: dict[str, int] = {}
+    for topic, n_pub in pubs.items():
+        kind = topic.rsplit('/', 1)[-1] if topic.startswith('/arm_') else topic
+        out[kind] = out.get(kind, 0) + n_pub * subs.get(topic, 0)
+    out['total'] = sum(out.values())
+    out['published'] = sum(pubs.values())
+    return out
+
+
+def run(followers: tuple[int, ...] = (3, 10), topologies: tuple[str, ...] = ('chain', 'all_to_all'),
+        out_dir: Path | None = None, durations: dict[int, float] | None = None) -> dict[str, Any]:
+    base = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix='hydro_scale_'))
+    durations = {**DURATIONS, **(durations or {})}
+    rows = []
+    for topo in topologies:
+        for n in followers:
+            duration = durations.get(n, 1.0)
+            sc = scaled_scenario(n, topo, duration)
+            r = run_distributed(sc, base / f'scale_{topo}_{n}')
+            rtf = rtf_of(r)
+            cpu = cpu_summary(r)
+            row = {'topology': topo, 'n': n, 'duration_s': duration, 'ok': r['ok'], 'status': r['status'],
+                   'problems': r['problems'], 'rtf': rtf, 'steps_per_s': round(rtf / sc.dt, 1) if rtf else None,
+                   'wall_total_s': r['wall_total_s'], 'cpu': cpu,
+                   'cpu_ms_per_step': (round(1e3 * cpu['run_phase_s']['all'] / (r['plant'] or {}).get('steps', 1), 3)
+                                       if cpu.get('run_phase_s') else None),
+                   'deliveries_per_step': deliveries_per_step(sc.topology)}
+            rows.append(row)
+            print(f'scale {topo:>10} N={n:>2}: {r["status"]}; RTF {rtf}; run-phase CPU {cpu.get("run_phase_s")}; '
+                  f'{row["cpu_ms_per_step"]} CPU ms/step; {row["deliveries_per_step"]["total"]} deliveries/step; '
+                  f'wall {r["wall_total_s"]} s', flush=True)
+    return {'rows': rows, 'target_n10_rtf': TARGET_N10_RTF, 'multi_follower_process': MULTI_FOLLOWER_PROCESS}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--followers', type=int, nargs='+', default=[3, 10], help='N values (default 3 10)')
+    parser.add_argument('--topologies', nargs='+', default=['chain', 'all_to_all'], choices=('chain', 'all_to_all'))
+    parser.add_argument('--out', type=Path, help='directory for the bags and run files (default: a temporary one)')
+    parser.add_argument('--json', type=Path, metavar='FILE', help='also write the figures as JSON')
+    args = parser.parse_args()
+    write_json(args.json, run(tuple(args.followers), tuple(args.topologies), args.out))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

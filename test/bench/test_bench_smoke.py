@@ -1,0 +1,148 @@
+"""The pure-Python parts of the benchmark scripts: figures to JSON and JSON to Markdown (no ROS, no timing)."""
+from __future__ import annotations
+
+import cProfile
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / 'bench'
+sys.path.insert(0, str(BENCH))
+
+import _common  # noqa: E402
+import echo_ceiling  # noqa: E402
+import profile_nodes  # noqa: E402
+import recorder  # noqa: E402
+import report  # noqa: E402
+import scale  # noqa: E402
+
+
+def test_cpu_shares_from_proc_stat_samples():
+    before = [100, 0, 50, 800, 10, 0, 0, 40, 0, 0]
+    after = [200, 0, 100, 900, 10, 0, 0, 90, 0, 0]
+    shares = _common.cpu_shares(before, after)
+    assert shares == {'busy': 0.5, 'idle': 0.3333, 'steal': 0.1667}
+    assert _common.cpu_shares(None, after)['steal'] is None
+
+
+def test_histogram_bins_every_value_once():
+    rows = echo_ceiling.histogram(np.array([0.1, 0.3, 0.8, 1.2, 250.0, np.nan]))
+    assert sum(r['count'] for r in rows) == 5
+    assert rows[-1]['hi_ms'] is None and rows[-1]['count'] == 1
+    assert abs(sum(r['share'] for r in rows) - 1.0) < 1e-9
+    assert '>= 100 ms' in echo_ceiling.text_histogram(rows)
+
+
+def test_scaled_scenario_and_deliveries_per_step():
+    sc = _common.scaled_scenario(10, 'chain', 0.1)
+    assert sc.n_followers == 10 and sc.n_steps == 100
+    d = scale.deliveries_per_step(sc.topology)
+    assert d['joint_states'] == 20 and d['command'] == 20  # follower + recorder each
+    assert d['/clock'] == 10 + 4  # every node's use_sim_time subscription, and the leader's own
+    assert d['shared_state'] == 18 + 10  # chain neighbours, and the recorder
+    full = scale.deliveries_per_step(_common.scaled_scenario(10, 'all_to_all', 0.1).topology)
+    assert full['shared_state'] == 90 + 10 and full['total'] > d['total']
+
+
+def test_recorder_counts_dropped_messages():
+    run = {'plant': {'steps': 100, 'wall_time': 2.0, 'published': {'/arm_1/joint_states': 100}},
+           'recorded': {'/arm_1/joint_states': 100, '/arm_1/command': 98}, 'cpu': {'run_phase_s': {'recorder': 0.5}},
+           'status': 'completed'}
+    out = recorder.from_run(run)
+    assert out['dropped'] == 2 and out['recorded'] == 198 and out['msg_per_s'] == 99.0
+    assert out['recorder_core_share'] == 0.25
+
+
+def _busy() -> None:
+    for _ in range(300):
+        sum(i * i for i in range(200))
+
+
+def test_profile_summary_of_a_cprofile_file(tmp_path):
+    prof = cProfile.Profile()
+    prof.runcall(_busy)
+    path = tmp_path / 'x.prof'
+    prof.dump_stats(str(path))
+    s = profile_nodes.summarize(path, steps=300, top=5)
+    assert s['steps'] == 300 and len(s['top_tottime']) <= 5
+    assert any('genexpr' in r['function'] for r in s['top_tottime'])
+    assert set(s['breakdown']) >= {'callbacks', 'publish', 'time_source', 'executor', 'startup_imports', 'total'}
+
+
+def _fake_bench() -> dict:
+    hist = echo_ceiling.histogram(np.array([0.6, 0.7, 0.9, 1.4]))
+    lock_raw = {'plant': {'steps': 5000, 'wall_time': 10.0, 'published': {}}, 'recorded': {'/a': 5000},
+                'cpu': {'run_phase_s': {'recorder': 2.0}}, 'status': 'completed'}
+    topo = _common.scaled_scenario(3, 'all_to_all', 0.1).topology
+    return {
+        'date': '2026-01-01T00:00:00+00:00', 'json_path': 'runs/bench/bench.json',
+        'machine': {'cpu_count': 2, 'cpu_model': 'x', 'platform': 'linux'}, 'versions': {'python': '3.11'},
+        'run': {'wall_s': 600.0, 'load_before': [1, 1, 1], 'load_after': [2, 2, 2],
+                'cpu': {'busy': 0.9, 'idle': 0.05, 'steal': 0.05}},
+        'benchmarks': {
+            'echo': {'result': {'steps': 3000, 'warmup': 300, 'by_n': {
+                '1': {'steps_per_s': 5000.0, 'rtf_at_1ms': 5.0, 'step_latency_ms': {'p50': 0.1, 'p99': 0.3}},
+                '3': {'steps_per_s': 2000.0, 'rtf_at_1ms': 2.0, 'step_latency_ms': {'p50': 0.4, 'p99': 0.9}}}},
+                'phase': {'wall_s': 20, 'cpu': {'busy': 0.9, 'steal': 0.01}, 'load_before': [1.0], 'load_after': [1.5]}},
+            'echo_timed': {'result': {'rate_hz': 1000.0, 'n': 3, 'step_latency_ms': {'p50': 0.6, 'p99': 1.2},
+                                      'tick_lateness_ms': {'p50': 0.1, 'p99': 0.5}, 'latency_hist': hist,
+                                      'late_share_over_period': 0.02, 'missing_replies': 0}},
+            'lockstep': {'result': {'rtf': 0.45, 'steps_per_s': 450.0, 'ceiling_steps_per_s': 2000.0,
+                                    'ceiling_share': 0.225, 'n_followers': 3, 'dt_s': 0.001, 'duration_s': 5.0,
+                                    'status': 'completed', 'target_rtf': 1.0, 'target_ceiling_share': 0.6,
+                                    'cpu': {'cores_used': 1.7, 'per_process_share_of_core': {'plant': 0.4},
+                                            'per_process_s': {'plant': 4.0}}, 'raw': lock_raw}},
+            'realtime': {'result': {'duration_s': 5.0, 'by_case': {
+                '1kHz': {'control_hz': 1000, 'plant_hz': 1000, 'substeps': 1, 'status': 'completed',
+                         'on_time_share': 0.997, 'latency_ms': {'p50': 0.5, 'p99': 0.9, 'max': 3.0},
+                         'tick_lateness_ms': {'p99': 0.4}, 'slipped_steps': 0, 'hist_window_latency_p99': hist,
+                         'target_on_time': 0.995, 'target_p99_ms': 1.0}}}},
+            'scale': {'result': {'target_n10_rtf': 0.5, 'multi_follower_process': 'not available',
+                                 'rows': [{'topology': 'all_to_all', 'n': 3, 'duration_s': 2.0, 'status': 'completed',
+                                           'rtf': 0.4, 'steps_per_s': 400.0, 'cpu_ms_per_step': 4.0,
+                                           'cpu': {'cores_used': 1.6, 'run_phase_s': {'plant': 1.0}},
+                                           'deliveries_per_step': scale.deliveries_per_step(topo)},
+                                          {'topology': 'chain', 'n': 10, 'duration_s': 1.0, 'status': 'completed',
+                                           'rtf': 0.15, 'steps_per_s': 150.0, 'cpu_ms_per_step': 12.0,
+                                           'cpu': {'cores_used': 1.8, 'run_phase_s': {}},
+                                           'deliveries_per_step': {'total': 114, 'published': 62}}]}},
+            'engine': {'result': {'duration_s': 20.0, 'by_controller': {
+                'pid': {'sim_s': 2.0, 'rtf_no_bag': 10.0, 'write_s': 1.0, 'rtf_with_bag': 6.7, 'steps_per_s': 10000.0,
+                        'bag_msg_per_s': 380000.0}},
+                'comparison': {'wall_time_s': 394.0, 'n_runs': 162, 'jobs': 2, 'cpu_count': 2, 'gap_factor': 39.4,
+                               'per_run_s': 4.9, 'command': 'hydrosync compare', 'source': 'runs/x'}}},
+            'recorder': {'result': {'from_run': recorder.from_run(lock_raw), 'without_recorder': 'not possible',
+                                    'writer_ceiling': {'write': {'msg_per_s': 400000.0},
+                                                       'write_many': {'msg_per_s': 500000.0},
+                                                       'messages_per_step': 19.0, 'write_core_share_at_1kHz': 0.05}}},
+            'scorer': {'error': 'RuntimeError: boom'},
+            'profile': {'skipped': 'not selected (--only)'},
+        },
+    }
+
+
+def test_report_renders_every_section_with_targets():
+    data = json.loads(json.dumps(_fake_bench()))  # what run_all writes and reads back
+    md = report.render(data)
+    for heading in ('## Machine', '## Targets', '## 1. Ceiling', '## 2. Lockstep', '## 3. Realtime', '## 4. Scale',
+                    '## 5. Offline engine', '## 6. Recorder', '## 7. Scorer', '## Where the time goes'):
+        assert heading in md
+    rows = dict((r[0], r[3]) for r in report.headline(data))
+    assert rows['Lockstep S0 (3 followers, 1 kHz): real-time factor'] == 'missed'
+    assert rows['Realtime 1 kHz, 3 followers: periods on time'] == 'met'
+    assert rows['Realtime 1 kHz: state-to-command latency p99'] == 'met'
+    assert rows['Lockstep N = 10, chain: real-time factor'] == 'missed'
+    assert rows['Recorder: messages dropped in a lockstep run'] == 'met'
+    assert rows['Several follower nodes in one process'] == 'missed'
+    assert 'the benchmark failed (RuntimeError: boom)' in md
+    assert 'Not measured in this run: not selected (--only).' in md
+    assert '22.5 %' in md and '2026-01-01' in md
+
+
+@pytest.mark.parametrize('value, target, higher, expected', [
+    (1.0, 1.0, True, 'met'), (0.99, 1.0, True, 'missed'), (1.2, 1.0, False, 'missed'), (None, 1.0, True, 'n/a')])
+def test_verdict(value, target, higher, expected):
+    assert report.verdict(value, target, higher) == expected
