@@ -21,6 +21,7 @@ from ..core.controllers import CONTROLLERS, make_params
 from ..core.disturbances import Disturbance, NoDisturbance, SinusoidDisturbance, StepDisturbance
 from ..core.errors import ConfigError
 from ..core.integrators import METHODS
+from ..core.links import LinkFault, LinkSchedule
 from ..core.nonideal import ActuatorSpec, SensorSpec
 from ..core.plants import PLANTS, make_plant
 from ..core.plants.base import Plant
@@ -240,6 +241,8 @@ class Scenario:
     controller: ControllerSpec
     metrics: MetricsSpec
     raw: Mapping[str, Any] = field(repr=False, default_factory=dict)
+    links: tuple[LinkFault, ...] = ()
+    """Faulty neighbour links (one entry per directed edge with faults); every other link is perfect."""
 
     @property
     def n_followers(self) -> int:
@@ -277,6 +280,16 @@ class Scenario:
             plant = plant.perturbed(mass=p.mass, damping=p.damping)
         return plant
 
+    @property
+    def lag(self) -> int:
+        """Steps between a neighbour's shared state and its use: 1 (``previous_step``) or 0 (``same_step``)."""
+        return 0 if self.neighbour_data == 'same_step' else 1
+
+    def link_schedule(self, target: int, source: int) -> LinkSchedule:
+        """The delivery schedule of link ``source -> target`` (0-based followers)."""
+        fault = next((f for f in self.links if f.source == source and f.target == target), None)
+        return LinkSchedule(fault, self.n_steps, self.lag, self.dt, self.seed)
+
     def resolved(self) -> dict[str, Any]:
         """The scenario with every default filled in, as plain data (round-trips through the loader)."""
         plant0 = make_plant(self.plant.kind, self.plant.params)
@@ -309,6 +322,8 @@ class Scenario:
             },
             'controller': {'name': self.controller.name, 'params': _plain(dataclasses.asdict(self.controller.params))},
             'metrics': dataclasses.asdict(self.metrics),
+            **({'links': [{'from': f.source + 1, 'to': f.target + 1, 'drop': f.drop, 'delay_steps': f.delay_steps,
+                           'outages': [list(w) for w in f.outages]} for f in self.links]} if self.links else {}),
         }
 
     def resolved_yaml(self) -> str:
@@ -545,6 +560,7 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         st2_all=ms.boolean('st2_all', False),
     )
     ms.done()
+    links = _load_links(top.raw('links', []), topology, file)
     top.done()
 
     scenario = Scenario(
@@ -552,9 +568,57 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         integrator=integrator, neighbour_data=neighbour_data, topology=topology, plant=plant,
         perturbation=perturbation, reference_config=reference_config, disturbance_config=disturbance_config,
         sensor=sensor, actuator=actuator, controller=ControllerSpec(cname, cparams), metrics=metrics, raw=dict(data),
+        links=links,
     )
     _check_buildable(scenario, file)
     return scenario
+
+
+def _load_links(raw: Any, topology: graph_mod.Topology, file: str) -> tuple[LinkFault, ...]:
+    """``links``: a list of ``{from: j, to: i | edges: all, drop, delay_steps, outages}`` (1-based followers).
+
+    An ``edges: all`` entry applies to every edge of the graph; ``from``/``to`` entries (edges of the
+    graph: follower i must hear j) override it for their link.
+    """
+    if not isinstance(raw, list):
+        raise ConfigError(f'{file}: links: must be a list of link entries, got {_show(raw)}')
+    edges = [(i, j) for i in range(topology.n) for j in range(topology.n) if topology.adjacency[i, j] > 0.0]
+    default: dict[str, Any] | None = None
+    explicit: dict[tuple[int, int], dict[str, Any]] = {}
+    for k, entry in enumerate(raw):
+        s = _Section(entry, f'links[{k}]', file)
+        spec = {
+            'drop': s.number('drop', 0.0, low=0.0),
+            'delay_steps': s.integer('delay_steps', 0, low=0, high=100_000),
+            'outages': tuple(tuple(row) for row in s.matrix('outages', [], cols=2).tolist()),
+        }
+        if spec['drop'] >= 1.0:
+            raise s.fail('drop', f'must be below 1 (a link that never delivers is a missing edge), got {spec["drop"]:g}')
+        for start, end in spec['outages']:
+            if not 0.0 <= start < end:
+                raise s.fail('outages', f'each window must be [start, end] with 0 <= start < end, got [{start:g}, {end:g}]')
+        if s.has('edges'):
+            s.string('edges', choices=('all',))
+            if default is not None:
+                raise s.fail('edges', 'only one "edges: all" entry is allowed')
+            default = spec
+        else:
+            j = s.integer('from', low=1, high=topology.n) - 1
+            i = s.integer('to', low=1, high=topology.n) - 1
+            if (i, j) not in edges:
+                raise s.fail('from', f'follower {i + 1} does not hear follower {j + 1} (adjacency[{i + 1}][{j + 1}] = 0)')
+            if (i, j) in explicit:
+                raise s.fail('to', f'link {j + 1} -> {i + 1} is listed twice')
+            explicit[(i, j)] = spec
+        s.done()
+    faults = []
+    for i, j in edges:
+        spec = explicit.get((i, j), default)
+        if spec is not None and (spec['drop'] or spec['delay_steps'] or spec['outages']):
+            fault = LinkFault(j, i, spec['drop'], spec['delay_steps'], spec['outages'])
+            fault.validate()
+            faults.append(fault)
+    return tuple(faults)
 
 
 def _check_buildable(scenario: Scenario, file: str) -> None:

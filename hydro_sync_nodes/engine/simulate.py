@@ -7,7 +7,8 @@ Per control step ``k`` (``t_k = k * dt``, stamps ``k * dt_ns`` nanoseconds):
 3. each follower shares ``(measured position, velocity, last commanded acceleration)``;
 4. each follower's controller runs on its own measurement, the shared states of its graph
    neighbours — of step ``k`` (``neighbour_data: same_step``) or of step ``k-1``
-   (``previous_step``: a one-sample communication delay, ``None`` at ``k = 0``) — and the
+   (``previous_step``: a one-sample communication delay, ``None`` at ``k = 0``), or with link
+   faults the step each link's schedule gives (:mod:`hydro_sync_nodes.core.links`) — and the
    reference if it is pinned;
 5. the actuator applies saturation and rate limit; the disturbance ``d_i(t_k)`` is sampled;
 6. every plant integrates ``[t_k, t_{k+1})`` with input and disturbance held.
@@ -80,14 +81,15 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
     leader = Leader(scenario)
     plant = PlantSimulator(scenario)
     agents = [FollowerAgent(scenario, i) for i in range(scenario.n_followers)]
-    same_step = scenario.neighbour_data == 'same_step'
 
     nj = plant.plants[0].n_joints
     t = np.arange(K, dtype=np.int64) * scenario.dt_ns / 1e9
     ref_p, ref_v, ref_a = np.empty((K, nj)), np.empty((K, nj)), np.empty((K, nj))
     logs = [_empty_log(p, a.controller, plant.internal_names(i), K) for i, (p, a) in enumerate(zip(plant.plants, agents))]
 
-    prev_shared: list[AgentState | None] = [None] * len(agents)
+    # link schedules: which sent step of neighbour j follower i uses at step k (perfect links: k - lag)
+    schedules = [{j: scenario.link_schedule(a.index, j) for j in a.neighbours} for a in agents]
+    history: list[list[AgentState]] = [[] for _ in agents]
     status = 'completed'
     done = K
     report_every = max(1, K // 100)
@@ -98,17 +100,21 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         ref_p[k], ref_v[k], ref_a[k] = ref.position, ref.velocity, ref.acceleration
         measured = plant.measure()
         shared_now = [a.share(m) for a, m in zip(agents, measured)]
-        source = shared_now if same_step else prev_shared
+        for h, st in zip(history, shared_now):
+            h.append(st)
         commands = []
         for a, m, c in zip(agents, measured, cols):
             own = shared_now[a.index]
-            out = a.control(tk, own, m.extra, {j: source[j] for j in a.neighbours}, ref)
+            nbs = {}
+            for j, sched in schedules[a.index].items():
+                src = sched.source(k)
+                nbs[j] = history[j][src] if src is not None else None
+            out = a.control(tk, own, m.extra, nbs, ref)
             commands.append(out.u)
             c.controller_side(own, m.extra, out, a.controller.diagnostic_names)
         steps, diverged = plant.advance(commands)
         for c, st in zip(cols, steps):
             c.plant_side(st)
-        prev_shared = shared_now
         if diverged is not None:
             done = k + 1
             status = f'diverged: follower {diverged + 1} state became non-finite after t = {tk:.6g} s'

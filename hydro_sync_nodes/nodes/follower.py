@@ -58,6 +58,7 @@ class FollowerNode(RunNode):
         self.lag = 0 if self.same_step else 1
         self.pinned = self.agent.pinned
         self.neighbours = self.agent.neighbours
+        self.links = {j: sc.link_schedule(i, j) for j in self.neighbours}
         ctrl = self.agent.controller
         self.diag_names = tuple(ctrl.diagnostic_names)
 
@@ -201,10 +202,10 @@ class FollowerNode(RunNode):
                 if ref is None:
                     self._start_budget(k)
                     return
-            src = k - self.lag
             nbs: dict[int, AgentState | None] = {}
             for j in self.neighbours:
-                if src < 0:
+                src = self.links[j].source(k)  # k - lag on a perfect link; link faults: see core/links.py
+                if src is None:
                     nbs[j] = None
                     continue
                 s = self.nb_buf[j].get(src)
@@ -245,12 +246,12 @@ class FollowerNode(RunNode):
                     return
                 ref = self.ref_buf[max(older)]
                 self.counts['reference_substituted'] += 1
-        src = k - self.lag
         nbs: dict[int, AgentState | None] = {}
         for j in self.neighbours:
             buf = self.nb_buf[j]
-            s = buf.get(src) if src >= 0 else None
-            if s is None and src >= 0:
+            src = self.links[j].source(k)
+            s = buf.get(src) if src is not None else None
+            if s is None and src is not None:
                 older = [x for x in buf if x <= src]
                 s = None if (self.nb_stale[j] or not older) else buf[max(older)]
                 self.counts['neighbour_substituted'] += 1
@@ -277,8 +278,10 @@ class FollowerNode(RunNode):
         del self.js_buf[k]
         for s in [s for s in self.ref_buf if s <= k]:
             del self.ref_buf[s]
-        keep_from = k + 1 - self.lag
-        for buf in self.nb_buf.values():
+        for j, buf in self.nb_buf.items():
+            keep_from = self.links[j].source(k + 1)  # the oldest state a later step can still use
+            if keep_from is None:
+                continue
             for s in [s for s in buf if s < keep_from]:
                 del buf[s]
         self.next_k = k + 1

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.core.types import ControlOutput
 from hydro_sync_nodes.engine.agents import FollowerAgent
 from hydro_sync_nodes.engine.scenario import scenario_from_dict
@@ -175,3 +176,44 @@ def test_injection_times_and_metadata_are_recorded(s0_dict):
     assert md['engine'] == 'offline' and md['status'] == 'completed'
     assert md['injection_times'] == '[3.0]'  # only the injections inside the run
     assert 'controller:' in md['config_yaml'] and md['n_followers'] == '3'
+
+
+def _with_links(s0_dict, links, **extra):
+    data = _short(s0_dict, **extra)
+    data['links'] = links
+    return scenario_from_dict(data)
+
+
+def test_links_parse_apply_to_every_edge_and_round_trip(s0_dict):
+    sc = _with_links(s0_dict, [{'edges': 'all', 'drop': 0.2}, {'from': 2, 'to': 1, 'delay_steps': 3}])
+    faults = {(f.source, f.target): f for f in sc.links}
+    assert len(faults) == 6  # every directed edge of the all-to-all graph
+    assert faults[(1, 0)].delay_steps == 3 and faults[(1, 0)].drop == 0.0  # the explicit entry overrides
+    assert faults[(0, 1)].drop == 0.2
+    again = scenario_from_dict(sc.resolved())
+    assert again.links == sc.links
+
+
+@pytest.mark.parametrize('links, needle', [
+    ([{'from': 1, 'to': 1}], 'does not hear follower 1'),
+    ([{'edges': 'all', 'drop': 1.0}], 'must be below 1'),
+    ([{'from': 1, 'to': 2, 'outages': [[0.5, 0.1]]}], 'each window must be'),
+    ([{'from': 1, 'to': 2}, {'from': 1, 'to': 2}], 'listed twice'),
+    ({'drop': 0.1}, 'must be a list'),
+    ([{'edges': 'all', 'dorp': 0.1}], 'unknown key'),
+])
+def test_bad_links_are_refused_in_one_line(s0_dict, links, needle):
+    with pytest.raises(ConfigError) as info:
+        _with_links(s0_dict, links)
+    assert needle in str(info.value) and '\n' not in str(info.value)
+
+
+def test_link_faults_change_the_run_and_perfect_links_change_nothing(s0_dict):
+    plain = simulate(scenario_from_dict(_short(s0_dict)))
+    zero = simulate(_with_links(s0_dict, [{'edges': 'all', 'drop': 0.0}]))
+    for a, b in zip(plain.followers, zero.followers):
+        assert np.array_equal(a.command, b.command)
+    lossy = simulate(_with_links(s0_dict, [{'edges': 'all', 'drop': 0.3, 'delay_steps': 2}]))
+    assert lossy.metadata['status'] == 'completed'
+    assert not np.array_equal(plain.followers[0].command, lossy.followers[0].command)
+    assert all(np.all(np.isfinite(f.true_position)) for f in lossy.followers)

@@ -261,3 +261,18 @@ def test_a_run_ending_in_non_finite_samples_scores_as_nan():
     log = simulate(scenario)
     log.followers[0].true_position[-1] = np.nan  # as a diverged run's last sample
     assert all(math.isnan(v) for v in score_run(log, scenario).values())
+
+
+def test_link_drop_sweep_config_plans_its_runs():
+    from hydro_sync_nodes.evaluation.compare import plan_runs
+
+    config = load_comparison([REPO / 'config' / 'link_drop_sweep.yaml'])
+    tasks, skipped = plan_runs(config, bags=False)
+    assert [t.scenario for t in tasks[::2]] == [f'S0-chain-drop{d}' for d in (0, 10, 20, 30)]
+    assert {t.controller for t in tasks} == {'ftsmc', 'nominal'} and not skipped
+    from hydro_sync_nodes.engine.scenario import scenario_from_dict
+
+    for t, drop in zip(tasks[::2], (0.0, 0.1, 0.2, 0.3)):
+        sc = scenario_from_dict(t.data)
+        assert {f.drop for f in sc.links} == ({drop} if drop else set())
+        assert len(sc.links) == (4 if drop else 0)  # the chain's four directed edges

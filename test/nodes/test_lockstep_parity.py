@@ -62,6 +62,19 @@ def test_chain_same_step_waits_for_neighbours_of_the_same_step(kit, tmp_path):
     _check_run(kit, sc, tmp_path)
 
 
+@pytest.mark.parametrize('neighbour_data', ['previous_step', 'same_step'])
+def test_link_faults_are_applied_identically_by_the_nodes(kit, tmp_path, neighbour_data):
+    # drops on every link, a delay on one, an outage on another: the schedule is decided from the seed
+    links = [{'edges': 'all', 'drop': 0.3}, {'from': 2, 'to': 1, 'drop': 0.1, 'delay_steps': 4},
+             {'from': 3, 'to': 2, 'outages': [[0.05, 0.12]]}]
+    topology = {'preset': 'chain', 'n': 3, 'pinned': 'first'} if neighbour_data == 'same_step' else None
+    changes = {'topology': topology} if topology else {}
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=0.25, neighbour_data=neighbour_data, links=links,
+                      controller={'name': 'ftsmc'}, seed=3, **changes)
+    assert sum(sc.link_schedule(f.target, f.source).dropped for f in sc.links) > 50
+    _check_run(kit, sc, tmp_path)
+
+
 def test_b0_arc_through_the_run_command_equals_offline(kit, tmp_path):
     out = tmp_path / 'b0'
     proc = subprocess.run(
