@@ -29,9 +29,11 @@ in the node status.
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_joint_name
+from ..core.errors import ConfigError
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
 from .base import EXIT_FAILURE, RunNode, main_for
@@ -81,7 +83,13 @@ class FollowerNode(RunNode):
         self.next_k = 0
         self.steps_done = 0
         self.counts = {'reference_substituted': 0, 'neighbour_substituted': 0, 'steps_skipped': 0,
-                       'budget_expired': 0, 'deadline_missed': 0, 'bad_messages': 0}
+                       'budget_expired': 0, 'deadline_missed': 0, 'bad_messages': 0, 'reference_held': 0,
+                       'safe_state_steps': 0}
+        self.leader_timeout = float(self.param['leader_timeout'])
+        if not self.leader_timeout >= 0.0:
+            raise ConfigError(f'follower: parameter leader_timeout must be >= 0 s, got {self.leader_timeout}')
+        self.leader_lost_at: float | None = None  # steady time the leader's liveliness was lost
+        self.last_ref: LeaderSample | None = None
         self._waiting: int | None = None
         self._shared_pending: bytes | None = None
         self.n_shared = 0
@@ -95,7 +103,7 @@ class FollowerNode(RunNode):
             self.subscription(arm_topic(j, 'shared_state'), lambda data, j=j: self._on_shared(j, data),
                               deadline=lambda ev, j=j: self._on_nb_deadline(j, ev))
         if self.pinned:
-            self.subscription(TOPIC_REFERENCE, self._on_reference)
+            self.subscription(TOPIC_REFERENCE, self._on_reference, liveliness=self._on_leader_liveliness)
         self.endpoints_done()
         budget = max(float(self.param['wait_budget']), 0.0) * sc.dt
         self._budget_timer = None
@@ -184,6 +192,27 @@ class FollowerNode(RunNode):
             self.nb_stale[j] = True
             self.counts['deadline_missed'] += 1
 
+    def _on_leader_liveliness(self, ev: Any) -> None:
+        if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.leader_lost_at is None \
+                and self.steps_done < self.n_steps:
+            self.leader_lost_at = time.monotonic()
+            self.get_logger().error(
+                f'lost the leader (liveliness) at step {self.next_k}: holding its last reference for '
+                f'{self.leader_timeout:g} s, then commanding the safe state (valve centred)')
+            if self.next_k in self.js_buf:
+                self._try_step()
+        elif ev.alive_count > 0 and self.leader_lost_at is not None:
+            self.leader_lost_at = None
+            self.get_logger().info(f'the leader is back at step {self.next_k}')
+
+    def _held_reference(self, k: int) -> LeaderSample | None:
+        """With the leader lost: the newest reference received up to step k (held), counted."""
+        older = [s for s in self.ref_buf if s <= k]
+        ref = self.ref_buf[max(older)] if older else self.last_ref
+        if ref is not None:
+            self.counts['reference_held'] += 1
+        return ref
+
     def _on_plant_liveliness(self, ev: Any) -> None:
         if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state == 'running':
             self.fail(f'lost the plant (liveliness) at step {self.next_k}')
@@ -199,6 +228,8 @@ class FollowerNode(RunNode):
             ref = None
             if self.pinned:
                 ref = self.ref_buf.get(k)
+                if ref is None and self.leader_lost_at is not None:
+                    ref = self._held_reference(k)  # a lost leader is not waited for
                 if ref is None:
                     self._start_budget(k)
                     return
@@ -241,10 +272,10 @@ class FollowerNode(RunNode):
             ref = self.ref_buf.get(k)
             if ref is None:
                 older = [s for s in self.ref_buf if s <= k]
-                if not older:
+                if not older and self.last_ref is None:
                     self.counts['steps_skipped'] += 1
                     return
-                ref = self.ref_buf[max(older)]
+                ref = self.ref_buf[max(older)] if older else self.last_ref
                 self.counts['reference_substituted'] += 1
         nbs: dict[int, AgentState | None] = {}
         for j in self.neighbours:
@@ -263,8 +294,14 @@ class FollowerNode(RunNode):
         m, own = entry
         t = int(k * self.dt_ns) / 1e9
         out = self.agent.control(t, own, m.extra, nbs, ref)
+        if ref is not None:
+            self.last_ref = ref
         stamp = k * self.dt_ns
-        self._effort[:] = out.u
+        if self.leader_lost_at is not None and time.monotonic() - self.leader_lost_at > self.leader_timeout:
+            self._effort[:] = 0.0  # safe state: the valve centred holds the arm (no flow)
+            self.counts['safe_state_steps'] += 1
+        else:
+            self._effort[:] = out.u
         self.cmd_out.set_stamp(stamp)
         self.pub_cmd.publish(self.cmd_out.pack())  # first: the plant waits for it
         self._flush_shared()

@@ -52,6 +52,9 @@ PARAMETERS: tuple[ParamDecl, ...] = (
     ParamDecl(('follower',), 'wait_budget', 'double', 0.5, False,
               'realtime: how long to wait for a missing reference or neighbour state after joint_states '
               'before computing with the freshest data [control periods]'),
+    ParamDecl(('follower',), 'leader_timeout', 'double', 1.0, False,
+              'once the leader is lost (liveliness), hold its last reference this long, then command the '
+              'safe state: valve centred, u = 0 [s]'),
     ParamDecl(('leader',), 'lookahead_steps', 'integer', 1, False,
               'publish the reference of step k + lookahead_steps as soon as /clock reaches t_k [steps]'),
     ParamDecl(('plant',), 'status_file', 'string', '', False,

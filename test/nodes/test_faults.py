@@ -181,3 +181,30 @@ def test_a_node_that_cannot_start_ends_the_run_at_once(kit, tmp_path):
     assert time.monotonic() - start < 20.0
     assert not result.ok and result.exit_codes['leader'] == 2
     assert any('lookahead_steps must be >= 0' in p for p in result.problems), result.problems
+
+
+def test_killed_leader_followers_hold_its_reference_then_centre_their_valves(kit, tmp_path):
+    # 100 Hz control (plant integrating at 1 kHz inside), realtime: the run goes on without the leader
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=6.0, dt=0.01, integrator__substeps=10)
+    out = tmp_path / 'dist'
+    killed: dict = {}
+    result = kit.distributed(sc, out, mode='realtime',
+                             on_started=_kill_when(out.parent / 'dist.run', 'leader', 100, killed))
+    assert 'at' in killed, kit.log_tail(result)
+    assert result.exit_codes['leader'] == -signal.SIGKILL
+    assert all(result.exit_codes[f'follower_{i}'] == 0 for i in (1, 2, 3)), kit.log_tail(result)
+    stats = json.loads(result.metadata['run_stats'])
+    assert stats['plant']['steps'] == sc.n_steps
+    run = read_run(out)
+    # liveliness lease (1 s) + leader_timeout (1 s) + margin for a loaded machine: then every valve is centred
+    safe_from = killed['step'] + int(3.5 / sc.dt)
+    assert safe_from < sc.n_steps - 50
+    for i in range(sc.n_followers):
+        counts = stats['followers'][f'follower_{i + 1}']
+        assert counts['safe_state_steps'] > 0 and counts['reference_held'] + counts['reference_substituted'] > 0
+        command = run.followers[i].command.effort[:, 0]
+        stamps = run.followers[i].command.stamps_ns // (sc.dt_ns)
+        assert np.all(command[stamps >= safe_from] == 0.0), f'follower {i + 1} kept commanding'
+        assert np.any(command[stamps < killed['step']] != 0.0)
+        assert np.all(run.followers[i].plant_state.effort[safe_from + 5:, 0] == 0.0)
+    assert 'lost the leader (liveliness)' in (result.run_dir / 'follower_1.log').read_text()
