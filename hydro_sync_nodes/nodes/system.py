@@ -224,6 +224,8 @@ class NodeProcess:
     log_path: Path
     popen: subprocess.Popen[bytes]
     signalled: bool = False
+    env: dict[str, str] | None = None
+    """The environment it was started with (ROS domain, discovery range), to start a replacement."""
 
     @property
     def returncode(self) -> int | None:
@@ -247,7 +249,7 @@ class ProcessGroup:
                                      env=env, start_new_session=True, preexec_fn=_die_with_parent)
         finally:
             log.close()
-        proc = NodeProcess(name, list(argv), log_path, popen)
+        proc = NodeProcess(name, list(argv), log_path, popen, env=dict(env))
         self.procs.append(proc)
         return proc
 

@@ -208,3 +208,54 @@ def test_killed_leader_followers_hold_its_reference_then_centre_their_valves(kit
         assert np.any(command[stamps < killed['step']] != 0.0)
         assert np.all(run.followers[i].plant_state.effort[safe_from + 5:, 0] == 0.0)
     assert 'lost the leader (liveliness)' in (result.run_dir / 'follower_1.log').read_text()
+
+
+def test_a_restarted_follower_rejoins_with_fresh_state_and_the_plant_releases_its_valve(kit, tmp_path):
+    # 15 s at 100 Hz: a replacement process needs a few seconds to start on a loaded machine
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=15.0, dt=0.01, integrator__substeps=10)
+    out = tmp_path / 'dist'
+    run_dir = out.parent / 'dist.run'
+    events: dict = {}
+
+    def kill_then_restart(group):
+        def watch():
+            proc = next(p for p in group.procs if p.name == 'follower_2')
+            end = time.monotonic() + 60.0
+            while time.monotonic() < end:
+                st = {}
+                try:
+                    st = json.loads((run_dir / 'status.json').read_text())
+                except (OSError, ValueError):
+                    pass
+                steps = int(st.get('steps', 0) or 0)
+                if 'killed' not in events and steps >= 100:
+                    os.killpg(proc.popen.pid, signal.SIGKILL)
+                    events['killed'] = steps
+                if 'killed' in events and 'restarted' not in events and any(
+                        'follower 2 lost' in f for f in st.get('faults', [])):
+                    new = group.start('follower_2_restarted', proc.argv, proc.env,
+                                      run_dir / 'follower_2_restarted.log')
+                    events['restarted'] = steps
+                    new.popen.wait()  # the starting thread must outlive the child (it dies with its parent thread)
+                    return
+                time.sleep(0.02)
+
+        threading.Thread(target=watch, daemon=True).start()
+
+    result = kit.distributed(sc, out, mode='realtime', on_started=kill_then_restart)
+    assert 'restarted' in events, kit.log_tail(result)
+    assert result.exit_codes['follower_2'] == -signal.SIGKILL
+    assert result.exit_codes['follower_2_restarted'] == 0, kit.log_tail(result)
+    faults = json.loads(result.metadata['faults'])
+    assert any('follower 2 lost' in f for f in faults) and any('follower 2 alive again' in f for f in faults)
+    run = read_run(out)
+    cmd = run.followers[1].command
+    steps = cmd.stamps_ns // sc.dt_ns
+    back = steps[steps > events['restarted']]
+    assert back.size > 0, 'the restarted follower did not command again'
+    rejoined = int(back[0])
+    assert sc.n_steps - rejoined > 200, f'rejoined only at step {rejoined}'
+    assert back.size > 0.8 * (sc.n_steps - rejoined)  # and kept commanding
+    applied = run.followers[1].plant_state.effort[:, 0]
+    assert np.all(applied[events['killed'] + 150:events['restarted']] == 0.0)  # centred while it was gone
+    assert np.count_nonzero(applied[rejoined + 50:]) > 0.8 * (sc.n_steps - rejoined - 50)  # released
