@@ -17,6 +17,14 @@ def _log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
+def _cores() -> int:
+    """Cores this process may run on (affinity and container limits included)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         'compare',
@@ -37,7 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='gain sets to run: names of the config\'s sets ("spec": the Params defaults) or '
                    'directories of gain files (default: every set of the config)')
     p.add_argument('--duration', type=float, metavar='S', help='override every scenario\'s duration [s]')
-    p.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
+    p.add_argument('--jobs', type=int, default=_cores(), metavar='N',
                    help='parallel runs (processes); default: the number of cores (%(default)s here); '
                    'results do not depend on it')
     p.add_argument('--overwrite', action='store_true', help='replace the bags and results already in DIR')
@@ -60,7 +68,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.add_argument('--out', type=Path, metavar='DIR', help='gain file directory (default: tuning.out)')
     t.add_argument('--controllers', metavar='A,B,...', help='tune only these controllers')
     t.add_argument('--budget', type=int, metavar='N', help='candidates per controller (default: tuning.budget)')
-    t.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
+    t.add_argument('--jobs', type=int, default=_cores(), metavar='N',
                    help='parallel runs (processes); default: the number of cores (%(default)s here)')
     t.add_argument('--quiet', action='store_true', help='no progress lines')
     t.set_defaults(func=run_tune)

@@ -115,6 +115,10 @@ class Actuator:
     def reset(self) -> None:
         self._last = np.zeros(self.n_inputs)
 
+    def hold(self, u: np.ndarray) -> None:
+        """Make ``u`` the previous applied input (the plant held it instead of this step's output)."""
+        self._last = np.array(u, dtype=float)
+
     def apply(self, u: np.ndarray, dt: float) -> np.ndarray:
         """Input that reaches the plant this step."""
         spec = self.spec

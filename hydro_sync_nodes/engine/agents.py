@@ -84,6 +84,7 @@ class PlantSimulator:
         self.rejected = [0] * self.n
         """Commands per follower that were not finite, of the wrong length, or outside the input range."""
         self._accepted = [np.zeros(p.n_inputs) for p in self.plants]
+        self._applied = [np.zeros(p.n_inputs) for p in self.plants]
 
     @property
     def t(self) -> float:
@@ -102,19 +103,28 @@ class PlantSimulator:
         return out
 
     def screen(self, i: int, command: np.ndarray) -> np.ndarray:
-        """The command follower ``i``'s plant gets: ``command`` if it is a valid valve command,
-        else the last accepted one (zero before any), counted in :attr:`rejected`.
-
-        Valid: the plant's input length, every entry finite and ``|u| <= input_range``.
-        """
+        """The command that goes on to follower ``i``'s actuator: ``command`` if it has the plant's
+        input length and is finite everywhere, else the last accepted one (zero before any),
+        counted in :attr:`rejected`."""
         u = np.asarray(command, dtype=float)
-        plant = self.plants[i]
-        if u.shape != (plant.n_inputs,) or not np.isfinite(u).all() or (
-                plant.input_range != math.inf and np.abs(u).max() > plant.input_range):
+        if u.shape != (self.plants[i].n_inputs,) or not np.isfinite(u).all():
             self.rejected[i] += 1
             return self._accepted[i]
         self._accepted[i] = u
         return u
+
+    def _within_range(self, i: int, applied: np.ndarray) -> np.ndarray:
+        """``applied`` (after saturation and rate limit) if it lies inside the valve's command range,
+        else the previous applied input (held, counted in :attr:`rejected`)."""
+        limit = self.plants[i].input_range
+        if limit != math.inf and np.abs(applied).max() > limit:
+            self.rejected[i] += 1
+            held = self._applied[i]
+            self.actuators[i].hold(held)
+            self._accepted[i] = held  # what a later invalid command falls back to
+            return held.copy()
+        self._applied[i] = applied
+        return applied
 
     def rejection_faults(self) -> list[str]:
         """One line per follower with rejected commands (the run's ``faults``), empty if none."""
@@ -123,7 +133,11 @@ class PlantSimulator:
                 for i, n in enumerate(self.rejected) if n]
 
     def advance(self, commands: list[np.ndarray]) -> tuple[list[PlantStep], int | None]:
-        """Screen (:meth:`screen`) and apply the commands of the current step, integrate to the next step.
+        """Apply the commands of the current step and integrate to the next step.
+
+        A command that is not finite or has the wrong length never reaches the actuator
+        (:meth:`screen`); one whose value after the actuator (saturation, rate limit) lies outside
+        the plant's ``input_range`` never reaches the plant: the previous one is held.
 
         Returns:
             What each plant did over the step, and the 0-based index of the first follower whose
@@ -135,7 +149,7 @@ class PlantSimulator:
         dt, method, substeps = self.dt, self.method, self.substeps
         for i, (plant, act, dist) in enumerate(zip(self.plants, self.actuators, self.disturbances)):
             x = self.states[i]
-            u = act.apply(self.screen(i, commands[i]), dt)
+            u = self._within_range(i, act.apply(self.screen(i, commands[i]), dt))
             d = dist(t)
             # views of x are safe to hand out: integration returns a new state array
             steps.append(PlantStep(plant.positions(x), plant.velocities(x), u, d,

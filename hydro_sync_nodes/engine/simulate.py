@@ -89,7 +89,8 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
 
     # link schedules: which sent step of neighbour j follower i uses at step k (perfect links: k - lag)
     schedules = [{j: scenario.link_schedule(a.index, j) for j in a.neighbours} for a in agents]
-    history: list[list[AgentState]] = [[] for _ in agents]
+    listeners = [[(a.index, j) for a in agents if j in schedules[a.index]] for j in range(len(agents))]
+    history: list[dict[int, AgentState]] = [{} for _ in agents]  # shared states a later step may still use
     status = 'completed'
     done = K
     report_every = max(1, K // 100)
@@ -101,7 +102,7 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         measured = plant.measure()
         shared_now = [a.share(m) for a, m in zip(agents, measured)]
         for h, st in zip(history, shared_now):
-            h.append(st)
+            h[k] = st
         commands = []
         for a, m, c in zip(agents, measured, cols):
             own = shared_now[a.index]
@@ -115,6 +116,12 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         steps, diverged = plant.advance(commands)
         for c, st in zip(cols, steps):
             c.plant_side(st)
+        for j, h in enumerate(history):  # forget what no later step can use (schedules never go back)
+            needed = [schedules[i][jj].source(k + 1) for i, jj in listeners[j]]
+            oldest = min((m for m in needed if m is not None), default=None) if needed else k + 1
+            if oldest is not None and None not in needed:
+                for m in [m for m in h if m < oldest]:
+                    del h[m]
         if diverged is not None:
             done = k + 1
             status = f'diverged: follower {diverged + 1} state became non-finite after t = {tk:.6g} s'
@@ -207,7 +214,7 @@ class _FollowerColumns:
         self.sa.rows.append(own.acceleration)
         u = out.u
         # a command of the wrong length is rejected by the plant; its row says NaN
-        self.cmd.rows.append(u if len(u) == self.n_inputs else self.nan_command)
+        self.cmd.rows.append(u if u.shape == (self.n_inputs,) else self.nan_command)
         d = out.diagnostics
         self.diag.rows.extend([d[name] for name in names])
 

@@ -653,13 +653,13 @@ def execute(task: RunTask, out_dir: str | None) -> dict[str, Any]:
     return row
 
 
-def _execute_packed(args: tuple[RunTask, str | None]) -> dict[str, Any]:
-    return execute(*args)
+def _execute_packed(args: tuple[RunTask, str | None]) -> tuple[int, dict[str, Any]]:
+    return args[0].index, execute(*args)
 
 
 def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
               progress: ProgressFn | None = None) -> list[dict[str, Any]]:
-    """Run tasks in plan order (``jobs > 1``: a process pool); rows come back in the same order."""
+    """Run tasks (``jobs > 1``: a process pool, longest runs first); rows come back in plan order."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ConfigError(f'--jobs must be an integer >= 1, got {jobs!r}')
     rows: list[dict[str, Any]] = []
@@ -679,12 +679,13 @@ def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
     # longest runs first, so that no long run starts last and leaves the other workers idle
     order = sorted(tasks, key=lambda t: -estimated_cost(t))
     ctx = multiprocessing.get_context('spawn')
+    done: list[tuple[int, dict[str, Any]]] = []
     with ctx.Pool(processes=min(jobs, total)) as pool:
-        for row in pool.imap_unordered(_execute_packed, [(t, out_dir) for t in order], chunksize=1):
+        for index, row in pool.imap_unordered(_execute_packed, [(t, out_dir) for t in order], chunksize=1):
+            done.append((index, row))
             report(row)
-    position = {(t.gains, t.scenario, t.controller, t.seed): t.index for t in tasks}
-    rows.sort(key=lambda r: position[(r['gains'], r['scenario'], r['controller'], r['seed'])])
-    return rows
+    done.sort(key=lambda item: item[0])
+    return [row for _, row in done]
 
 
 def estimated_cost(task: RunTask) -> float:

@@ -57,7 +57,6 @@ class FollowerNode(RunNode):
         joints = [joint_name(i, j) for j in plant.joint_names]
         measured = joints + [joint_name(i, e) for e in plant.extra_names]
         self.same_step = sc.neighbour_data == 'same_step'
-        self.lag = 0 if self.same_step else 1
         self.pinned = self.agent.pinned
         self.neighbours = self.agent.neighbours
         self.links = {j: sc.link_schedule(i, j) for j in self.neighbours}
@@ -149,8 +148,9 @@ class FollowerNode(RunNode):
         else:
             self._shared_pending = shared  # sent right after this step's command (or when it waits)
         if self.mode == 'realtime' and k > self.next_k:
+            # every step from next_k to k - 1 is skipped, also those whose joint_states never arrived
+            self.counts['steps_skipped'] += k - self.next_k
             if self._waiting is not None:
-                self.counts['steps_skipped'] += 1
                 self._stop_budget()
             self.js_buf.clear()
             self.next_k = k
@@ -202,16 +202,17 @@ class FollowerNode(RunNode):
             if self.next_k in self.js_buf:
                 self._try_step()
         elif ev.alive_count > 0 and self.leader_lost_at is not None:
+            safe = time.monotonic() - self.leader_lost_at > self.leader_timeout
             self.leader_lost_at = None
-            self.get_logger().info(f'the leader is back at step {self.next_k}')
+            if safe:  # integrators and adaptive gains ran on against a command never applied
+                self.agent.reset()
+            self.get_logger().info(f'the leader is back at step {self.next_k}'
+                                   + ('; controller state reset' if safe else ''))
 
     def _held_reference(self, k: int) -> LeaderSample | None:
-        """With the leader lost: the newest reference received up to step k (held), counted."""
+        """The newest reference received up to step k, or the last one used (held)."""
         older = [s for s in self.ref_buf if s <= k]
-        ref = self.ref_buf[max(older)] if older else self.last_ref
-        if ref is not None:
-            self.counts['reference_held'] += 1
-        return ref
+        return self.ref_buf[max(older)] if older else self.last_ref
 
     def _on_plant_liveliness(self, ev: Any) -> None:
         if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state == 'running':
@@ -226,10 +227,12 @@ class FollowerNode(RunNode):
             if entry is None:
                 return
             ref = None
+            held = False
             if self.pinned:
                 ref = self.ref_buf.get(k)
                 if ref is None and self.leader_lost_at is not None:
                     ref = self._held_reference(k)  # a lost leader is not waited for
+                    held = ref is not None
                 if ref is None:
                     self._start_budget(k)
                     return
@@ -248,6 +251,8 @@ class FollowerNode(RunNode):
                     self._start_budget(k)
                     return
                 nbs[j] = s
+            if held:
+                self.counts['reference_held'] += 1
             self._compute(k, entry, nbs, ref)
 
     def _start_budget(self, k: int) -> None:
@@ -271,11 +276,10 @@ class FollowerNode(RunNode):
         if self.pinned:
             ref = self.ref_buf.get(k)
             if ref is None:
-                older = [s for s in self.ref_buf if s <= k]
-                if not older and self.last_ref is None:
+                ref = self._held_reference(k)
+                if ref is None:
                     self.counts['steps_skipped'] += 1
                     return
-                ref = self.ref_buf[max(older)] if older else self.last_ref
                 self.counts['reference_substituted'] += 1
         nbs: dict[int, AgentState | None] = {}
         for j in self.neighbours:
@@ -300,8 +304,10 @@ class FollowerNode(RunNode):
         if self.leader_lost_at is not None and time.monotonic() - self.leader_lost_at > self.leader_timeout:
             self._effort[:] = 0.0  # safe state: the valve centred holds the arm (no flow)
             self.counts['safe_state_steps'] += 1
-        else:
+        elif out.u.shape == self._effort.shape:
             self._effort[:] = out.u
+        else:  # a command of the wrong length: NaN, which the plant rejects (as the offline engine does)
+            self._effort[:] = float('nan')
         self.cmd_out.set_stamp(stamp)
         self.pub_cmd.publish(self.cmd_out.pack())  # first: the plant waits for it
         self._flush_shared()

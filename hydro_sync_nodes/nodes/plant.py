@@ -210,11 +210,12 @@ class PlantNode(RunNode):
             w.set_stamp(stamp)
             self.pub_pi[i].publish(w.pack())
         self.progress()
+        if (diverged is not None or self.k >= self.n_steps) and not any('rejected' in f for f in self.faults):
+            self.faults.extend(self.sim.rejection_faults())  # listed as the offline engine lists them
         if diverged is not None:
             t = int(k * self.dt_ns) / 1e9
             self._end_run('failed', f'diverged: follower {diverged + 1} state became non-finite after t = {t:.6g} s')
         elif self.k >= self.n_steps:
-            self.faults.extend(self.sim.rejection_faults())
             self._end_run('completed', 'completed' if not self.faults else 'degraded: ' + '; '.join(self.faults))
         else:
             self._status()
@@ -235,7 +236,7 @@ class PlantNode(RunNode):
             self.stale[i] = False
             if sum(self.stale_episodes) <= 5:
                 self.get_logger().info(f'follower {i + 1}: commands again at step {k}')
-        if k > self.last_cmd_step[i]:
+        if k > self.last_cmd_step[i] and np.isfinite(u).all():  # an invalid command is never held for late steps
             self.last_cmd[i], self.last_cmd_step[i] = u, k
         if self.state != 'running':
             return

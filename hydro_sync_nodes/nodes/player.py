@@ -13,6 +13,7 @@ Messages are republished as recorded: same CDR bytes, so a replay re-recorded wi
 from __future__ import annotations
 
 import heapq
+import math
 import signal
 import threading
 import time
@@ -73,8 +74,8 @@ def load_playlist(path: str | Path, *, topics: Sequence[str] | None = None, star
         BagFormatError: not a readable bag.
         ConfigError: a requested topic is not in the bag, ``start`` is negative or past the end.
     """
-    if not start >= 0.0:
-        raise ConfigError(f'--start must be >= 0 s, got {start}')
+    if not (start >= 0.0 and math.isfinite(start)):
+        raise ConfigError(f'--start must be a finite number of seconds >= 0, got {start}')
     files, _ = bag_files(path)
     scans = [scan_mcap(f, topics=topics, allow_truncated=True) for f in files]
     types: dict[str, str] = {}
@@ -206,8 +207,10 @@ def play(
     """
     if not (rate > 0.0 and rate < float('inf')):
         raise ConfigError(f'--rate must be a positive number, got {rate}')
-    if not delay >= 0.0:
-        raise ConfigError(f'--delay must be >= 0 s, got {delay}')
+    if not (delay >= 0.0 and math.isfinite(delay)):
+        raise ConfigError(f'--delay must be a finite number of seconds >= 0, got {delay}')
+    if wait_for_subscribers is not None and not (wait_for_subscribers >= 0.0 and math.isfinite(wait_for_subscribers)):
+        raise ConfigError(f'--wait-for-subscribers must be a finite number of seconds >= 0, got {wait_for_subscribers}')
     if clock and TOPIC_CLOCK in playlist.topics:
         raise ConfigError(f'the bag holds {TOPIC_CLOCK} already; play it without --clock')
     refuse_secure_mode()
@@ -347,9 +350,9 @@ def record(
 
     if stamp not in ('receive', 'header'):
         raise ConfigError(f'--stamp must be receive or header, got {stamp!r}')
-    for name, value in (('--duration', duration), ('--idle', idle)):
-        if value is not None and not value > 0.0:
-            raise ConfigError(f'{name} must be > 0 s, got {value}')
+    for name, value in (('--duration', duration), ('--idle', idle), ('--discovery', discovery)):
+        if value is not None and not (value > 0.0 and math.isfinite(value)):
+            raise ConfigError(f'{name} must be a finite number of seconds > 0, got {value}')
     refuse_secure_mode()
     out = Path(out)
     if out.exists():
@@ -369,6 +372,7 @@ def record(
     try:
         with _StopFlag() as stop, bag:
             subscribed: dict[str, Any] = {}
+            skipped: set[str] = set()
             qos = _default_qos(queue_depth)
 
             def on_message(cid: int, topic: str, by_header: bool, data: bytes) -> None:
@@ -381,12 +385,20 @@ def record(
             def discover() -> list[str]:
                 added = []
                 for name, types in node.get_topic_names_and_types():
-                    if name in subscribed or (topics is not None and name not in topics):
+                    if name in subscribed or name in skipped or (topics is not None and name not in topics):
                         continue
                     if topics is None and (name in _SKIP_TOPICS or name.startswith('/hydro_sync/')):
                         continue
                     msgtype = types[0]
-                    cls = _msg_class(msgtype)
+                    try:
+                        cls = _msg_class(msgtype)
+                    except ConfigError as exc:
+                        if topics is not None:
+                            raise
+                        skipped.add(name)  # recording everything: one foreign type must not stop the rest
+                        if log is not None:
+                            log(f'not recording {name}: {exc}')
+                        continue
                     with lock:
                         cid = bag.add_topic(name, msgtype)
                         counts[name] = 0

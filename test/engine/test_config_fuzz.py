@@ -133,7 +133,7 @@ _paths = st.sampled_from([
     ('duration',), ('dt',), ('seed',), ('name',), ('plant',), ('plant', 'kind'), ('plant', 'params'),
     ('plant', 'initial_positions'), ('controller',), ('controller', 'params'), ('topology',), ('reference',),
     ('disturbance',), ('disturbance', 'levels'), ('nonideal',), ('integrator',), ('metrics',), ('perturbation',),
-    ('neighbour_data',), ('unknown',),
+    ('neighbour_data',), ('links',), ('unknown',),
 ])
 
 

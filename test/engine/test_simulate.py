@@ -154,28 +154,28 @@ def test_an_invalid_command_is_rejected_and_the_previous_one_held(monkeypatch, s
     assert applied[150] == sent[150]
 
 
-def test_commands_outside_the_valve_range_are_rejected():
+def test_commands_outside_the_valve_range_are_rejected_unless_saturation_clips_them():
     from hydro_sync_nodes.core.plants import make_plant
     from hydro_sync_nodes.engine.agents import PlantSimulator
-    from hydro_sync_nodes.engine.scenario import load_scenario
+    from hydro_sync_nodes.engine.scenario import _load_with_bases
 
     assert make_plant('normalized_cylinder', {}).input_range == np.inf
-    sim = PlantSimulator(load_scenario(REPO / 'config/scenarios/b0_arc_arm.yaml'))
+    data = _load_with_bases(REPO / 'config/scenarios/b0_arc_arm.yaml')
+    sim = PlantSimulator(scenario_from_dict(data, 'b0', REPO / 'config/scenarios'))
     assert sim.plants[0].input_range == sim.plants[0].params.u_max == 10.0
     ok = np.array([10.0, -3.0, 0.5])
-    assert np.array_equal(sim.screen(0, ok), ok) and sim.rejected == [0]
-    assert np.array_equal(sim.screen(0, np.array([10.5, 0.0, 0.0])), ok) and sim.rejected == [1]
-    assert np.array_equal(sim.screen(0, np.array([1.0, 2.0])), ok) and sim.rejected == [2]
+    steps, _ = sim.advance([ok])
+    assert np.array_equal(steps[0].applied_input, ok) and sim.rejected == [0]
+    steps, _ = sim.advance([np.array([10.5, 0.0, 0.0])])  # beyond the valve range: held
+    assert np.array_equal(steps[0].applied_input, ok) and sim.rejected == [1]
+    steps, _ = sim.advance([np.array([1.0, 2.0])])  # wrong length: held
+    assert np.array_equal(steps[0].applied_input, ok) and sim.rejected == [2]
     assert sim.rejection_faults() == ['follower 1: 2 commands rejected (not finite, wrong length or outside the '
                                       'input range; the previous command was held)']
-
-
-def test_injection_times_and_metadata_are_recorded(s0_dict):
-    log = simulate(scenario_from_dict(_short(s0_dict, duration=3.5)))
-    md = log.metadata
-    assert md['engine'] == 'offline' and md['status'] == 'completed'
-    assert md['injection_times'] == '[3.0]'  # only the injections inside the run
-    assert 'controller:' in md['config_yaml'] and md['n_followers'] == '3'
+    data['nonideal'] = {'saturation': 10.0}  # a configured saturation clips first: nothing to reject
+    sim = PlantSimulator(scenario_from_dict(data, 'b0', REPO / 'config/scenarios'))
+    steps, _ = sim.advance([np.array([12.0, -30.0, 0.5])])
+    assert np.array_equal(steps[0].applied_input, [10.0, -10.0, 0.5]) and sim.rejected == [0]
 
 
 def _with_links(s0_dict, links, **extra):

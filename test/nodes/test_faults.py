@@ -257,5 +257,6 @@ def test_a_restarted_follower_rejoins_with_fresh_state_and_the_plant_releases_it
     assert sc.n_steps - rejoined > 200, f'rejoined only at step {rejoined}'
     assert back.size > 0.8 * (sc.n_steps - rejoined)  # and kept commanding
     applied = run.followers[1].plant_state.effort[:, 0]
-    assert np.all(applied[events['killed'] + 150:events['restarted']] == 0.0)  # centred while it was gone
+    gone = applied[events['killed'] + 40:events['restarted']]  # past its 10-period deadline, before the restart
+    assert gone.size > 20 and np.all(gone == 0.0)  # centred while it was gone
     assert np.count_nonzero(applied[rejoined + 50:]) > 0.8 * (sc.n_steps - rejoined - 50)  # released
