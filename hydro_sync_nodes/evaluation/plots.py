@@ -183,6 +183,14 @@ def _save(plt, fig, path: str | Path) -> Path:
     return path
 
 
+def _finish(plt, fig, axes, title: str, span: tuple[float, float], path: str | Path) -> Path:
+    """Title, shared time axis over ``span`` [s] on the last panel, and save."""
+    _suptitle(fig, title)
+    axes[-1].set_xlabel('time [s]')
+    axes[-1].set_xlim(*span)
+    return _save(plt, fig, path)
+
+
 def _cols(a: np.ndarray) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     return a[:, None] if a.ndim == 1 else a
@@ -223,10 +231,7 @@ def plot_positions(
         ax.set_title(f'follower {i + 1}', fontsize=10)
         ax.grid(alpha=0.3)
         _legend(ax)
-    _suptitle(fig, title)
-    axes[-1].set_xlabel('time [s]')
-    axes[-1].set_xlim(float(t[0]), float(t[-1]))
-    return _save(plt, fig, path)
+    return _finish(plt, fig, axes, title, (float(t[0]), float(t[-1])), path)
 
 
 def plot_errors(
@@ -300,10 +305,7 @@ def plot_errors(
         ax.set_ylabel(f'error [{unit}]' if unit else 'error')
         ax.grid(alpha=0.3)
         _legend(ax)
-    _suptitle(fig, title)
-    axes[-1].set_xlabel('time [s]')
-    axes[-1].set_xlim(t0, t_end)
-    return _save(plt, fig, path)
+    return _finish(plt, fig, axes, title, (t0, t_end), path)
 
 
 def plot_inputs(
@@ -335,10 +337,7 @@ def plot_inputs(
         ax.set_title(f'follower {i + 1}', fontsize=10)
         ax.grid(alpha=0.3)
         _legend(ax)
-    _suptitle(fig, title)
-    axes[-1].set_xlabel('time [s]')
-    axes[-1].set_xlim(float(t[0]), float(t[-1]))
-    return _save(plt, fig, path)
+    return _finish(plt, fig, axes, title, (float(t[0]), float(t[-1])), path)
 
 
 def _diagnostic_groups(names: Sequence[str], joints: Sequence[str]) -> dict[str, list[tuple[int, str]]]:
@@ -387,10 +386,7 @@ def plot_diagnostics(
         ax.grid(alpha=0.3)
         ax.ticklabel_format(axis='y', style='sci', scilimits=(-3, 4), useOffset=False)
         _legend(ax)
-    _suptitle(fig, title)
-    axes[-1].set_xlabel('time [s]')
-    axes[-1].set_xlim(float(t[0]), float(t[-1]))
-    return _save(plt, fig, path)
+    return _finish(plt, fig, axes, title, (float(t[0]), float(t[-1])), path)
 
 
 def plot_pressures(
@@ -420,10 +416,7 @@ def plot_pressures(
         ax.set_title(f'follower {i + 1} chamber pressures', fontsize=10)
         ax.grid(alpha=0.3)
         _legend(ax, ncol=1)
-    _suptitle(fig, title)
-    axes[-1].set_xlabel('time [s]')
-    axes[-1].set_xlim(float(t[0]), float(t[-1]))
-    return _save(plt, fig, path)
+    return _finish(plt, fig, axes, title, (float(t[0]), float(t[-1])), path)
 
 
 def plot_error_overlay(

@@ -24,6 +24,14 @@ def _remove_what_killed_processes_leave():
     clean_stale_shm()
 
 
+def _plant_status(run_dir: Path) -> dict:
+    """The plant's latest status file of a run (empty while it is not written yet)."""
+    try:
+        return json.loads((run_dir / 'status.json').read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 def _kill_when(run_dir: Path, name: str, steps: int, killed: dict, timeout: float = 60.0):
     """Start a thread that SIGKILLs node ``name`` once the plant reports ``steps`` steps."""
 
@@ -31,10 +39,7 @@ def _kill_when(run_dir: Path, name: str, steps: int, killed: dict, timeout: floa
         proc = next(p for p in group.procs if p.name == name)
         end = time.monotonic() + timeout
         while time.monotonic() < end and proc.running:
-            try:
-                st = json.loads((run_dir / 'status.json').read_text())
-            except (OSError, ValueError):
-                st = {}
+            st = _plant_status(run_dir)
             if int(st.get('steps', 0) or 0) >= steps:
                 os.killpg(proc.popen.pid, signal.SIGKILL)
                 killed['at'] = time.monotonic()
@@ -135,10 +140,7 @@ def test_ctrl_c_stops_every_node_and_the_bag_says_so(kit, tmp_path):
         # the plant runs at most recorder_window (256) steps ahead of the recorder, so 300 + 256 plant steps mean the
         # recorder holds at least 300 complete steps when the interrupt arrives
         while time.monotonic() < end and proc.poll() is None and steps < 300 + 256:
-            try:
-                steps = int(json.loads((run_dir / 'status.json').read_text()).get('steps', 0))
-            except (OSError, ValueError):
-                pass
+            steps = max(steps, int(_plant_status(run_dir).get('steps', 0) or 0))
             time.sleep(0.05)
         assert steps >= 300 + 256, 'the run did not start'
         proc.send_signal(signal.SIGINT)
@@ -222,11 +224,7 @@ def test_a_restarted_follower_rejoins_with_fresh_state_and_the_plant_releases_it
             proc = next(p for p in group.procs if p.name == 'follower_2')
             end = time.monotonic() + 60.0
             while time.monotonic() < end:
-                st = {}
-                try:
-                    st = json.loads((run_dir / 'status.json').read_text())
-                except (OSError, ValueError):
-                    pass
+                st = _plant_status(run_dir)
                 steps = int(st.get('steps', 0) or 0)
                 if 'killed' not in events and steps >= 100:
                     os.killpg(proc.popen.pid, signal.SIGKILL)
