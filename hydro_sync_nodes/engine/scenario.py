@@ -47,6 +47,7 @@ class _Section:
         self.used: set[str] = set()
 
     def key(self, name: str) -> str:
+        name = name if name.isprintable() else repr(name)  # a key with a newline must not break the one-line error
         return f'{self.where}.{name}' if self.where else name
 
     def fail(self, name: str, message: str) -> ConfigError:
