@@ -8,12 +8,13 @@ DEMO   ?= runs/demo
 BENCH  ?= runs/bench
 PIP_QUIET ?= -q
 
-.PHONY: venv test demo bench clean help
+.PHONY: venv test demo bench faults clean help
 
 help:
 	@echo "make demo   create .venv if needed, run the default scenario distributed (one process per node), record a bag, score it"
 	@echo "make test   create .venv if needed, run the test suite"
 	@echo "make bench  create .venv if needed, run every benchmark (about 10 min), write $(BENCH)/bench.json and docs/performance.md"
+	@echo "make faults create .venv if needed, measure fault detection and recovery times (about 3 min), update docs/reliability.md"
 	@echo "make clean  remove .venv and runs/"
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
@@ -34,6 +35,10 @@ demo: $(STAMP)
 bench:  # uses the venv as it is (a benchmark does not reinstall); creates it if missing
 	@test -x $(PY) || $(MAKE) venv
 	$(PY) bench/run_all.py --out $(BENCH)
+
+faults:  # like bench: measurements, not tests; the link-cut trials need root for network namespaces
+	@test -x $(PY) || $(MAKE) venv
+	$(PY) bench/faults.py --out runs/faults
 
 clean:
 	rm -rf $(VENV) runs

@@ -83,11 +83,12 @@ class FollowerNode(RunNode):
         self.steps_done = 0
         self.counts = {'reference_substituted': 0, 'neighbour_substituted': 0, 'steps_skipped': 0,
                        'budget_expired': 0, 'deadline_missed': 0, 'bad_messages': 0, 'reference_held': 0,
-                       'safe_state_steps': 0}
+                       'safe_state_steps': 0, 'plant_lost': 0}
         self.leader_timeout = float(self.param['leader_timeout'])
         if not self.leader_timeout >= 0.0:
             raise ConfigError(f'follower: parameter leader_timeout must be >= 0 s, got {self.leader_timeout}')
         self.leader_lost_at: float | None = None  # steady time the leader's liveliness was lost
+        self.plant_lost_at: float | None = None  # realtime: steady time the plant's liveliness was lost
         self.last_ref: LeaderSample | None = None
         self._waiting: int | None = None
         self._shared_pending: bytes | None = None
@@ -216,7 +217,21 @@ class FollowerNode(RunNode):
 
     def _on_plant_liveliness(self, ev: Any) -> None:
         if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state == 'running':
-            self.fail(f'lost the plant (liveliness) at step {self.next_k}')
+            if self.mode == 'lockstep':
+                self.fail(f'lost the plant (liveliness) at step {self.next_k}')
+            elif self.plant_lost_at is None:  # a cut link heals; the stall watchdog ends a real loss
+                self.plant_lost_at = time.monotonic()
+                self.counts['plant_lost'] += 1
+                self.get_logger().error(
+                    f'lost the plant (liveliness) at step {self.next_k}: no states, so no commands; waiting '
+                    f'up to {2.0 * self.param["stall_timeout"]:g} s for it to return')
+        elif ev.alive_count > 0 and self.plant_lost_at is not None:
+            away = time.monotonic() - self.plant_lost_at
+            self.plant_lost_at = None
+            self.agent.reset()  # it ran on states of an arm whose commands did not arrive
+            self._stop_budget()
+            self.js_buf.clear()
+            self.get_logger().info(f'the plant is back after {away:.2f} s; controller state reset')
 
     # ------------------------------------------------------------------ control step
 
@@ -355,6 +370,9 @@ class FollowerNode(RunNode):
             self._report_done()
 
     def code_after_run(self) -> int:
+        if self.plant_lost_at is not None and self.state != 'failed':
+            self.get_logger().error('the run ended while the plant was lost')
+            return EXIT_FAILURE
         return EXIT_FAILURE if self.state == 'failed' else 0
 
 

@@ -34,7 +34,7 @@ from typing import Any
 
 from ..bag.typestore import jazzy_typestore
 from ..bag.writer import BagWriter
-from ..contract import METADATA_NAME, run_topics
+from ..contract import METADATA_NAME, TOPIC_REFERENCE, run_topics
 from ..core.errors import ConfigError
 from ..engine.simulate import run_metadata
 from . import graph_spec
@@ -86,6 +86,7 @@ class RecorderNode(RunNode):
         self._last_total = 0
         self._run_seen = False
         self._dead_topics: set[str] = set()
+        self._leader_lost_after: int | None = None  # complete steps when the leader was lost mid-run
         self.gaps = 0
         self._lost_plant_at: float | None = None
         self._last_flush = time.monotonic()
@@ -103,17 +104,22 @@ class RecorderNode(RunNode):
             if is_plant and self._lost_plant_at is None and not self.run_over:
                 self._lost_plant_at = time.monotonic()
                 if self.plant_state == 'running':  # a plant that already reported its end keeps its status
-                    self.reason = f'failed: the plant was lost (liveliness) after {min(self.counts)} complete steps'
+                    self.reason = f'failed: the plant was lost (liveliness) after {self.steps} complete steps'
                     self.get_logger().error(self.reason)
                 else:
                     self.get_logger().info(f'the plant exited after reporting {self.plant_state!r}')
             elif not is_plant:
                 self._dead_topics.add(topic)
+                if topic == TOPIC_REFERENCE and self.plant_state == 'running' and self._leader_lost_after is None:
+                    self._leader_lost_after = self.steps
                 self.get_logger().warning(f'publisher of {topic} lost (liveliness)')
 
     @property
     def steps(self) -> int:
-        return min(self.counts)
+        """Complete steps recorded: the fewest messages of a topic whose publisher was not lost (a dead
+        leader's or follower's topics stop; the lockstep plant must not wait for them)."""
+        live = [n for (topic, _), n in zip(self.topics, self.counts) if topic not in self._dead_topics]
+        return min(live) if live else min(self.counts)
 
     def _on_status_timer(self) -> None:
         if self.bag.summary is not None:
@@ -159,6 +165,8 @@ class RecorderNode(RunNode):
                 continue
             if name.startswith('follower_') and f'/arm_{name.split("_")[1]}/command' in self._dead_topics:
                 continue
+            if name == 'leader' and TOPIC_REFERENCE in self._dead_topics:
+                continue
             return False
         return True
 
@@ -184,6 +192,10 @@ class RecorderNode(RunNode):
             status = str(plant.get('status') or pstate)
         else:
             status = f'stopped: the run did not finish (plant state {pstate or "unknown"})'
+        if self._leader_lost_after is not None and not self.reason:
+            lost = (f'the leader was lost (liveliness) after {self._leader_lost_after} complete steps; the pinned '
+                    'followers held its last reference, then commanded the safe state')
+            status = f'degraded: {lost}' if status == 'completed' else f'{status}; {lost}'
         missing = self._missing()
         if missing:
             total = sum(self._published().values())

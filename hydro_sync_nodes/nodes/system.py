@@ -183,17 +183,28 @@ FASTDDS_PROFILES = """<?xml version="1.0" encoding="UTF-8" ?>
 _PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
-def ros_env(domain_id: int, base: dict[str, str] | None = None, profiles: Path | None = None) -> dict[str, str]:
+DISCOVERY_RANGES = ('LOCALHOST', 'SUBNET')
+
+
+def ros_env(domain_id: int, base: dict[str, str] | None = None, profiles: Path | None = None, *,
+            discovery_range: str = 'LOCALHOST', udp_only: bool = False) -> dict[str, str]:
     """Environment of the node processes of one run.
 
     ``profiles`` (a file holding :data:`FASTDDS_PROFILES`) becomes the Fast DDS default profile
-    file unless the environment names one already.
+    file unless the environment names one already. ``discovery_range`` is
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (``SUBNET`` for nodes on several hosts); ``udp_only``
+    keeps Fast DDS off shared memory (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``), so that processes
+    on one machine but in different network namespaces really talk over their network links.
     """
+    if discovery_range not in DISCOVERY_RANGES:
+        raise ValueError(f'unknown discovery range {discovery_range!r}; expected one of {", ".join(DISCOVERY_RANGES)}')
     env = dict(os.environ if base is None else base)
     if profiles is not None and not any(env.get(v) for v in _PROFILE_VARS):
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profiles)
     env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
+    if udp_only:
+        env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
     env.pop('ROS_LOCALHOST_ONLY', None)
     env.pop('ROS_STATIC_PEERS', None)
     env['PYTHONUNBUFFERED'] = '1'
@@ -375,6 +386,9 @@ def run_system(
     node_params: dict[str, dict[str, Any]] | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
     on_started: Callable[[ProcessGroup], None] | None = None,
+    launch_prefix: dict[str, Sequence[str]] | None = None,
+    discovery_range: str = 'LOCALHOST',
+    udp_only: bool = False,
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -389,6 +403,11 @@ def run_system(
         node_params: extra ROS parameters per node kind (``{'plant': {'max_catchup': 3}}``).
         progress: called about 5 times a second with the plant's status (steps, sim_time, rtf, ...).
         on_started: called once with the started processes (tests use it to inject faults).
+        launch_prefix: per node name (``'plant'``, ``'follower_2'``, ...), words put before its
+            command line, e.g. ``['ip', 'netns', 'exec', 'host_b']`` to start it in another
+            network namespace (the prefix must exec the command, keeping its process id).
+        discovery_range, udp_only: see :func:`ros_env`; nodes on several hosts need
+            ``'SUBNET'``, and ``udp_only`` when those hosts share one machine's shared memory.
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -403,6 +422,11 @@ def run_system(
     out = Path(out).absolute()
     if out.exists():
         raise FileExistsError(f'{out} exists already')
+    prefixes = {name: list(words) for name, words in (launch_prefix or {}).items()}
+    names = {'recorder', 'plant', 'leader'} | {f'follower_{i + 1}' for i in range(scenario.n_followers)}
+    unknown = sorted(set(prefixes) - names)
+    if unknown:
+        raise ValueError(f'launch_prefix names no node of this run: {", ".join(unknown)}')
     run_dir = out.parent / f'{out.name}.run'
     run_dir.mkdir(parents=True, exist_ok=True)
     config = run_dir / 'config.yaml'
@@ -412,9 +436,9 @@ def run_system(
     domain = free_domain_id() if domain_id is None else int(domain_id)
     profiles = run_dir / 'fastdds.xml'
     profiles.write_text(FASTDDS_PROFILES)
-    env = ros_env(domain, profiles=profiles)
+    env = ros_env(domain, profiles=profiles, discovery_range=discovery_range, udp_only=udp_only)
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)
-    common = {'startup_timeout': startup_timeout, 'stall_timeout': stall_timeout}
+    common = {'startup_timeout': float(startup_timeout), 'stall_timeout': float(stall_timeout)}
     extra = node_params or {}
     specs: list[tuple[str, str, int | None, dict[str, Any]]] = [
         ('recorder', 'recorder', None, {'out': str(out)}),
@@ -430,7 +454,7 @@ def run_system(
     try:
         for name, kind, number, own in specs:
             argv = node_command(kind, config, mode, follower=number, params={**common, **own, **extra.get(kind, {})})
-            group.start(name, argv, env, run_dir / f'{name}.log')
+            group.start(name, prefixes.get(name, []) + argv, env, run_dir / f'{name}.log')
         if on_started is not None:
             on_started(group)
         procs = {p.name: p for p in group.procs}

@@ -176,6 +176,25 @@ def test_lockstep_dead_plant_ends_every_node_and_closes_the_bag(kit, tmp_path):
     assert kit.assert_same_messages(offline, out, prefix_only=True) > 250 * 19
 
 
+def test_realtime_dead_plant_ends_every_node_non_zero_and_the_bag_keeps_its_prefix(kit, tmp_path):
+    # realtime followers wait for a lost plant (a cut link heals); the recorder ends the run 3 s after losing it
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=6.0, dt=0.01, integrator__substeps=10)
+    out = tmp_path / 'dist'
+    killed: dict = {}
+    result = kit.distributed(sc, out, mode='realtime',
+                             on_started=_kill_when(out.parent / 'dist.run', 'plant', 100, killed))
+    assert 'at' in killed, kit.log_tail(result)
+    assert time.monotonic() - killed['at'] < 15.0
+    assert result.status.startswith('failed: the plant was lost'), result.status
+    assert not result.ok and result.exit_codes['plant'] == -signal.SIGKILL and result.exit_codes['recorder'] == 0
+    for i in (1, 2, 3):
+        assert result.exit_codes[f'follower_{i}'] == 1, kit.log_tail(result)
+        log = (result.run_dir / f'follower_{i}.log').read_text()
+        assert 'lost the plant (liveliness)' in log and 'the run ended while the plant was lost' in log
+    run = read_run(out)
+    assert run.complete and run.followers[0].plant_state.stamps_ns.shape[0] >= killed['step'] - 5
+
+
 def test_a_node_that_cannot_start_ends_the_run_at_once(kit, tmp_path):
     sc = kit.scenario('s0_step_disturbances.yaml', duration=1.0)
     start = time.monotonic()
@@ -195,6 +214,8 @@ def test_killed_leader_followers_hold_its_reference_then_centre_their_valves(kit
     assert 'at' in killed, kit.log_tail(result)
     assert result.exit_codes['leader'] == -signal.SIGKILL
     assert all(result.exit_codes[f'follower_{i}'] == 0 for i in (1, 2, 3)), kit.log_tail(result)
+    assert result.status.startswith('degraded: ') and 'the leader was lost (liveliness)' in result.status, \
+        result.status
     stats = json.loads(result.metadata['run_stats'])
     assert stats['plant']['steps'] == sc.n_steps
     run = read_run(out)
@@ -258,3 +279,29 @@ def test_a_restarted_follower_rejoins_with_fresh_state_and_the_plant_releases_it
     gone = applied[events['killed'] + 40:events['restarted']]  # past its 10-period deadline, before the restart
     assert gone.size > 20 and np.all(gone == 0.0)  # centred while it was gone
     assert np.count_nonzero(applied[rejoined + 50:]) > 0.8 * (sc.n_steps - rejoined - 50)  # released
+
+
+def test_lockstep_killed_leader_followers_hold_its_reference_then_centre_their_valves(kit, tmp_path):
+    # lockstep waits for the reference of each step; once the leader's liveliness is lost it is not waited for
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=3.0)
+    out = tmp_path / 'dist'
+    killed: dict = {}
+    result = kit.distributed(sc, out, on_started=_kill_when(out.parent / 'dist.run', 'leader', 300, killed))
+    assert 'at' in killed, kit.log_tail(result)
+    assert result.exit_codes['leader'] == -signal.SIGKILL
+    assert all(result.exit_codes[f'follower_{i}'] == 0 for i in (1, 2, 3)), kit.log_tail(result)
+    assert result.status.startswith('degraded: ') and 'the leader was lost (liveliness)' in result.status, \
+        result.status
+    stats = json.loads(result.metadata['run_stats'])
+    assert stats['plant']['steps'] == sc.n_steps, kit.log_tail(result)
+    run = read_run(out)
+    offline = read_run(kit.offline_bag(sc, tmp_path / 'offline'))
+    for i in range(sc.n_followers):
+        before = killed['step'] - 5  # deterministic until the leader died: equal to the offline engine
+        assert np.array_equal(run.followers[i].command.effort[:before], offline.followers[i].command.effort[:before])
+        counts = stats['followers'][f'follower_{i + 1}']
+        assert counts['reference_held'] > 0 and counts['safe_state_steps'] > 0, counts
+        u = run.followers[i].command.effort[:, 0]
+        assert u.shape[0] == sc.n_steps and np.all(u[-counts['safe_state_steps']:] == 0.0)
+        assert np.any(u[:killed['step']] != 0.0)
+    assert 'lost the leader (liveliness)' in (result.run_dir / 'follower_1.log').read_text()

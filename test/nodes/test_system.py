@@ -5,7 +5,20 @@ import fcntl
 import os
 import random
 
-from hydro_sync_nodes.nodes.system import _stale_shm_ports, clean_stale_shm, free_domain_id, node_command, ros_env
+from pathlib import Path
+
+import pytest
+
+from hydro_sync_nodes.nodes.system import (
+    _stale_shm_ports,
+    clean_stale_shm,
+    free_domain_id,
+    node_command,
+    ros_env,
+    run_system,
+)
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_clean_stale_shm_removes_only_unlocked_segments(tmp_path):
@@ -42,3 +55,17 @@ def test_node_command_and_environment(tmp_path):
     assert 'ROS_LOCALHOST_ONLY' not in env and env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(tmp_path / 'p.xml')
     mine = ros_env(17, base={'FASTDDS_DEFAULT_PROFILES_FILE': '/etc/x.xml'}, profiles=tmp_path / 'p.xml')
     assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in mine  # a profile the user chose wins
+    assert 'FASTDDS_BUILTIN_TRANSPORTS' not in env
+    hosts = ros_env(17, base={}, discovery_range='SUBNET', udp_only=True)
+    assert hosts['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET' and hosts['FASTDDS_BUILTIN_TRANSPORTS'] == 'UDPv4'
+    with pytest.raises(ValueError, match='unknown discovery range'):
+        ros_env(17, base={}, discovery_range='EVERYWHERE')
+
+
+def test_a_launch_prefix_must_name_a_node_of_the_run(tmp_path):
+    from hydro_sync_nodes.engine.scenario import load_scenario
+
+    sc = load_scenario(REPO / 'config' / 'scenarios' / 's0_step_disturbances.yaml')
+    with pytest.raises(ValueError, match='launch_prefix names no node of this run: follower_4'):
+        run_system(sc, tmp_path / 'bag', launch_prefix={'follower_4': ['nice']})
+    assert not (tmp_path / 'bag').exists()
