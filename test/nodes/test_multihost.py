@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import re
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -87,3 +89,10 @@ def test_a_cut_host_link_is_detected_held_and_recovered(kit, tmp_path):
         assert e.max() < 0.1, (i, e.max())
         assert stats['followers'][f'follower_{i + 1}']['neighbour_substituted'] > 0  # they did lose its data
     assert stats['followers']['follower_2']['plant_lost'] == 1
+    # the bag scores, with the fault in its status
+    scored = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'score', str(out), '--json',
+                             str(tmp_path / 'score.json')], capture_output=True, text=True, timeout=120)
+    assert scored.returncode == 0, scored.stderr
+    assert 'run status: degraded: follower 2 lost' in scored.stdout
+    score = json.loads((tmp_path / 'score.json').read_text())
+    assert 'follower 2 alive again' in json.dumps(score)
