@@ -34,7 +34,7 @@ def cpu_summary(run: dict[str, Any]) -> dict[str, Any]:
 
     def group(table: dict[str, float]) -> dict[str, float]:
         out = {k: table[k] for k in ('plant', 'leader', 'recorder') if k in table}
-        f = [v for k, v in table.items() if k.startswith('follower_')]
+        f = [v for k, v in table.items() if k.startswith('follower')]  # follower_<i> or followers_<a>-<b>
         if f:
             out['followers_sum'] = round(sum(f), 3)
             out['follower_mean'] = round(sum(f) / len(f), 3)
@@ -49,12 +49,14 @@ def cpu_summary(run: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def run(duration: float = 5.0, ceiling_steps_per_s: float | None = None, out_dir: Path | None = None) -> dict[str, Any]:
+def run(duration: float = 5.0, ceiling_steps_per_s: float | None = None, out_dir: Path | None = None,
+        followers_per_process: int = 1) -> dict[str, Any]:
     sc = scenario(S0, duration=duration)
     base = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix='hydro_lockstep_'))
-    r = run_distributed(sc, base / 'lockstep_s0')
+    r = run_distributed(sc, base / f'lockstep_s0_{followers_per_process}', followers_per_process=followers_per_process)
     rtf = rtf_of(r)
     out: dict[str, Any] = {'scenario': 'S0', 'n_followers': sc.n_followers, 'dt_s': sc.dt, 'duration_s': duration,
+                           'followers_per_process': followers_per_process,
                            'ok': r['ok'], 'status': r['status'], 'problems': r['problems'], 'rtf': rtf,
                            'steps_per_s': round(rtf / sc.dt, 1) if rtf else None,
                            'wall_run_s': (r['plant'] or {}).get('wall_time'), 'wall_total_s': r['wall_total_s'],
@@ -64,7 +66,8 @@ def run(duration: float = 5.0, ceiling_steps_per_s: float | None = None, out_dir
         out['ceiling_steps_per_s'] = ceiling_steps_per_s
         out['ceiling_share'] = round(out['steps_per_s'] / ceiling_steps_per_s, 4)
     share = f', {100 * out["ceiling_share"]:.0f} % of the echo ceiling' if 'ceiling_share' in out else ''
-    print(f'lockstep S0 ({sc.n_followers} followers, {sc.dt * 1e3:g} ms, {duration:g} s): {r["status"]}; '
+    per = '' if followers_per_process == 1 else f', {followers_per_process} per process'
+    print(f'lockstep S0 ({sc.n_followers} followers{per}, {sc.dt * 1e3:g} ms, {duration:g} s): {r["status"]}; '
           f'RTF {rtf} ({out["steps_per_s"]} steps/s){share}; CPU {out["cpu"].get("run_phase_s")}', flush=True)
     return out
 
@@ -74,9 +77,11 @@ def main() -> int:
     parser.add_argument('--duration', type=float, default=5.0, help='simulated seconds (default 5)')
     parser.add_argument('--ceiling', type=float, help='echo ceiling for N = 3 [steps/s] (bench/echo_ceiling.py)')
     parser.add_argument('--out', type=Path, help='directory for the bag and run files (default: a temporary one)')
+    parser.add_argument('--followers-per-process', type=int, default=1, metavar='K',
+                        help='followers per process (default 1)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='also write the figures as JSON')
     args = parser.parse_args()
-    write_json(args.json, run(args.duration, args.ceiling, args.out))
+    write_json(args.json, run(args.duration, args.ceiling, args.out, args.followers_per_process))
     return 0
 
 

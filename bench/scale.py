@@ -35,7 +35,7 @@ MULTI_FOLLOWER_PROCESS = ('not available: every follower runs in its own process
 def deliveries_per_step(topology: Any) -> dict[str, int]:
     """Messages per step on the per-step topics: publishers x matched subscriptions, per topic kind.
 
-    ``/clock`` reaches the leader and the ``use_sim_time`` clock subscription of every node.
+    ``/clock`` reaches only the leader (no node sets ``use_sim_time``).
     """
     from hydro_sync_nodes.nodes import graph_spec
 

@@ -23,6 +23,7 @@ import sys
 import time
 import traceback
 from importlib import import_module
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import rclpy
@@ -43,7 +44,7 @@ from .qos import MODES, profile, to_rclpy
 from .security import refuse_secure_mode
 
 __all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'RunNode', 'main_for',
-           'msg_class']
+           'msg_class', 'run_nodes']
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -75,7 +76,9 @@ class RunNode(Node):
 
     def __init__(self, index: int | None = None) -> None:
         name = graph_spec.node_name(self.kind, index) if (self.kind != 'follower' or index is not None) else 'follower'
-        super().__init__(name, start_parameter_services=False)
+        own = [Parameter('follower', Parameter.Type.INTEGER, index + 1)] if self.kind == 'follower' and index is not None \
+            else None  # the follower number of a node made for it (several in one process); on the command line: the same
+        super().__init__(name, start_parameter_services=False, parameter_overrides=own)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.finished: Future = Future()
         self.exit_code = EXIT_FAILURE
@@ -94,8 +97,6 @@ class RunNode(Node):
             self.param[p.name] = self.declare_parameter(p.name, p.default, desc).value
             if p.required and self.param[p.name] in ('', 0):
                 raise ConfigError(f'{self.get_name()}: parameter {p.name!r} is required ({p.description})')
-        if not self.get_parameter('use_sim_time').value:
-            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.mode: str = self.param['mode']
         if self.mode not in MODES:
             raise ConfigError(f'{self.get_name()}: parameter mode must be one of {", ".join(MODES)}, got {self.mode!r}')
@@ -297,31 +298,56 @@ class RunNode(Node):
 def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
     """Run one node until it finishes or is interrupted; returns the process exit code."""
     argv = list(sys.argv if args is None else args)
+
+    def make() -> list[RunNode]:
+        if cls.kind != 'follower':
+            return [cls()]
+        peeked = params.peek_parameter(argv, 'follower')
+        return [cls(int(peeked) - 1 if peeked and peeked.isdigit() and int(peeked) > 0 else None)]
+
+    return run_nodes(argv, make)
+
+
+def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
+    """Run the nodes ``make`` creates on one executor until each finished or the process is interrupted.
+
+    Several nodes share the process's DDS participant (ROS composition style). A node that
+    finishes is taken off the executor at once (it handles no message after that); every
+    node's endpoints go when the process ends. The exit code is the highest of the nodes' codes.
+    """
     try:
         refuse_secure_mode()
     except ConfigError as exc:
         print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
     rclpy.init(args=argv)
-    node: RunNode | None = None
+    nodes: list[RunNode] = []
+    retired: set[int] = set()
     code = EXIT_FAILURE
     try:
-        index = None
-        if cls.kind == 'follower':
-            peeked = params.peek_parameter(argv, 'follower')
-            index = int(peeked) - 1 if peeked and peeked.isdigit() and int(peeked) > 0 else None
-        node = cls(index) if cls.kind == 'follower' else cls()
+        for node in make():
+            nodes.append(node)
         from rclpy.experimental.events_executor import EventsExecutor
 
         executor = EventsExecutor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
+        spin_slice = 1.0 if len(nodes) == 1 else 0.05
         # rclpy 7.1.6: EventsExecutor.spin_until_future_complete without a timeout never returns
         # (it busy-waits and runs no callback); with a timeout it works, so spin in slices.
-        while not node.finished.done() and rclpy.ok(context=node.context):
-            executor.spin_until_future_complete(node.finished, timeout_sec=1.0)
-        code = node.exit_code if node.finished.done() else node.on_interrupt()
+        while rclpy.ok(context=nodes[0].context):
+            pending = [node for node in nodes if not node.finished.done()]
+            for n, node in enumerate(nodes):
+                if node.finished.done() and n not in retired and pending:
+                    executor.remove_node(node)
+                    retired.add(n)
+            if not pending:
+                break
+            executor.spin_until_future_complete(pending[0].finished, timeout_sec=spin_slice)
+        code = max(node.exit_code if node.finished.done() else node.on_interrupt() for node in nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
-        code = node.on_interrupt() if node is not None else EXIT_INTERRUPTED
+        code = max((node.exit_code if node.finished.done() else node.on_interrupt() for node in nodes),
+                   default=EXIT_INTERRUPTED)
     except ConfigError as exc:
         print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
         code = EXIT_BAD_INPUT
@@ -329,13 +355,15 @@ def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
         traceback.print_exc()
         code = EXIT_FAILURE
     finally:
-        if node is not None:
+        for node in nodes:
             try:
                 node.close()
             except Exception:  # noqa: BLE001
                 traceback.print_exc()
                 code = code or EXIT_FAILURE
+        if nodes:
             _bound_teardown(code)
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -16,7 +16,6 @@ _USE = {
     'stream_in': 'requested by followers, plant and leader',
     'record': 'requested by the recorder',
     'clock': '/clock publisher and the leader\'s /clock subscription',
-    'time_source': 'the /clock subscription rclpy makes for use_sim_time',
     'status': '/hydro_sync/node_status publishers',
     'status_in': '/hydro_sync/node_status subscriptions',
 }

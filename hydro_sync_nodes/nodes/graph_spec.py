@@ -103,7 +103,6 @@ DECLARATIONS: tuple[Declaration, ...] = (
     Declaration('plant', 'pub', '/arm_<i>/plant_internals', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
     Declaration('plant', 'pub', TOPIC_CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
     *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, '', '1/dt') for topic, msgtype, scope in _RECORDED),
-    *(Declaration(kind, 'sub', TOPIC_CLOCK, MSG_CLOCK, 'time_source', 'one', '', '1/dt', implicit=True) for kind in KINDS),
     *(Declaration(kind, 'pub', TOPIC_NODE_STATUS, MSG_STRING, 'status', 'one', '', 'on change, plant 4 Hz')
       for kind in KINDS),
     *(Declaration(kind, 'sub', TOPIC_NODE_STATUS, MSG_STRING, 'status_in', 'one', '', 'on change, plant 4 Hz')

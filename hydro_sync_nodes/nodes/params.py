@@ -45,8 +45,9 @@ PARAMETERS: tuple[ParamDecl, ...] = (
     ParamDecl(_ALL, 'stall_timeout', 'double', 10.0, False,
               'wall time without progress after which the plant fails the run; the other nodes give up '
               'after twice this [s]'),
-    ParamDecl(_ALL, 'use_sim_time', 'bool', True, False,
-              'rclpy standard; always on here: the node clock follows /clock (set to true if given false)'),
+    ParamDecl(_ALL, 'use_sim_time', 'bool', False, False,
+              'rclpy standard; off by default: no node reads the ROS clock (steps go by message stamps, the '
+              'leader subscribes /clock itself), and on it adds a /clock subscription to the node'),
     ParamDecl(('follower',), 'follower', 'integer', 0, True,
               '1-based number of the follower this node controls (topics /arm_<follower>/...)'),
     ParamDecl(('follower',), 'wait_budget', 'double', 0.5, False,

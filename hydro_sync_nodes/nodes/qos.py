@@ -95,8 +95,6 @@ PROFILES: dict[str, QosSpec] = {
     'record': replace(_STREAM, deadline=None),
     # /clock from the plant, and the leader's own subscription that drives the reference
     'clock': QosSpec('reliable', 'keep_last', CONTROL_DEPTH, 'volatile', None, 'automatic', LIVELINESS_LEASE),
-    # the /clock subscription rclpy's TimeSource makes in every node (use_sim_time)
-    'time_source': QosSpec('best_effort', 'keep_last', 1, 'volatile', None, 'automatic', None),
     # /hydro_sync/node_status: latched so that late joiners see every node's last state
     'status': QosSpec('reliable', 'keep_last', 1, 'transient_local', None, 'automatic', None),
     'status_in': QosSpec('reliable', 'keep_last', 50, 'transient_local', None, 'automatic', None),

@@ -214,10 +214,12 @@ def ros_env(domain_id: int, base: dict[str, str] | None = None, profiles: Path |
 
 
 def node_command(kind: str, scenario_yaml: Path, mode: str, *, follower: int | None = None,
-                 params: dict[str, Any] | None = None, python: str | None = None) -> list[str]:
-    """Command line of one node; ``follower`` is 1-based."""
-    argv = [python or sys.executable, '-m', f'hydro_sync_nodes.nodes.{kind}', '--ros-args',
-            '-p', f'scenario:={scenario_yaml}', '-p', f'mode:={mode}', '-p', 'use_sim_time:=true']
+                 params: dict[str, Any] | None = None, python: str | None = None,
+                 followers: Sequence[int] = ()) -> list[str]:
+    """Command line of one node process; ``follower`` is 1-based; kind ``followers`` runs the
+    followers numbered ``followers`` in one process."""
+    argv = [python or sys.executable, '-m', f'hydro_sync_nodes.nodes.{kind}', *(str(n) for n in followers),
+            '--ros-args', '-p', f'scenario:={scenario_yaml}', '-p', f'mode:={mode}']
     if follower is not None:
         argv += ['-p', f'follower:={follower}']
     for key, value in (params or {}).items():
@@ -389,6 +391,7 @@ def run_system(
     launch_prefix: dict[str, Sequence[str]] | None = None,
     discovery_range: str = 'LOCALHOST',
     udp_only: bool = False,
+    followers_per_process: int = 1,
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -408,6 +411,9 @@ def run_system(
             network namespace (the prefix must exec the command, keeping its process id).
         discovery_range, udp_only: see :func:`ros_env`; nodes on several hosts need
             ``'SUBNET'``, and ``udp_only`` when those hosts share one machine's shared memory.
+        followers_per_process: run the followers in processes of this many consecutive
+            followers each (:mod:`hydro_sync_nodes.nodes.followers`), named
+            ``followers_<first>-<last>``; 1 (default): one process per follower, ``follower_<i>``.
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -422,8 +428,15 @@ def run_system(
     out = Path(out).absolute()
     if out.exists():
         raise FileExistsError(f'{out} exists already')
+    per = int(followers_per_process)
+    if per < 1:
+        raise ValueError(f'followers_per_process must be >= 1, got {followers_per_process}')
+    follower_groups = [list(range(first, min(first + per, scenario.n_followers + 1)))
+                       for first in range(1, scenario.n_followers + 1, per)]
+    follower_specs = [(f'follower_{g[0]}', 'follower', g[0], []) if len(g) == 1 and per == 1 else
+                      (f'followers_{g[0]}-{g[-1]}', 'followers', None, g) for g in follower_groups]
     prefixes = {name: list(words) for name, words in (launch_prefix or {}).items()}
-    names = {'recorder', 'plant', 'leader'} | {f'follower_{i + 1}' for i in range(scenario.n_followers)}
+    names = {'recorder', 'plant', 'leader'} | {name for name, *_ in follower_specs}
     unknown = sorted(set(prefixes) - names)
     if unknown:
         raise ValueError(f'launch_prefix names no node of this run: {", ".join(unknown)}')
@@ -440,11 +453,11 @@ def run_system(
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)
     common = {'startup_timeout': float(startup_timeout), 'stall_timeout': float(stall_timeout)}
     extra = node_params or {}
-    specs: list[tuple[str, str, int | None, dict[str, Any]]] = [
-        ('recorder', 'recorder', None, {'out': str(out)}),
-        ('plant', 'plant', None, {'status_file': str(status_file)}),
-        ('leader', 'leader', None, {}),
-    ] + [(f'follower_{i + 1}', 'follower', i + 1, {}) for i in range(scenario.n_followers)]
+    specs: list[tuple[str, str, int | None, list[int], dict[str, Any]]] = [
+        ('recorder', 'recorder', None, [], {'out': str(out)}),
+        ('plant', 'plant', None, [], {'status_file': str(status_file)}),
+        ('leader', 'leader', None, [], {}),
+    ] + [(name, kind, number, members, {}) for name, kind, number, members in follower_specs]
 
     problems: list[str] = []
     interrupted = False
@@ -452,8 +465,10 @@ def run_system(
     group = ProcessGroup()
     closed_at: float | None = None
     try:
-        for name, kind, number, own in specs:
-            argv = node_command(kind, config, mode, follower=number, params={**common, **own, **extra.get(kind, {})})
+        for name, kind, number, members, own in specs:
+            kind_params = extra.get('follower' if kind == 'followers' else kind, {})
+            argv = node_command(kind, config, mode, follower=number, followers=members,
+                                params={**common, **own, **kind_params})
             group.start(name, prefixes.get(name, []) + argv, env, run_dir / f'{name}.log')
         if on_started is not None:
             on_started(group)

@@ -41,7 +41,7 @@ def test_scaled_scenario_and_deliveries_per_step():
     assert sc.n_followers == 10 and sc.n_steps == 100
     d = scale.deliveries_per_step(sc.topology)
     assert d['joint_states'] == 20 and d['command'] == 20  # follower + recorder each
-    assert d['/clock'] == 10 + 4  # every node's use_sim_time subscription, and the leader's own
+    assert d['/clock'] == 1  # only the leader (no node uses sim time)
     assert d['shared_state'] == 18 + 10  # chain neighbours, and the recorder
     full = scale.deliveries_per_step(_common.scaled_scenario(10, 'all_to_all', 0.1).topology)
     assert full['shared_state'] == 90 + 10 and full['total'] > d['total']

@@ -75,6 +75,20 @@ def test_link_faults_are_applied_identically_by_the_nodes(kit, tmp_path, neighbo
     _check_run(kit, sc, tmp_path)
 
 
+@pytest.mark.parametrize('per_process', [2, 3])
+def test_several_followers_in_one_process_give_the_same_bag(kit, tmp_path, per_process):
+    # five followers on a chain with same-step data: neighbours inside one process and across processes
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=0.2, neighbour_data='same_step',
+                      topology={'preset': 'chain', 'n': 5, 'pinned': 'first'}, controller={'name': 'ftsmc'},
+                      plant__initial_positions=[0.2, -0.15, 0.1, 0.05, -0.1], plant__initial_velocities=[0.0] * 5)
+    result = _check_run(kit, sc, tmp_path, followers_per_process=per_process)
+    groups = [name for name in result.exit_codes if name.startswith('followers_')]
+    assert groups == (['followers_1-2', 'followers_3-4', 'followers_5-5'] if per_process == 2
+                      else ['followers_1-3', 'followers_4-5'])
+    log = (result.run_dir / f'{groups[0]}.log').read_text()
+    assert '[follower_1]' in log and f'[follower_{per_process}]' in log
+
+
 def test_b0_arc_through_the_run_command_equals_offline(kit, tmp_path):
     out = tmp_path / 'b0'
     proc = subprocess.run(

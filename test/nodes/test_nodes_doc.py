@@ -54,9 +54,9 @@ def test_expected_matches_follow_the_graph():
     assert ('sub', '/leader/reference') not in m
     m1 = graph_spec.expected_matches(topo, 'follower_1')
     assert m1[('pub', '/arm_1/shared_state')] == 2 and ('sub', '/leader/reference') in m1
-    # the reference reaches the pinned follower and the recorder; /clock every node's time source + the leader
+    # the reference reaches the pinned follower and the recorder; /clock only the leader (no node uses sim time)
     assert graph_spec.expected_matches(topo, 'leader')[('pub', '/leader/reference')] == 2
-    assert graph_spec.expected_matches(topo, 'plant')[('pub', '/clock')] == len(graph_spec.node_names(3)) + 1
+    assert graph_spec.expected_matches(topo, 'plant')[('pub', '/clock')] == 1
 
 
 def test_peek_parameter_reads_ros_args():

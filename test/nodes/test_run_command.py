@@ -21,3 +21,7 @@ def test_run_command_rejects_bad_input_with_one_line(kit, tmp_path):
                 '--out', str(tmp_path / 'o'), '--domain-id', '500')
     assert proc.returncode == 2 and '--domain-id' in proc.stderr
     assert not (tmp_path / 'o').exists()
+    proc = _run(kit, 'scripts/run_system.py', 'config/scenarios/s0_step_disturbances.yaml',
+                '--out', str(tmp_path / 'o'), '--followers-per-process', '0')
+    assert proc.returncode == 2 and '--followers-per-process must be >= 1' in proc.stderr
+    assert proc.stderr.count('\n') == 1 and not (tmp_path / 'o').exists()

@@ -47,7 +47,8 @@ def test_free_domain_id_is_in_range_and_random():
 def test_node_command_and_environment(tmp_path):
     argv = node_command('follower', tmp_path / 'c.yaml', 'realtime', follower=2, params={'wait_budget': 0.5})
     assert argv[1:3] == ['-m', 'hydro_sync_nodes.nodes.follower'] and '--ros-args' in argv
-    for p in (f'scenario:={tmp_path / "c.yaml"}', 'mode:=realtime', 'use_sim_time:=true', 'follower:=2',
+    assert not any('use_sim_time' in a for a in argv)
+    for p in (f'scenario:={tmp_path / "c.yaml"}', 'mode:=realtime', 'follower:=2',
               'wait_budget:=0.5'):
         assert p in argv
     env = ros_env(17, base={'ROS_LOCALHOST_ONLY': '1', 'PATH': '/bin'}, profiles=tmp_path / 'p.xml')
@@ -69,3 +70,16 @@ def test_a_launch_prefix_must_name_a_node_of_the_run(tmp_path):
     with pytest.raises(ValueError, match='launch_prefix names no node of this run: follower_4'):
         run_system(sc, tmp_path / 'bag', launch_prefix={'follower_4': ['nice']})
     assert not (tmp_path / 'bag').exists()
+
+
+def test_the_followers_process_rejects_bad_numbers_in_one_line():
+    import subprocess
+    import sys
+
+    for words, why in (([], 'give the follower numbers'), (['1', 'x'], "integers >= 1, got 'x'"),
+                       (['2', '2'], 'follower 2 is given twice'), (['0'], "got '0'")):
+        proc = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.nodes.followers', *words, '--ros-args', '-p',
+                               'scenario:=/nonexistent.yaml'], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith('hydro_sync_nodes: error: followers: ') and why in lines[0]
