@@ -28,7 +28,7 @@ setup(
             'hydrosync = hydro_sync_nodes.cli.main:main',
             'hydrosync_leader = hydro_sync_nodes.nodes.leader:main',
             'hydrosync_follower = hydro_sync_nodes.nodes.follower:main',
-            'hydrosync_followers = hydro_sync_nodes.nodes.followers:main',
+            'hydrosync_composed = hydro_sync_nodes.nodes.composed:main',
             'hydrosync_plant = hydro_sync_nodes.nodes.plant:main',
             'hydrosync_recorder = hydro_sync_nodes.nodes.recorder:main',
         ],

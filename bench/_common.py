@@ -223,7 +223,7 @@ def prefix_for(profile: dict[str, Path]) -> Callable[..., list[str]]:
 def run_distributed(sc: Any, out: Path, *, mode: str = 'lockstep', profile: dict[str, Path] | None = None,
                     progress: Callable[[dict[str, Any]], None] | None = None,
                     node_params: dict[str, dict[str, Any]] | None = None,
-                    followers_per_process: int = 1) -> dict[str, Any]:
+                    followers_per_process: int = 1, layout: str = 'per_node') -> dict[str, Any]:
     """One ``run_system`` run of ``sc`` into ``out`` (replaced), with CPU per process; returns its figures.
 
     ``profile`` maps node names to cProfile output files (those nodes start under
@@ -248,7 +248,8 @@ def run_distributed(sc: Any, out: Path, *, mode: str = 'lockstep', profile: dict
     try:
         result = system.run_system(sc, out, mode=mode, startup_timeout=60.0, stall_timeout=10.0,
                                    timeout=90.0 + 40.0 * sc.duration, on_started=started, progress=progress,
-                                   node_params=node_params, followers_per_process=followers_per_process)
+                                   node_params=node_params, followers_per_process=followers_per_process,
+                                   layout=layout)
     finally:
         system.node_command = saved
         cpu = sampler.stop()
@@ -263,7 +264,7 @@ def run_distributed(sc: Any, out: Path, *, mode: str = 'lockstep', profile: dict
     return {
         'ok': result.ok, 'status': result.status, 'problems': result.problems[:5],
         'n_followers': sc.n_followers, 'dt_s': sc.dt, 'duration_s': sc.duration, 'mode': mode,
-        'followers_per_process': followers_per_process,
+        'followers_per_process': followers_per_process, 'layout': layout,
         'wall_total_s': round(wall, 2), 'plant': plant, 'recorded': stats.get('recorded', {}),
         'followers': stats.get('followers', {}), 'cpu': cpu, 'run_dir': str(run_dir), 'bag': str(out),
     }

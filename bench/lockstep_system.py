@@ -33,7 +33,7 @@ def cpu_summary(run: dict[str, Any]) -> dict[str, Any]:
     wall = float((run.get('plant') or {}).get('wall_time') or 0.0)
 
     def group(table: dict[str, float]) -> dict[str, float]:
-        out = {k: table[k] for k in ('plant', 'leader', 'recorder') if k in table}
+        out = {k: table[k] for k in ('plant', 'leader', 'recorder', 'control') if k in table}
         f = [v for k, v in table.items() if k.startswith('follower')]  # follower_<i> or followers_<a>-<b>
         if f:
             out['followers_sum'] = round(sum(f), 3)
@@ -50,13 +50,14 @@ def cpu_summary(run: dict[str, Any]) -> dict[str, Any]:
 
 
 def run(duration: float = 5.0, ceiling_steps_per_s: float | None = None, out_dir: Path | None = None,
-        followers_per_process: int = 1) -> dict[str, Any]:
+        followers_per_process: int = 1, layout: str = 'per_node') -> dict[str, Any]:
     sc = scenario(S0, duration=duration)
     base = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix='hydro_lockstep_'))
-    r = run_distributed(sc, base / f'lockstep_s0_{followers_per_process}', followers_per_process=followers_per_process)
+    r = run_distributed(sc, base / f'lockstep_s0_{layout}_{followers_per_process}',
+                        followers_per_process=followers_per_process, layout=layout)
     rtf = rtf_of(r)
     out: dict[str, Any] = {'scenario': 'S0', 'n_followers': sc.n_followers, 'dt_s': sc.dt, 'duration_s': duration,
-                           'followers_per_process': followers_per_process,
+                           'followers_per_process': followers_per_process, 'layout': layout,
                            'ok': r['ok'], 'status': r['status'], 'problems': r['problems'], 'rtf': rtf,
                            'steps_per_s': round(rtf / sc.dt, 1) if rtf else None,
                            'wall_run_s': (r['plant'] or {}).get('wall_time'), 'wall_total_s': r['wall_total_s'],
@@ -67,6 +68,7 @@ def run(duration: float = 5.0, ceiling_steps_per_s: float | None = None, out_dir
         out['ceiling_share'] = round(out['steps_per_s'] / ceiling_steps_per_s, 4)
     share = f', {100 * out["ceiling_share"]:.0f} % of the echo ceiling' if 'ceiling_share' in out else ''
     per = '' if followers_per_process == 1 else f', {followers_per_process} per process'
+    per += '' if layout == 'per_node' else f', layout {layout}'
     print(f'lockstep S0 ({sc.n_followers} followers{per}, {sc.dt * 1e3:g} ms, {duration:g} s): {r["status"]}; '
           f'RTF {rtf} ({out["steps_per_s"]} steps/s){share}; CPU {out["cpu"].get("run_phase_s")}', flush=True)
     return out
@@ -79,9 +81,11 @@ def main() -> int:
     parser.add_argument('--out', type=Path, help='directory for the bag and run files (default: a temporary one)')
     parser.add_argument('--followers-per-process', type=int, default=1, metavar='K',
                         help='followers per process (default 1)')
+    parser.add_argument('--layout', choices=('per_node', 'followers', 'control'), default='per_node',
+                        help='which nodes share a process (default per_node)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='also write the figures as JSON')
     args = parser.parse_args()
-    write_json(args.json, run(args.duration, args.ceiling, args.out, args.followers_per_process))
+    write_json(args.json, run(args.duration, args.ceiling, args.out, args.followers_per_process, args.layout))
     return 0
 
 

@@ -7,6 +7,8 @@ Usage::
 Two runs of S0 (3 followers) in ``realtime`` mode, the plant on a steady wall-clock timer:
 
 - 1 kHz control, the plant integrating at 1 kHz (``dt`` 1 ms, 1 sub-step): the target case;
+- the same with the three followers in one process (layout ``followers``), and with plant,
+  leader and followers in one process (layout ``control``; the recorder apart);
 - 200 Hz control with 5 integrator sub-steps (the plant still integrates at 1 kHz): a reference.
 
 Figures come from the run's ``run_stats`` (bag metadata): share of periods on time
@@ -34,8 +36,11 @@ TARGET_P99_MS = 1.0
 
 CASES = {
     '1kHz': {'dt': 0.001, 'integrator__substeps': 1},
+    '1kHz_followers': {'dt': 0.001, 'integrator__substeps': 1},
+    '1kHz_control': {'dt': 0.001, 'integrator__substeps': 1},
     '200Hz_x5': {'dt': 0.005, 'integrator__substeps': 5},
 }
+LAYOUT = {'1kHz_followers': 'followers', '1kHz_control': 'control'}  # which nodes share a process
 
 
 def one(name: str, duration: float, base: Path) -> dict[str, Any]:
@@ -47,7 +52,8 @@ def one(name: str, duration: float, base: Path) -> dict[str, Any]:
             samples.append({'steps': st.get('steps'), 'latency_ms': st.get('latency_ms'),
                             'tick_lateness_ms': st.get('tick_lateness_ms')})
 
-    r = run_distributed(sc, base / f'realtime_{name}', mode='realtime', progress=progress)
+    layout = LAYOUT.get(name, 'per_node')
+    r = run_distributed(sc, base / f'realtime_{name}', mode='realtime', progress=progress, layout=layout)
     p = r['plant'] or {}
     share = p.get('late_period_share')
     window_p99 = [s['latency_ms']['p99'] for s in samples if s['latency_ms'].get('p99') is not None]
@@ -55,6 +61,7 @@ def one(name: str, duration: float, base: Path) -> dict[str, Any]:
                        if (s.get('tick_lateness_ms') or {}).get('max') is not None]
     out: dict[str, Any] = {
         'case': name, 'control_hz': round(1.0 / sc.dt), 'substeps': sc.integrator.substeps,
+        'layout': layout,
         'plant_hz': round(sc.integrator.substeps / sc.dt), 'n_followers': sc.n_followers, 'duration_s': duration,
         'ok': r['ok'], 'status': r['status'], 'problems': r['problems'],
         'steps': p.get('steps'), 'rtf': p.get('rtf'),

@@ -97,30 +97,47 @@ def phase_note(data: dict[str, Any], key: str) -> str:
 
 # --------------------------------------------------------------------------- figures
 
+LAYOUT_LABEL = {'per_node': 'a process per node', 'followers': 'followers in one process',
+                'control': 'plant + leader + followers in one process'}
+
+
+def lockstep_runs(lock: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """(layout, run) of the lockstep section: the main run, then the other layouts measured after it."""
+    return [(lock.get('layout', 'per_node'), lock)] + list((lock.get('layouts') or {}).items())
+
+
 def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     """(figure, value, target, verdict) rows of the summary table."""
     rows: list[tuple[str, str, str, str]] = []
     lock, _ = section_state(data, 'lockstep')
     if lock:
-        rows.append(('Lockstep S0 (3 followers, 1 kHz): real-time factor', fmt(lock.get('rtf')), '>= 1.0',
-                     verdict(lock.get('rtf'), lock.get('target_rtf', 1.0))))
-        rows.append(('Lockstep S0: share of the echo ceiling (N = 3)', pct(lock.get('ceiling_share')), '>= 60 %',
-                     verdict(lock.get('ceiling_share'), lock.get('target_ceiling_share', 0.6))))
+        for layout, run in lockstep_runs(lock):
+            rows.append((f'Lockstep S0 (3 followers, 1 kHz), {LAYOUT_LABEL[layout]}: real-time factor',
+                         fmt(run.get('rtf')), '>= 1.0', verdict(run.get('rtf'), lock.get('target_rtf', 1.0))))
+            rows.append((f'Lockstep S0, {LAYOUT_LABEL[layout]}: share of the echo ceiling (N = 3)',
+                         pct(run.get('ceiling_share')), '>= 60 %',
+                         verdict(run.get('ceiling_share'), lock.get('target_ceiling_share', 0.6))))
     rt, _ = section_state(data, 'realtime')
     if rt:
-        case = (rt.get('by_case') or {}).get('1kHz') or {}
-        rows.append(('Realtime 1 kHz, 3 followers: periods on time', pct(case.get('on_time_share'), 2), '>= 99.5 %',
-                     verdict(case.get('on_time_share'), case.get('target_on_time', 0.995))))
-        lat = case.get('latency_ms') or {}
-        rows.append(('Realtime 1 kHz: state-to-command latency p99', fmt(lat.get('p99'), 3, 'ms'), '<= 1 ms',
-                     verdict(lat.get('p99'), case.get('target_p99_ms', 1.0), higher_is_better=False)))
+        for name, case in (rt.get('by_case') or {}).items():
+            if case.get('control_hz') != 1000:
+                continue
+            label = LAYOUT_LABEL[case.get('layout', 'per_node')]
+            rows.append((f'Realtime 1 kHz, 3 followers, {label}: periods on time', pct(case.get('on_time_share'), 2),
+                         '>= 99.5 %', verdict(case.get('on_time_share'), case.get('target_on_time', 0.995))))
+            lat = case.get('latency_ms') or {}
+            rows.append((f'Realtime 1 kHz, {label}: state-to-command latency p99', fmt(lat.get('p99'), 3, 'ms'),
+                         '<= 1 ms', verdict(lat.get('p99'), case.get('target_p99_ms', 1.0), higher_is_better=False)))
     sc, _ = section_state(data, 'scale')
     if sc:
         for row in sc.get('rows', []):
             if row['n'] == 10:
-                rows.append((f'Lockstep N = 10, {row["topology"]}: real-time factor', fmt(row.get('rtf')), '>= 0.5',
+                rows.append((f'Lockstep N = 10, {row["topology"]}, {LAYOUT_LABEL[row.get("layout", "per_node")]}: '
+                             'real-time factor', fmt(row.get('rtf')), '>= 0.5',
                              verdict(row.get('rtf'), sc.get('target_n10_rtf', 0.5))))
-        rows.append(('Several follower nodes in one process', 'not available yet', 'option exists', MISSED))
+        grouped = [r for r in sc.get('rows', []) if r.get('layout', 'per_node') != 'per_node']
+        rows.append(('Several follower nodes in one process (figures in section 4)',
+                     'option exists' if grouped else 'not measured', 'option exists', MET if grouped else MISSED))
     rec, _ = section_state(data, 'recorder')
     if rec and rec.get('from_run'):
         fr = rec['from_run']
@@ -130,7 +147,8 @@ def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         for name, case in (rt.get('by_case') or {}).items():
             missed = missed_from_status(case.get('status'))
             n = missed[0] if missed else (0 if case.get('status') == 'completed' else None)
-            rows.append((f'Recorder: messages dropped in the realtime {case.get("control_hz")} Hz run', fmt(n), '0',
+            rows.append((f'Recorder: messages dropped in the realtime {case.get("control_hz")} Hz run, '
+                         f'{LAYOUT_LABEL[case.get("layout", "per_node")]}', fmt(n), '0',
                          verdict(n, 0, higher_is_better=False)))
     eng, _ = section_state(data, 'engine')
     if eng:
@@ -200,20 +218,24 @@ def render(data: dict[str, Any]) -> str:
         c = lock.get('cpu') or {}
         L += [f'S0, {lock.get("n_followers")} followers, dt {fmt(1e3 * lock.get("dt_s", 0.001), 0)} ms, '
               f'{fmt(lock.get("duration_s"), 0)} s of sim time: status `{lock.get("status")}`.', '']
-        L += table(('figure', 'value', 'target', 'met?'), [
-            ('real-time factor (run phase)', fmt(lock.get('rtf'), 3), '>= 1.0', verdict(lock.get('rtf'), 1.0)),
-            ('steps/s', fmt(lock.get('steps_per_s'), 0), '', ''),
-            ('echo ceiling N = 3, measured directly before [steps/s]', fmt(lock.get('ceiling_steps_per_s'), 0), '', ''),
-            ('echo ceiling N = 3 of section 1 [steps/s]', fmt(lock.get('ceiling_echo_section'), 0), '', ''),
-            ('share of the ceiling', pct(lock.get('ceiling_share')), '>= 60 %', verdict(lock.get('ceiling_share'), 0.6)),
-            ('CPU cores busy during the run phase', fmt(c.get('cores_used')), '', ''),
-            ('wall time incl. start-up and shutdown', fmt(lock.get('wall_total_s'), 1, 's'), '', ''),
-        ])
-        share = c.get('per_process_share_of_core') or {}
-        if share:
-            L += ['CPU per process during the run phase (share of one core):', '']
-            L += table(('process', 'CPU s', 'share of a core'),
-                       [(k, fmt((c.get('per_process_s') or {}).get(k)), pct(val)) for k, val in share.items()])
+        L += [f'Echo ceiling N = 3 measured directly before: {fmt(lock.get("ceiling_steps_per_s"), 0)} steps/s '
+              f'(section 1: {fmt(lock.get("ceiling_echo_section"), 0)}). The three layouts ran one after the other: '
+              'a process per node (the default), the followers in one process, and plant, leader and followers in '
+              'one process (`hydrosync run --layout`; the recorder always apart).', '']
+        L += table(('layout', 'status', 'real-time factor', 'met? (>= 1.0)', 'steps/s', 'share of the ceiling',
+                    'met? (>= 60 %)', 'CPU cores busy', 'CPU s (all processes)', 'wall incl. start-up [s]'),
+                   [(LAYOUT_LABEL[layout], run.get('status'), fmt(run.get('rtf'), 3), verdict(run.get('rtf'), 1.0),
+                     fmt(run.get('steps_per_s'), 0), pct(run.get('ceiling_share')),
+                     verdict(run.get('ceiling_share'), 0.6), fmt((run.get('cpu') or {}).get('cores_used')),
+                     fmt(((run.get('cpu') or {}).get('run_phase_s') or {}).get('all')),
+                     fmt(run.get('wall_total_s'), 1)) for layout, run in lockstep_runs(lock)])
+        for layout, run in lockstep_runs(lock):
+            c = run.get('cpu') or {}
+            share = c.get('per_process_share_of_core') or {}
+            if share:
+                L += [f'CPU per process during the run phase, {LAYOUT_LABEL[layout]} (share of one core):', '']
+                L += table(('process', 'CPU s', 'share of a core'),
+                           [(k, fmt((c.get('per_process_s') or {}).get(k)), pct(val)) for k, val in share.items()])
         L += [phase_note(data, 'lockstep'), '']
     else:
         L += [why, '']
@@ -225,12 +247,14 @@ def render(data: dict[str, Any]) -> str:
         rows = []
         for name, case in (rt.get('by_case') or {}).items():
             lat, tick = case.get('latency_ms') or {}, case.get('tick_lateness_ms') or {}
+            target = case.get('control_hz') == 1000
             rows.append((f'{case.get("control_hz")} Hz control, plant {case.get("plant_hz")} Hz '
-                         f'({case.get("substeps")} sub-step{"s" if case.get("substeps") != 1 else ""})',
+                         f'({case.get("substeps")} sub-step{"s" if case.get("substeps") != 1 else ""}), '
+                         f'{LAYOUT_LABEL[case.get("layout", "per_node")]}',
                          case.get('status'), pct(case.get('on_time_share'), 2),
-                         verdict(case.get('on_time_share'), 0.995) if name == '1kHz' else 'reference',
+                         verdict(case.get('on_time_share'), 0.995) if target else 'reference',
                          fmt(lat.get('p50'), 3), fmt(lat.get('p99'), 3),
-                         verdict(lat.get('p99'), 1.0, False) if name == '1kHz' else 'reference',
+                         verdict(lat.get('p99'), 1.0, False) if target else 'reference',
                          fmt(lat.get('max'), 2), fmt(tick.get('p99'), 3), fmt(case.get('slipped_steps'))))
         L += [f'S0 with 3 followers, {fmt(rt.get("duration_s"), 0)} s each. Targets (1 kHz): periods on time >= '
               '99.5 %, latency p99 <= 1 ms. A period is late when at least one arm had no command of that step '
@@ -241,7 +265,8 @@ def render(data: dict[str, Any]) -> str:
             hist = case.get('hist_window_latency_p99') or []
             n = sum(r['count'] for r in hist)
             if n:
-                L += [f'{case.get("control_hz")} Hz: latency p99 over the last 2000 steps, as the plant reported it '
+                L += [f'{case.get("control_hz")} Hz, {LAYOUT_LABEL[case.get("layout", "per_node")]}: latency p99 '
+                      'over the last 2000 steps, as the plant reported it '
                       f'about five times a second ({n} reports; the plant publishes percentiles, not samples):', '']
                 L += ['```', *text_histogram(hist), '```', '']
         L += [phase_note(data, 'realtime'), '']
@@ -258,26 +283,28 @@ def render(data: dict[str, Any]) -> str:
             ph = c.get('run_phase_s') or {}
             d = row.get('deliveries_per_step') or {}
             status = row['status'] if row['status'] == 'completed' else 'failed (see below)'
-            rows.append((row['topology'], row['n'], fmt(row['duration_s'], 1), status, fmt(row.get('rtf'), 3),
+            rows.append((row.get('layout', 'per_node'), row['topology'], row['n'], fmt(row['duration_s'], 1), status,
+                         fmt(row.get('rtf'), 3),
                          verdict(row.get('rtf'), 0.5) if row['n'] == 10 else '', fmt(row.get('steps_per_s'), 0),
                          fmt(row.get('cpu_ms_per_step'), 2), fmt(c.get('cores_used')), fmt(ph.get('plant')),
                          fmt(ph.get('recorder')), fmt(ph.get('leader')), fmt(ph.get('follower_mean')),
+                         fmt(ph.get('control')),
                          d.get('total', ''), d.get('published', '')))
         L += ['Lockstep, dt 1 ms; `chain`: follower 1 pinned, `all_to_all`: every follower pinned. CPU seconds are '
               'those of the run phase (`/proc/<pid>/stat`, start-up excluded). Deliveries: messages per step summed '
-              'over topics as publishers x subscriptions (`/clock` reaches every node through `use_sim_time`). '
-              'Target: N = 10 >= 0.5x real time.', '']
-        L += table(('topology', 'N', 'sim s', 'status', 'RTF', 'met?', 'steps/s', 'CPU ms/step', 'cores busy',
-                    'plant CPU s', 'recorder CPU s', 'leader CPU s', 'CPU s per follower', 'deliveries/step',
-                    'messages published/step'), rows)
+              'over topics as publishers x subscriptions (`/clock` reaches only the leader). Layout `per_node`: a '
+              'process per node; `control`: plant, leader and every follower in one process (one executor), the '
+              'recorder apart. Target: N = 10 >= 0.5x real time.', '']
+        L += table(('layout', 'topology', 'N', 'sim s', 'status', 'RTF', 'met?', 'steps/s', 'CPU ms/step',
+                    'cores busy', 'plant CPU s', 'recorder CPU s', 'leader CPU s', 'CPU s per follower',
+                    'control process CPU s', 'deliveries/step', 'messages published/step'), rows)
         for row in sc.get('rows', []):
             if row['status'] != 'completed':
-                L += [f'- {row["topology"]} N = {row["n"]}: `{row["status"][:300]}`']
+                L += [f'- {row.get("layout", "per_node")} {row["topology"]} N = {row["n"]}: `{row["status"][:300]}`']
         if any(row['status'] != 'completed' for row in sc.get('rows', [])):
             L += ['']
         if sc.get('n30'):
             L += [f'N = 30: {sc["n30"]}.', '']
-        L += [f'Several follower nodes in one process: {sc.get("multi_follower_process")}.', '']
         L += [phase_note(data, 'scale'), '']
     else:
         L += [why, '']
@@ -335,7 +362,8 @@ def render(data: dict[str, Any]) -> str:
             missed = missed_from_status(case.get('status'))
             n = missed[0] if missed else (0 if case.get('status') == 'completed' else None)
             of = f' of {fmt(missed[1])}' if missed else ''
-            rows.append((f'messages dropped in the realtime {case.get("control_hz")} Hz run (section 3)', f'{fmt(n)}{of}',
+            rows.append((f'messages dropped in the realtime {case.get("control_hz")} Hz run, '
+                         f'{LAYOUT_LABEL[case.get("layout", "per_node")]} (section 3)', f'{fmt(n)}{of}',
                          '0', verdict(n, 0, False)))
         L += table(('figure', 'value', 'target', 'met?'), rows)
         L += [f'Cost on the RTF: {rec.get("without_recorder")}; the offline writer ceiling and the recorder '
@@ -370,37 +398,38 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
     lock, _ = section_state(data, 'lockstep')
     sc, _ = section_state(data, 'scale')
     if not prof:
-        return L + [why, '']
-    L += [f'A lockstep S0 run ({fmt(prof.get("duration_s"), 0)} s, {fmt(prof.get("steps"))} steps) with '
-          f'{" and ".join(f"`{n}`" for n in prof.get("nodes", {}))} started under `python -m cProfile` '
-          '(`bench/profile_nodes.py`; cProfile measures wall time and slows Python code, so the shares matter, '
-          'not the absolute times). Per node, per step:', '']
-    rows = []
-    for name, s in (prof.get('nodes') or {}).items():
-        if s.get('error'):
-            rows.append((name, s['error'], '', '', '', ''))
-            continue
-        b = s.get('breakdown') or {}
+        L += [f'Profile: {why}', '']
+        prof = {}
+    else:
+        L += [f'A lockstep S0 run ({fmt(prof.get("duration_s"), 0)} s, {fmt(prof.get("steps"))} steps) with '
+              f'{" and ".join(f"`{n}`" for n in prof.get("nodes", {}))} started under `python -m cProfile` '
+              '(`bench/profile_nodes.py`; cProfile measures wall time and slows Python code, so the shares matter, '
+              'not the absolute times). Per node, per step:', '']
+        rows = []
+        for name, s in (prof.get('nodes') or {}).items():
+            if s.get('error'):
+                rows.append((name, s['error'], '', '', ''))
+                continue
+            b = s.get('breakdown') or {}
 
-        def us(k: str) -> str:
-            return fmt((b.get(k) or {}).get('us_per_step'), 0)
+            def us(k: str) -> str:
+                return fmt((b.get(k) or {}).get('us_per_step'), 0)
 
-        rows.append((name, us('callbacks'), us('publish'), us('time_source'), us('executor'),
-                     fmt((b.get('startup_imports') or {}).get('s'), 1)))
-    L += table(('node', 'Python callbacks [us/step]', 'of which rclpy publish [us/step]',
-                '`/clock` time source [us/step]', 'executor: waiting + C++ take [us/step]', 'start-up imports [s]'),
-               rows)
-    for name, s in (prof.get('nodes') or {}).items():
-        if s.get('error'):
-            continue
-        L += [f'`{name}`, top functions by own time (start-up and rare calls left out):', '']
-        L += table(('own us/step', 'share', 'calls', 'function'),
-                   [(fmt(r['tot_us_per_step'], 1), pct(r['tot_share']), fmt(r['ncalls']), f'`{r["function"]}`')
-                    for r in s.get('top_tottime', [])[:10]])
-        L += [f'`{name}`, top functions by cumulative time:', '']
-        L += table(('cumulative us/step', 'share', 'calls', 'function'),
-                   [(fmt(r['cum_us_per_step'], 1), pct(r['cum_share']), fmt(r['ncalls']), f'`{r["function"]}`')
-                    for r in s.get('top_cumtime', [])[:10]])
+            rows.append((name, us('callbacks'), us('publish'), us('executor'),
+                         fmt((b.get('startup_imports') or {}).get('s'), 1)))
+        L += table(('node', 'Python callbacks [us/step]', 'of which rclpy publish [us/step]',
+                    'executor: waiting + C++ take [us/step]', 'start-up imports [s]'), rows)
+        for name, s in (prof.get('nodes') or {}).items():
+            if s.get('error'):
+                continue
+            L += [f'`{name}`, top functions by own time (start-up and rare calls left out):', '']
+            L += table(('own us/step', 'share', 'calls', 'function'),
+                       [(fmt(r['tot_us_per_step'], 1), pct(r['tot_share']), fmt(r['ncalls']), f'`{r["function"]}`')
+                        for r in s.get('top_tottime', [])[:10]])
+            L += [f'`{name}`, top functions by cumulative time:', '']
+            L += table(('cumulative us/step', 'share', 'calls', 'function'),
+                       [(fmt(r['cum_us_per_step'], 1), pct(r['cum_share']), fmt(r['ncalls']), f'`{r["function"]}`')
+                        for r in s.get('top_cumtime', [])[:10]])
     L += ['What the figures say:', '']
     points = []
     if echo and lock and lock.get('steps_per_s') and lock.get('ceiling_steps_per_s'):
@@ -421,7 +450,8 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
                               f'{d.get("controller_state")}, reference {d.get("/leader/reference")}.')
         tens = [r for r in sc.get('rows', []) if r['n'] == 10 and r.get('cpu_ms_per_step')]
         for r in tens:
-            points.append(f'N = 10 {r["topology"]}: {fmt(r["cpu_ms_per_step"], 1)} CPU ms per step on '
+            points.append(f'N = 10 {r["topology"]}, {r.get("layout", "per_node")}: '
+                          f'{fmt(r["cpu_ms_per_step"], 1)} CPU ms per step on '
                           f'{fmt(r["cpu"].get("cores_used"))} busy cores, {r["deliveries_per_step"]["total"]} '
                           'deliveries per step: CPU-bound on 2 cores, so the RTF falls with the message count.')
         for r in sc.get('rows', []):
@@ -430,6 +460,18 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
                               'lease of `LIVELINESS_LEASE`, `nodes/qos.py`) while '
                               f'{r["n"] + 3} processes shared 2 cores; the lease is too short for that many processes '
                               'on this machine.')
+    if lock:
+        runs = dict(lockstep_runs(lock))
+        control = runs.get('control') or {}
+        ccpu = ((control.get('cpu') or {}).get('per_process_s') or {}).get('control')
+        csteps = ((control.get('raw') or {}).get('plant') or {}).get('steps')
+        if control.get('rtf') and ccpu and csteps:
+            points.append(f'Sharing processes saves the per-process cost of a step (executor wake-ups, transport, '
+                          f'scheduling on 2 cores): lockstep RTF {fmt(lock.get("rtf"))} with a process per node, '
+                          f'{fmt((runs.get("followers") or {}).get("rtf"))} with the followers in one, '
+                          f'{fmt(control["rtf"])} with plant, leader and followers in one. That last process is '
+                          f'single-threaded and spends {fmt(1e3 * ccpu / csteps, 2)} ms of CPU per step, so it '
+                          'cannot step much faster than about 1 kHz on one core.')
     rt, _ = section_state(data, 'realtime')
     case = ((rt or {}).get('by_case') or {}).get('1kHz') or {}
     if case and lock and lock.get('steps_per_s'):
@@ -460,10 +502,7 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
     if fb.get('publish') and fb.get('callbacks'):
         points.append(f'In a follower, `publish` of `command`, `shared_state` and `controller_state` takes '
                       f'{fmt(fb["publish"]["us_per_step"], 0)} of {fmt(fb["callbacks"]["us_per_step"], 0)} us of '
-                      f'callback time per step, the controller (`engine/agents.py control`) far less; rclpy\'s '
-                      f'`use_sim_time` `/clock` callback adds {fmt((fb.get("time_source") or {}).get("us_per_step"), 0)} '
-                      'us per step in every node, for a clock no node reads in lockstep (stamps come from the step '
-                      'number).')
+                      'callback time per step, the controller (`engine/agents.py control`) far less.')
     L += [f'- {p}' for p in points] + ['']
     return L
 

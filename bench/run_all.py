@@ -6,9 +6,12 @@ Usage::
 
 Runs, in this order, each as its module does alone: the echo ceiling (N = 1, 3, 5, 10) and the
 timer-driven echo at 1 kHz, the lockstep system on S0 (right after an echo with N = 3, so that
-the ratio to the ceiling is taken side by side), realtime mode at 1 kHz and at 200 Hz x 5, the
+the ratio to the ceiling is taken side by side; then with the followers in one process and with
+plant, leader and followers in one process), realtime mode at 1 kHz (the three process layouts)
+and at 200 Hz x 5, the
 offline engine, the recorder, the scorer (``bench/bench_scorer.py --json``), a profiled lockstep
-run, and last the scale runs (N = 3, 10 and, within the time budget, 30; chain and all-to-all:
+run, and last the scale runs (N = 3, 10 and, within the time budget, 30; chain and all-to-all;
+a process per node and the control layout:
 the N = 30 runs load the machine for a while after they end, so nothing is measured after them).
 Each benchmark records its wall time, the load average and the CPU busy/steal shares while it
 ran; a benchmark that fails is recorded as failed and the others still run. Nothing here
@@ -77,6 +80,10 @@ def main() -> int:
         r = lockstep_system.run(2.0 if quick else 5.0, echo3.get('steps_per_s'), runs)
         r['ceiling_source'] = 'echo N = 3 measured directly before this run'
         r['ceiling_echo_section'] = ((ceiling.get('by_n') or {}).get('3') or {}).get('steps_per_s')
+        # the same run with nodes sharing processes, right after (ratios side by side)
+        r['layouts'] = {layout: lockstep_system.run(2.0 if quick else 5.0, echo3.get('steps_per_s'), runs,
+                                                    layout=layout)
+                        for layout in ('followers', 'control')}
         return r
 
     def echo() -> dict[str, Any]:
@@ -101,11 +108,12 @@ def main() -> int:
         import scale as scale_mod
 
         followers: tuple[int, ...] = (3,) if quick else (3, 10)
-        r = scale_mod.run(followers, ('chain', 'all_to_all'), runs)
+        layouts = ('per_node', 'control')
+        r = scale_mod.run(followers, ('chain', 'all_to_all'), runs, layouts=layouts)
         elapsed = time.monotonic() - t_start
         if not quick and not args.no_n30:
             if elapsed < N30_START_BEFORE_S:
-                r['rows'] += scale_mod.run((30,), ('chain', 'all_to_all'), runs)['rows']
+                r['rows'] += scale_mod.run((30,), ('chain', 'all_to_all'), runs, layouts=layouts)['rows']
             else:
                 r['n30'] = f'left out: {elapsed:.0f} s had passed, over the {N30_START_BEFORE_S:.0f} s start limit'
         return r

@@ -28,8 +28,8 @@ from lockstep_system import cpu_summary  # noqa: E402
 
 TARGET_N10_RTF = 0.5
 DURATIONS = {3: 2.0, 10: 1.0, 30: 0.3}
-MULTI_FOLLOWER_PROCESS = ('not available: every follower runs in its own process '
-                          '(hydro_sync_nodes.nodes.system.run_system starts one per follower)')
+LAYOUT_NOTE = ('layout per_node: a process per node; control: plant, leader and every follower in one process '
+               '(one executor, ROS composition style), the recorder apart')
 
 
 def deliveries_per_step(topology: Any) -> dict[str, int]:
@@ -57,28 +57,31 @@ def deliveries_per_step(topology: Any) -> dict[str, int]:
 
 
 def run(followers: tuple[int, ...] = (3, 10), topologies: tuple[str, ...] = ('chain', 'all_to_all'),
-        out_dir: Path | None = None, durations: dict[int, float] | None = None) -> dict[str, Any]:
+        out_dir: Path | None = None, durations: dict[int, float] | None = None,
+        layouts: tuple[str, ...] = ('per_node',)) -> dict[str, Any]:
     base = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix='hydro_scale_'))
     durations = {**DURATIONS, **(durations or {})}
     rows = []
-    for topo in topologies:
-        for n in followers:
-            duration = durations.get(n, 1.0)
-            sc = scaled_scenario(n, topo, duration)
-            r = run_distributed(sc, base / f'scale_{topo}_{n}')
-            rtf = rtf_of(r)
-            cpu = cpu_summary(r)
-            row = {'topology': topo, 'n': n, 'duration_s': duration, 'ok': r['ok'], 'status': r['status'],
-                   'problems': r['problems'], 'rtf': rtf, 'steps_per_s': round(rtf / sc.dt, 1) if rtf else None,
-                   'wall_total_s': r['wall_total_s'], 'cpu': cpu,
-                   'cpu_ms_per_step': (round(1e3 * cpu['run_phase_s']['all'] / (r['plant'] or {}).get('steps', 1), 3)
-                                       if cpu.get('run_phase_s') else None),
-                   'deliveries_per_step': deliveries_per_step(sc.topology)}
-            rows.append(row)
-            print(f'scale {topo:>10} N={n:>2}: {r["status"]}; RTF {rtf}; run-phase CPU {cpu.get("run_phase_s")}; '
-                  f'{row["cpu_ms_per_step"]} CPU ms/step; {row["deliveries_per_step"]["total"]} deliveries/step; '
-                  f'wall {r["wall_total_s"]} s', flush=True)
-    return {'rows': rows, 'target_n10_rtf': TARGET_N10_RTF, 'multi_follower_process': MULTI_FOLLOWER_PROCESS}
+    for layout in layouts:
+        for topo in topologies:
+            for n in followers:
+                duration = durations.get(n, 1.0)
+                sc = scaled_scenario(n, topo, duration)
+                r = run_distributed(sc, base / f'scale_{layout}_{topo}_{n}', layout=layout)
+                rtf = rtf_of(r)
+                cpu = cpu_summary(r)
+                row = {'layout': layout, 'topology': topo, 'n': n, 'duration_s': duration, 'ok': r['ok'],
+                       'status': r['status'], 'problems': r['problems'], 'rtf': rtf, 'steps_per_s': round(rtf / sc.dt, 1) if rtf else None,
+                       'wall_total_s': r['wall_total_s'], 'cpu': cpu,
+                       'cpu_ms_per_step': (round(1e3 * cpu['run_phase_s']['all'] / (r['plant'] or {}).get('steps', 1), 3)
+                                           if cpu.get('run_phase_s') else None),
+                       'deliveries_per_step': deliveries_per_step(sc.topology)}
+                rows.append(row)
+                print(f'scale {layout:>8} {topo:>10} N={n:>2}: {r["status"]}; RTF {rtf}; '
+                      f'run-phase CPU {cpu.get("run_phase_s")}; '
+                      f'{row["cpu_ms_per_step"]} CPU ms/step; {row["deliveries_per_step"]["total"]} deliveries/step; '
+                      f'wall {r["wall_total_s"]} s', flush=True)
+    return {'rows': rows, 'target_n10_rtf': TARGET_N10_RTF, 'layouts': LAYOUT_NOTE}
 
 
 def main() -> int:
@@ -86,9 +89,10 @@ def main() -> int:
     parser.add_argument('--followers', type=int, nargs='+', default=[3, 10], help='N values (default 3 10)')
     parser.add_argument('--topologies', nargs='+', default=['chain', 'all_to_all'], choices=('chain', 'all_to_all'))
     parser.add_argument('--out', type=Path, help='directory for the bags and run files (default: a temporary one)')
+    parser.add_argument('--layouts', nargs='+', default=['per_node'], choices=('per_node', 'followers', 'control'))
     parser.add_argument('--json', type=Path, metavar='FILE', help='also write the figures as JSON')
     args = parser.parse_args()
-    write_json(args.json, run(tuple(args.followers), tuple(args.topologies), args.out))
+    write_json(args.json, run(tuple(args.followers), tuple(args.topologies), args.out, layouts=tuple(args.layouts)))
     return 0
 
 

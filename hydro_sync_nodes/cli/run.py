@@ -43,8 +43,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help='wall time the nodes wait for each other at start-up [s] (default 60)')
     p.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                    help='wall time without progress after which the run fails [s] (default 10)')
+    p.add_argument('--layout', choices=('per_node', 'followers', 'control'), default='per_node',
+                   help='which nodes share a process: per_node (default: a process per node), followers (every '
+                        'follower in one), control (plant, leader and followers in one); the recorder always runs apart')
     p.add_argument('--followers-per-process', type=int, default=1, metavar='K',
-                   help='run the followers K to a process (one executor each; default 1: a process per follower)')
+                   help='with --layout per_node: run the followers K to a process (default 1)')
     p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
     add_override_arguments(p)
     p.add_argument('--quiet', action='store_true', help='print only the bag path')
@@ -85,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f'--domain-id must be 0..232, got {args.domain_id}')
     if args.followers_per_process < 1:
         raise ConfigError(f'--followers-per-process must be >= 1, got {args.followers_per_process}')
+    if args.followers_per_process != 1 and args.layout != 'per_node':
+        raise ConfigError('--followers-per-process applies to --layout per_node only')
     for name in ('timeout', 'startup_timeout', 'stall_timeout'):
         value = getattr(args, name)
         if value is not None and not value > 0:
@@ -94,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     show = _progress_line(enabled=not args.quiet and sys.stderr.isatty())
     result = run_system(scenario, args.out, mode=args.mode, domain_id=args.domain_id, timeout=args.timeout,
                         startup_timeout=args.startup_timeout, stall_timeout=args.stall_timeout, progress=show,
-                        followers_per_process=args.followers_per_process)
+                        layout=args.layout, followers_per_process=args.followers_per_process)
     show.end()
     st = result.stats
     if args.quiet:

@@ -33,12 +33,15 @@ from ..engine.scenario import Scenario
 
 __all__ = [
     'FASTDDS_PROFILES',
+    'LAYOUTS',
     'NodeProcess',
     'ProcessGroup',
     'RunResult',
     'clean_stale_shm',
     'free_domain_id',
     'node_command',
+    'process_groups',
+    'process_name',
     'ros_env',
     'run_system',
 ]
@@ -215,10 +218,10 @@ def ros_env(domain_id: int, base: dict[str, str] | None = None, profiles: Path |
 
 def node_command(kind: str, scenario_yaml: Path, mode: str, *, follower: int | None = None,
                  params: dict[str, Any] | None = None, python: str | None = None,
-                 followers: Sequence[int] = ()) -> list[str]:
-    """Command line of one node process; ``follower`` is 1-based; kind ``followers`` runs the
-    followers numbered ``followers`` in one process."""
-    argv = [python or sys.executable, '-m', f'hydro_sync_nodes.nodes.{kind}', *(str(n) for n in followers),
+                 names: Sequence[str] = ()) -> list[str]:
+    """Command line of one node process; ``follower`` is 1-based; kind ``composed`` runs the
+    nodes ``names`` in one process (:mod:`hydro_sync_nodes.nodes.composed`)."""
+    argv = [python or sys.executable, '-m', f'hydro_sync_nodes.nodes.{kind}', *names,
             '--ros-args', '-p', f'scenario:={scenario_yaml}', '-p', f'mode:={mode}']
     if follower is not None:
         argv += ['-p', f'follower:={follower}']
@@ -369,6 +372,43 @@ def _bag_metadata(bag: Path) -> dict[str, str]:
     return data if isinstance(data, dict) else {}
 
 
+LAYOUTS = ('per_node', 'followers', 'control')
+"""Process layouts of a run: a process per node; every follower in one process; plant, leader and
+followers in one process. The recorder always has a process of its own, so that the bag
+survives a crash of any other process."""
+
+
+def process_groups(n_followers: int, layout: str = 'per_node', followers_per_process: int = 1) -> list[list[str]]:
+    """The node names of each process of a run (``followers_per_process`` groups the followers of
+    ``per_node``, K consecutive ones to a process)."""
+    if layout not in LAYOUTS:
+        raise ValueError(f'unknown layout {layout!r}; expected one of {", ".join(LAYOUTS)}')
+    per = int(followers_per_process)
+    if per < 1:
+        raise ValueError(f'followers_per_process must be >= 1, got {followers_per_process}')
+    followers = [f'follower_{i + 1}' for i in range(n_followers)]
+    if layout == 'control':
+        if per != 1:
+            raise ValueError('followers_per_process applies to the per_node layout only')
+        return [['recorder'], ['plant', 'leader', *followers]]
+    if layout == 'followers':
+        per = max(n_followers, 1)
+    return [['recorder'], ['plant'], ['leader']] + [followers[a:a + per] for a in range(0, n_followers, per)]
+
+
+def process_name(names: Sequence[str]) -> str:
+    """Name of the process of ``names`` (log file, exit codes, launch prefix): the node's own name;
+    ``followers_<a>-<b>`` for consecutive followers; ``control`` for the plant with others."""
+    if len(names) == 1:
+        return names[0]
+    if 'plant' in names:
+        return 'control'
+    numbers = [int(n.split('_')[1]) for n in names if n.startswith('follower_')]
+    if len(numbers) == len(names) and numbers == list(range(numbers[0], numbers[0] + len(numbers))):
+        return f'followers_{numbers[0]}-{numbers[-1]}'
+    return 'group_' + '_'.join(n.replace('follower_', 'f') for n in names)
+
+
 def default_timeout(scenario: Scenario, mode: str, startup_timeout: float) -> float:
     """Wall-clock bound of a whole run [s]: start-up, the run at a real-time factor of 0.05 (lockstep)
     or about 1 (realtime), and shutdown."""
@@ -391,6 +431,7 @@ def run_system(
     launch_prefix: dict[str, Sequence[str]] | None = None,
     discovery_range: str = 'LOCALHOST',
     udp_only: bool = False,
+    layout: str = 'per_node',
     followers_per_process: int = 1,
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
@@ -406,14 +447,14 @@ def run_system(
         node_params: extra ROS parameters per node kind (``{'plant': {'max_catchup': 3}}``).
         progress: called about 5 times a second with the plant's status (steps, sim_time, rtf, ...).
         on_started: called once with the started processes (tests use it to inject faults).
-        launch_prefix: per node name (``'plant'``, ``'follower_2'``, ...), words put before its
+        launch_prefix: per process name (``'plant'``, ``'follower_2'``, ...), words put before its
             command line, e.g. ``['ip', 'netns', 'exec', 'host_b']`` to start it in another
             network namespace (the prefix must exec the command, keeping its process id).
         discovery_range, udp_only: see :func:`ros_env`; nodes on several hosts need
             ``'SUBNET'``, and ``udp_only`` when those hosts share one machine's shared memory.
-        followers_per_process: run the followers in processes of this many consecutive
-            followers each (:mod:`hydro_sync_nodes.nodes.followers`), named
-            ``followers_<first>-<last>``; 1 (default): one process per follower, ``follower_<i>``.
+        layout, followers_per_process: which nodes share a process (:func:`process_groups`,
+            :mod:`hydro_sync_nodes.nodes.composed`); the processes are named by
+            :func:`process_name` (``follower_<i>``, ``followers_<a>-<b>``, ``control``).
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -428,18 +469,11 @@ def run_system(
     out = Path(out).absolute()
     if out.exists():
         raise FileExistsError(f'{out} exists already')
-    per = int(followers_per_process)
-    if per < 1:
-        raise ValueError(f'followers_per_process must be >= 1, got {followers_per_process}')
-    follower_groups = [list(range(first, min(first + per, scenario.n_followers + 1)))
-                       for first in range(1, scenario.n_followers + 1, per)]
-    follower_specs = [(f'follower_{g[0]}', 'follower', g[0], []) if len(g) == 1 and per == 1 else
-                      (f'followers_{g[0]}-{g[-1]}', 'followers', None, g) for g in follower_groups]
+    groups = process_groups(scenario.n_followers, layout, followers_per_process)
     prefixes = {name: list(words) for name, words in (launch_prefix or {}).items()}
-    names = {'recorder', 'plant', 'leader'} | {name for name, *_ in follower_specs}
-    unknown = sorted(set(prefixes) - names)
+    unknown = sorted(set(prefixes) - {process_name(g) for g in groups})
     if unknown:
-        raise ValueError(f'launch_prefix names no node of this run: {", ".join(unknown)}')
+        raise ValueError(f'launch_prefix names no process of this run: {", ".join(unknown)}')
     run_dir = out.parent / f'{out.name}.run'
     run_dir.mkdir(parents=True, exist_ok=True)
     config = run_dir / 'config.yaml'
@@ -453,11 +487,23 @@ def run_system(
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)
     common = {'startup_timeout': float(startup_timeout), 'stall_timeout': float(stall_timeout)}
     extra = node_params or {}
-    specs: list[tuple[str, str, int | None, list[int], dict[str, Any]]] = [
-        ('recorder', 'recorder', None, [], {'out': str(out)}),
-        ('plant', 'plant', None, [], {'status_file': str(status_file)}),
-        ('leader', 'leader', None, [], {}),
-    ] + [(name, kind, number, members, {}) for name, kind, number, members in follower_specs]
+    own = {'recorder': {'out': str(out)}, 'plant': {'status_file': str(status_file)}}
+
+    def command(names: list[str]) -> list[str]:
+        kinds = list(dict.fromkeys(name.split('_')[0] for name in names))
+        merged: dict[str, Any] = dict(common)
+        for kind in kinds:  # -p reaches every node of the process: the kinds' values must agree
+            for key, value in {**own.get(kind, {}), **extra.get(kind, {})}.items():
+                if key in merged and merged[key] != value and key not in common:
+                    raise ValueError(f'parameter {key} differs between the nodes of process {process_name(names)}')
+                merged[key] = value
+        if len(names) == 1:
+            kind = kinds[0]
+            number = int(names[0].split('_')[1]) if kind == 'follower' else None
+            return node_command(kind, config, mode, follower=number, params=merged)
+        return node_command('composed', config, mode, names=names, params=merged)
+
+    commands = [(process_name(g), command(g)) for g in groups]
 
     problems: list[str] = []
     interrupted = False
@@ -465,10 +511,7 @@ def run_system(
     group = ProcessGroup()
     closed_at: float | None = None
     try:
-        for name, kind, number, members, own in specs:
-            kind_params = extra.get('follower' if kind == 'followers' else kind, {})
-            argv = node_command(kind, config, mode, follower=number, followers=members,
-                                params={**common, **own, **kind_params})
+        for name, argv in commands:
             group.start(name, prefixes.get(name, []) + argv, env, run_dir / f'{name}.log')
         if on_started is not None:
             on_started(group)

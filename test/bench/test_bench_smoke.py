@@ -94,13 +94,19 @@ def _fake_bench() -> dict:
                                     'ceiling_share': 0.225, 'n_followers': 3, 'dt_s': 0.001, 'duration_s': 5.0,
                                     'status': 'completed', 'target_rtf': 1.0, 'target_ceiling_share': 0.6,
                                     'cpu': {'cores_used': 1.7, 'per_process_share_of_core': {'plant': 0.4},
-                                            'per_process_s': {'plant': 4.0}}, 'raw': lock_raw}},
+                                            'per_process_s': {'plant': 4.0}}, 'raw': lock_raw,
+                                    'layouts': {'control': {
+                                        'rtf': 1.1, 'steps_per_s': 1100.0, 'ceiling_steps_per_s': 2000.0,
+                                        'ceiling_share': 0.55, 'status': 'completed', 'layout': 'control',
+                                        'cpu': {'cores_used': 1.5, 'per_process_s': {'control': 4.0, 'recorder': 2.0},
+                                                'per_process_share_of_core': {'control': 0.9, 'recorder': 0.45}},
+                                        'raw': lock_raw}}}},
             'realtime': {'result': {'duration_s': 5.0, 'by_case': {
                 '1kHz': {'control_hz': 1000, 'plant_hz': 1000, 'substeps': 1, 'status': 'completed',
                          'on_time_share': 0.997, 'latency_ms': {'p50': 0.5, 'p99': 0.9, 'max': 3.0},
                          'tick_lateness_ms': {'p99': 0.4}, 'slipped_steps': 0, 'hist_window_latency_p99': hist,
                          'target_on_time': 0.995, 'target_p99_ms': 1.0}}}},
-            'scale': {'result': {'target_n10_rtf': 0.5, 'multi_follower_process': 'not available',
+            'scale': {'result': {'target_n10_rtf': 0.5, 'layouts': 'per_node, control',
                                  'rows': [{'topology': 'all_to_all', 'n': 3, 'duration_s': 2.0, 'status': 'completed',
                                            'rtf': 0.4, 'steps_per_s': 400.0, 'cpu_ms_per_step': 4.0,
                                            'cpu': {'cores_used': 1.6, 'run_phase_s': {'plant': 1.0}},
@@ -108,7 +114,11 @@ def _fake_bench() -> dict:
                                           {'topology': 'chain', 'n': 10, 'duration_s': 1.0, 'status': 'completed',
                                            'rtf': 0.15, 'steps_per_s': 150.0, 'cpu_ms_per_step': 12.0,
                                            'cpu': {'cores_used': 1.8, 'run_phase_s': {}},
-                                           'deliveries_per_step': {'total': 114, 'published': 62}}]}},
+                                           'deliveries_per_step': {'total': 114, 'published': 62}},
+                                          {'layout': 'control', 'topology': 'chain', 'n': 10, 'duration_s': 1.0,
+                                           'status': 'completed', 'rtf': 0.55, 'steps_per_s': 550.0,
+                                           'cpu_ms_per_step': 3.0, 'cpu': {'cores_used': 1.2, 'run_phase_s': {}},
+                                           'deliveries_per_step': {'total': 101, 'published': 51}}]}},
             'engine': {'result': {'duration_s': 20.0, 'by_controller': {
                 'pid': {'sim_s': 2.0, 'rtf_no_bag': 10.0, 'write_s': 1.0, 'rtf_with_bag': 6.7, 'steps_per_s': 10000.0,
                         'bag_msg_per_s': 380000.0}},
@@ -131,12 +141,17 @@ def test_report_renders_every_section_with_targets():
                     '## 5. Offline engine', '## 6. Recorder', '## 7. Scorer', '## Where the time goes'):
         assert heading in md
     rows = dict((r[0], r[3]) for r in report.headline(data))
-    assert rows['Lockstep S0 (3 followers, 1 kHz): real-time factor'] == 'missed'
-    assert rows['Realtime 1 kHz, 3 followers: periods on time'] == 'met'
-    assert rows['Realtime 1 kHz: state-to-command latency p99'] == 'met'
-    assert rows['Lockstep N = 10, chain: real-time factor'] == 'missed'
+    assert rows['Lockstep S0 (3 followers, 1 kHz), a process per node: real-time factor'] == 'missed'
+    assert rows['Lockstep S0 (3 followers, 1 kHz), plant + leader + followers in one process: real-time factor'] \
+        == 'met'
+    assert rows['Lockstep S0, plant + leader + followers in one process: share of the echo ceiling (N = 3)'] == 'missed'
+    assert rows['Realtime 1 kHz, 3 followers, a process per node: periods on time'] == 'met'
+    assert rows['Realtime 1 kHz, a process per node: state-to-command latency p99'] == 'met'
+    assert rows['Lockstep N = 10, chain, a process per node: real-time factor'] == 'missed'
+    assert rows['Lockstep N = 10, chain, plant + leader + followers in one process: real-time factor'] == 'met'
     assert rows['Recorder: messages dropped in a lockstep run'] == 'met'
-    assert rows['Several follower nodes in one process'] == 'missed'
+    assert rows['Several follower nodes in one process (figures in section 4)'] == 'met'
+    assert 'ms of CPU per step' in md  # the layout point of "where the time goes"
     assert 'the benchmark failed (RuntimeError: boom)' in md
     assert 'Not measured in this run: not selected (--only).' in md
     assert '22.5 %' in md and '2026-01-01' in md

@@ -75,18 +75,24 @@ def test_link_faults_are_applied_identically_by_the_nodes(kit, tmp_path, neighbo
     _check_run(kit, sc, tmp_path)
 
 
-@pytest.mark.parametrize('per_process', [2, 3])
-def test_several_followers_in_one_process_give_the_same_bag(kit, tmp_path, per_process):
+@pytest.mark.parametrize('layout', ['followers_2', 'followers_3', 'control'])
+def test_nodes_sharing_a_process_give_the_same_bag(kit, tmp_path, layout):
     # five followers on a chain with same-step data: neighbours inside one process and across processes
     sc = kit.scenario('s0_step_disturbances.yaml', duration=0.2, neighbour_data='same_step',
                       topology={'preset': 'chain', 'n': 5, 'pinned': 'first'}, controller={'name': 'ftsmc'},
                       plant__initial_positions=[0.2, -0.15, 0.1, 0.05, -0.1], plant__initial_velocities=[0.0] * 5)
-    result = _check_run(kit, sc, tmp_path, followers_per_process=per_process)
-    groups = [name for name in result.exit_codes if name.startswith('followers_')]
-    assert groups == (['followers_1-2', 'followers_3-4', 'followers_5-5'] if per_process == 2
-                      else ['followers_1-3', 'followers_4-5'])
-    log = (result.run_dir / f'{groups[0]}.log').read_text()
-    assert '[follower_1]' in log and f'[follower_{per_process}]' in log
+    if layout == 'control':
+        result = _check_run(kit, sc, tmp_path, layout='control')
+        expected = ['recorder', 'control']
+    else:
+        per = int(layout.split('_')[1])
+        result = _check_run(kit, sc, tmp_path, followers_per_process=per)
+        expected = ['recorder', 'plant', 'leader'] + (['followers_1-2', 'followers_3-4', 'follower_5'] if per == 2
+                                                      else ['followers_1-3', 'followers_4-5'])
+    assert list(result.exit_codes) == expected
+    log = (result.run_dir / f'{expected[-1 if layout == "control" else 3]}.log').read_text()
+    assert '[follower_1]' in log and '[follower_2]' in log
+    assert ('[plant]' in log and '[leader]' in log) == (layout == 'control')
 
 
 def test_b0_arc_through_the_run_command_equals_offline(kit, tmp_path):

@@ -67,19 +67,36 @@ def test_a_launch_prefix_must_name_a_node_of_the_run(tmp_path):
     from hydro_sync_nodes.engine.scenario import load_scenario
 
     sc = load_scenario(REPO / 'config' / 'scenarios' / 's0_step_disturbances.yaml')
-    with pytest.raises(ValueError, match='launch_prefix names no node of this run: follower_4'):
+    with pytest.raises(ValueError, match='launch_prefix names no process of this run: follower_4'):
         run_system(sc, tmp_path / 'bag', launch_prefix={'follower_4': ['nice']})
     assert not (tmp_path / 'bag').exists()
 
 
-def test_the_followers_process_rejects_bad_numbers_in_one_line():
+def test_the_composed_process_rejects_bad_names_in_one_line():
     import subprocess
     import sys
 
-    for words, why in (([], 'give the follower numbers'), (['1', 'x'], "integers >= 1, got 'x'"),
-                       (['2', '2'], 'follower 2 is given twice'), (['0'], "got '0'")):
-        proc = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.nodes.followers', *words, '--ros-args', '-p',
+    for words, why in (([], 'give the node names'), (['follower_1', 'x'], "unknown node name 'x'"),
+                       (['leader', 'leader'], 'node leader is given twice'), (['follower_0'], "'follower_0'"),
+                       (['follower_01'], "'follower_01'")):
+        proc = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.nodes.composed', *words, '--ros-args', '-p',
                                'scenario:=/nonexistent.yaml'], capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith('hydro_sync_nodes: error: followers: ') and why in lines[0]
+        assert len(lines) == 1 and lines[0].startswith('hydro_sync_nodes: error: composed: ') and why in lines[0]
+
+
+def test_process_layouts_keep_the_recorder_apart():
+    from hydro_sync_nodes.nodes.system import process_groups, process_name
+
+    assert process_groups(3) == [['recorder'], ['plant'], ['leader'], ['follower_1'], ['follower_2'], ['follower_3']]
+    assert process_groups(3, 'followers') == [['recorder'], ['plant'], ['leader'], ['follower_1', 'follower_2',
+                                                                                   'follower_3']]
+    assert process_groups(2, 'control') == [['recorder'], ['plant', 'leader', 'follower_1', 'follower_2']]
+    assert [process_name(g) for g in process_groups(5, followers_per_process=2)] == [
+        'recorder', 'plant', 'leader', 'followers_1-2', 'followers_3-4', 'follower_5']
+    assert process_name(['plant', 'leader', 'follower_1']) == 'control'
+    with pytest.raises(ValueError, match='unknown layout'):
+        process_groups(3, 'everything')
+    with pytest.raises(ValueError, match='followers_per_process must be >= 1'):
+        process_groups(3, followers_per_process=0)
