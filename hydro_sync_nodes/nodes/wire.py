@@ -111,7 +111,7 @@ class Wire:
             start = hi
         if start < self.size:
             runs.append((start, bytes(self.buffer[start:])))
-        self._const = tuple(runs)
+        self._const = tuple((off, off + len(run), run) for off, run in runs)
         self._read = {name: (off, n) for name, (off, n) in self._slots.items()}
 
     def set_stamp(self, t_ns: int) -> None:
@@ -126,7 +126,10 @@ class Wire:
         """True if ``data`` has this shape (size and every constant byte run)."""
         if len(data) != self.size:
             return False
-        return all(data[off:off + len(run)] == run for off, run in self._const)
+        for off, end, run in self._const:
+            if data[off:end] != run:
+                return False
+        return True
 
     def read(self, data: bytes, name: str) -> np.ndarray:
         """Field ``name`` of a message of this shape, as a fresh float64 array."""
