@@ -22,8 +22,8 @@ import json
 import sys
 import time
 import traceback
-from importlib import import_module
 from collections.abc import Callable, Iterable
+from importlib import import_module
 from typing import Any
 
 import rclpy
@@ -76,8 +76,10 @@ class RunNode(Node):
 
     def __init__(self, index: int | None = None) -> None:
         name = graph_spec.node_name(self.kind, index) if (self.kind != 'follower' or index is not None) else 'follower'
-        own = [Parameter('follower', Parameter.Type.INTEGER, index + 1)] if self.kind == 'follower' and index is not None \
-            else None  # the follower number of a node made for it (several in one process); on the command line: the same
+        # a follower made for a given index (several may share a process) gets that number as its parameter
+        own = None
+        if self.kind == 'follower' and index is not None:
+            own = [Parameter('follower', Parameter.Type.INTEGER, index + 1)]
         super().__init__(name, start_parameter_services=False, parameter_overrides=own)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.finished: Future = Future()
@@ -327,6 +329,8 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
     try:
         for node in make():
             nodes.append(node)
+        if not nodes:
+            raise ConfigError('no node to run')
         from rclpy.experimental.events_executor import EventsExecutor
 
         executor = EventsExecutor()
