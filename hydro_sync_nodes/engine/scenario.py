@@ -8,6 +8,7 @@ one whole), everything else is replaced.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -402,16 +403,29 @@ def _build_disturbance(cfg: Mapping[str, Any], n_joints: int, i: int, n_follower
 # --------------------------------------------------------------------------- loading
 
 
-def _merge(base: Any, over: Any) -> Any:
-    """Deep merge; a mapping that names a different ``kind`` replaces the base mapping whole."""
+_FORM_KEYS = ('preset', 'adjacency', 'file')  # the three ways to give a topology
+
+
+def _form(m: Mapping[str, Any]) -> str | None:
+    return next((k for k in _FORM_KEYS if k in m), None)
+
+
+def merge_config(base: Any, over: Any) -> Any:
+    """Deep merge of plain config data (``over`` wins); nothing of ``over`` is shared with the result.
+
+    A mapping replaces the base mapping whole instead of merging into it when it names a
+    different ``kind`` (a disturbance, a reference, a plant) or gives a topology in another
+    form (``preset``, ``adjacency`` + ``pinning``, ``file``).
+    """
     if isinstance(base, Mapping) and isinstance(over, Mapping):
-        if 'kind' in over and over.get('kind') != base.get('kind'):
-            return dict(over)
+        if ('kind' in over and over.get('kind') != base.get('kind')) or \
+                (_form(over) is not None and _form(over) != _form(base)):
+            return copy.deepcopy(dict(over))
         out = dict(base)
         for k, v in over.items():
-            out[k] = _merge(base[k], v) if k in base else v
+            out[k] = merge_config(base[k], v) if k in base else copy.deepcopy(v)
         return out
-    return over
+    return copy.deepcopy(over)
 
 
 def _load_with_bases(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
@@ -433,7 +447,7 @@ def _load_with_bases(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
         if not isinstance(base, str):
             raise ConfigError(f'{path}: base: must be a file path string, got {_show(base)}')
         parent = _load_with_bases(path.parent / base, (*seen, path))
-        data = _merge(parent, {k: v for k, v in data.items() if k != 'base'})
+        data = merge_config(parent, {k: v for k, v in data.items() if k != 'base'})
     return dict(data)
 
 

@@ -42,7 +42,7 @@ import numpy as np
 from ..core import metrics
 from ..core.controllers import CONTROLLERS, make_params
 from ..core.errors import ConfigError
-from ..engine.scenario import Scenario, load_scenario, scenario_from_dict
+from ..engine.scenario import Scenario, load_scenario, merge_config, scenario_from_dict
 from ..engine.yamlio import dump_yaml, load_yaml_file
 
 __all__ = [
@@ -216,18 +216,6 @@ class ComparisonConfig:
         raise ConfigError(f'{self.source}: no scenario named {name!r}; have {[s.name for s in self.scenarios]}')
 
 
-def _merge(base: Any, over: Any) -> Any:
-    """Deep merge of plain data; a mapping naming a different ``kind`` replaces the base whole."""
-    if isinstance(base, Mapping) and isinstance(over, Mapping):
-        if 'kind' in over and over.get('kind') != base.get('kind'):
-            return copy.deepcopy(dict(over))
-        out = dict(base)
-        for k, v in over.items():
-            out[k] = _merge(base[k], v) if k in base else copy.deepcopy(v)
-        return out
-    return copy.deepcopy(over)
-
-
 def display_path(path: str | Path) -> str:
     """``path`` relative to the working directory when it lies below it (portable results), else as given."""
     p = Path(path)
@@ -250,7 +238,7 @@ def _entry(path: Path, *, name: str | None = None, description: str | None = Non
     data = base.resolved()
     label = where or str(path)
     if override:
-        data = _merge(data, dict(override))
+        data = merge_config(data, dict(override))
     if name is not None:
         data['name'] = name
     if description is not None:

@@ -130,3 +130,21 @@ def test_validate_cli_accepts_shipped_configs():
                           capture_output=True, text=True, cwd=REPO, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.count(': ok') == len(files)
+
+
+def test_merge_config_replaces_a_mapping_of_another_kind_or_topology_form():
+    from hydro_sync_nodes.engine.scenario import merge_config
+
+    base = {'topology': {'adjacency': [[0, 1], [1, 0]], 'pinning': [1, 0]},
+            'disturbance': {'kind': 'steps', 'times': [1.0], 'levels': [0, 1]}, 'dt': 0.001}
+    over = {'topology': {'preset': 'chain', 'n': 2}, 'disturbance': {'kind': 'none'}, 'dt': 0.002}
+    merged = merge_config(base, over)
+    assert merged == {'topology': {'preset': 'chain', 'n': 2}, 'disturbance': {'kind': 'none'}, 'dt': 0.002}
+    # the same form or kind merges key by key
+    same = merge_config(base, {'topology': {'pinning': [1, 1]}, 'disturbance': {'times': [2.0]}})
+    assert same['topology'] == {'adjacency': [[0, 1], [1, 0]], 'pinning': [1, 1]}
+    assert same['disturbance'] == {'kind': 'steps', 'times': [2.0], 'levels': [0, 1]}
+    assert merge_config({'topology': {'preset': 'chain', 'n': 3}}, {'topology': {'n': 5}}) == \
+        {'topology': {'preset': 'chain', 'n': 5}}
+    over['topology']['n'] = 9  # nothing of the override is shared with the result
+    assert merged['topology']['n'] == 2
