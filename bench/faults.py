@@ -248,9 +248,10 @@ def markdown(data: dict[str, Any]) -> str:
     for trial, why in skipped.items():
         lines.append('')
         lines.append(f'{trial}: not measured ({why}).')
-    lines += ['', 'Run statuses (sim times left out):', '']
+    lines += ['', 'Run statuses (times and step counts left out):', '']
     for trial, runs in data['trials'].items():
-        seen = sorted({re.sub(r't = [0-9.]+ s', 't = ... s', r['status']) for r in runs})
+        seen = sorted({re.sub(r'after [0-9]+ complete', 'after ... complete',
+                              re.sub(r't = [0-9.]+ s', 't = ... s', r['status'])) for r in runs})
         lines.append(f'- {trial}: ' + '; '.join(f'`{s}`' for s in seen))
     lines.append(END)
     return '\n'.join(lines)
