@@ -90,6 +90,7 @@ class RunNode(Node):
         self.recorder_closed = False
         self._terminal_since: float | None = None
         self.last_progress = time.monotonic()
+        self.plant_lost_at: float | None = None  # steady time the plant's liveliness was lost (until it is back)
 
         self.param: dict[str, Any] = {}
         for p in params.for_kind(self.kind):
@@ -256,8 +257,32 @@ class RunNode(Node):
         self.finish(EXIT_FAILURE, message, error=True)
 
     def code_after_run(self) -> int:
-        """Exit code once the run is over (0 unless the node itself failed)."""
-        return EXIT_OK
+        """Exit code once the run is over: 1 if the node failed or the run ended while it had lost the plant."""
+        if self.plant_lost_at is not None and self.state != 'failed':
+            self.get_logger().error('the run ended while the plant was lost')
+            return EXIT_FAILURE
+        return EXIT_FAILURE if self.state == 'failed' else EXIT_OK
+
+    def plant_liveliness(self, ev: Any, where: str) -> str | None:
+        """Track the liveliness of a plant stream: ``'lost'``, ``'back'``, or ``None`` when nothing changed.
+
+        A lost plant is waited for rather than failed at once: one lapsed lease can be a cut link
+        or a process starved for a moment, and the plant may come back. A plant that really died
+        is handled by the recorder, which closes the bag 3 s after its last message (every node
+        then exits with code 1), and otherwise by the stall watchdog.
+        """
+        if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state == 'running':
+            if self.plant_lost_at is None:
+                self.plant_lost_at = time.monotonic()
+                self.get_logger().error(f'lost the plant (liveliness) {where}; waiting up to '
+                                        f'{2.0 * self.param["stall_timeout"]:g} s for it to return')
+                return 'lost'
+        elif ev.alive_count > 0 and self.plant_lost_at is not None:
+            away = time.monotonic() - self.plant_lost_at
+            self.plant_lost_at = None
+            self.get_logger().info(f'the plant is back after {away:.2f} s')
+            return 'back'
+        return None
 
     # ------------------------------------------------------------------ hooks
 

@@ -36,7 +36,7 @@ from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_joint_name
 from ..core.errors import ConfigError
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
-from .base import EXIT_FAILURE, RunNode, main_for
+from .base import RunNode, main_for
 from .wire import joint_state_wire, stamp_ns, trajectory_wire
 
 __all__ = ['FollowerNode', 'main']
@@ -88,7 +88,6 @@ class FollowerNode(RunNode):
         if not self.leader_timeout >= 0.0:
             raise ConfigError(f'follower: parameter leader_timeout must be >= 0 s, got {self.leader_timeout}')
         self.leader_lost_at: float | None = None  # steady time the leader's liveliness was lost
-        self.plant_lost_at: float | None = None  # realtime: steady time the plant's liveliness was lost
         self.last_ref: LeaderSample | None = None
         self._waiting: int | None = None
         self._shared_pending: bytes | None = None
@@ -216,22 +215,15 @@ class FollowerNode(RunNode):
         return self.ref_buf[max(older)] if older else self.last_ref
 
     def _on_plant_liveliness(self, ev: Any) -> None:
-        if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state == 'running':
-            if self.mode == 'lockstep':
-                self.fail(f'lost the plant (liveliness) at step {self.next_k}')
-            elif self.plant_lost_at is None:  # a cut link heals; the stall watchdog ends a real loss
-                self.plant_lost_at = time.monotonic()
-                self.counts['plant_lost'] += 1
-                self.get_logger().error(
-                    f'lost the plant (liveliness) at step {self.next_k}: no states, so no commands; waiting '
-                    f'up to {2.0 * self.param["stall_timeout"]:g} s for it to return')
-        elif ev.alive_count > 0 and self.plant_lost_at is not None:
-            away = time.monotonic() - self.plant_lost_at
-            self.plant_lost_at = None
-            self.agent.reset()  # it ran on states of an arm whose commands did not arrive
+        change = self.plant_liveliness(ev, f'at step {self.next_k}: no states, so no commands')
+        if change == 'lost':
+            self.counts['plant_lost'] += 1
+        elif change == 'back' and self.mode == 'realtime':
+            # it ran on states of an arm whose commands did not arrive (lockstep: nothing ran meanwhile)
+            self.agent.reset()
             self._stop_budget()
             self.js_buf.clear()
-            self.get_logger().info(f'the plant is back after {away:.2f} s; controller state reset')
+            self.get_logger().info('controller state reset')
 
     # ------------------------------------------------------------------ control step
 
@@ -368,12 +360,6 @@ class FollowerNode(RunNode):
             self.progress()
         elif self.run_over:
             self._report_done()
-
-    def code_after_run(self) -> int:
-        if self.plant_lost_at is not None and self.state != 'failed':
-            self.get_logger().error('the run ended while the plant was lost')
-            return EXIT_FAILURE
-        return EXIT_FAILURE if self.state == 'failed' else 0
 
 
 def main(args: list[str] | None = None) -> int:

@@ -68,14 +68,11 @@ class LeaderNode(RunNode):
         self.publish_upto(stamp_ns(data) // self.dt_ns + self.lookahead)
 
     def _on_plant_liveliness(self, ev: Any) -> None:
-        if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state == 'running':
-            self.fail(f'lost the plant (liveliness) after publishing {self.next_step} steps')
+        self.plant_liveliness(ev, f'after publishing {self.next_step} steps')
 
     def on_ready(self) -> None:
         self.publish_upto(self.lookahead)
 
-    def code_after_run(self) -> int:
-        return 1 if self.state == 'failed' else 0
 
 
 def main(args: list[str] | None = None) -> int:

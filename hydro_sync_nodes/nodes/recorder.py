@@ -113,6 +113,15 @@ class RecorderNode(RunNode):
                 if topic == TOPIC_REFERENCE and self.plant_state == 'running' and self._leader_lost_after is None:
                     self._leader_lost_after = self.steps
                 self.get_logger().warning(f'publisher of {topic} lost (liveliness)')
+        elif ev.alive_count > 0 and not self.run_over:  # a lapse of one lease, a healed link, a restarted node
+            if is_plant and self._lost_plant_at is not None:
+                self._lost_plant_at = None
+                if self.reason.startswith('failed: the plant was lost'):
+                    self.reason = ''
+                self.get_logger().warning('the plant is alive again')
+            elif not is_plant and topic in self._dead_topics:
+                self._dead_topics.discard(topic)
+                self.get_logger().info(f'publisher of {topic} alive again')
 
     @property
     def steps(self) -> int:
