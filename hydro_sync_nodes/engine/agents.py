@@ -7,6 +7,7 @@ reproduce the offline bag exactly.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,12 +133,15 @@ class PlantSimulator:
                 f'outside the input range; the previous command was held)'
                 for i, n in enumerate(self.rejected) if n]
 
-    def advance(self, commands: list[np.ndarray]) -> tuple[list[PlantStep], int | None]:
+    def advance(self, commands: list[np.ndarray],
+                repeats: Sequence[bool] | None = None) -> tuple[list[PlantStep], int | None]:
         """Apply the commands of the current step and integrate to the next step.
 
         A command that is not finite or has the wrong length never reaches the actuator
         (:meth:`screen`); one whose value after the actuator (saturation, rate limit) lies outside
         the plant's ``input_range`` never reaches the plant: the previous one is held.
+        ``repeats[i]`` marks a command given again for a step whose own command did not arrive
+        (realtime): its rejection is not counted a second time.
 
         Returns:
             What each plant did over the step, and the 0-based index of the first follower whose
@@ -149,7 +153,10 @@ class PlantSimulator:
         dt, method, substeps = self.dt, self.method, self.substeps
         for i, (plant, act, dist) in enumerate(zip(self.plants, self.actuators, self.disturbances)):
             x = self.states[i]
+            counted = self.rejected[i]
             u = self._within_range(i, act.apply(self.screen(i, commands[i]), dt))
+            if repeats is not None and repeats[i]:
+                self.rejected[i] = counted
             d = dist(t)
             # views of x are safe to hand out: integration returns a new state array
             steps.append(PlantStep(plant.positions(x), plant.velocities(x), u, d,

@@ -183,10 +183,10 @@ class PlantNode(RunNode):
 
     # ------------------------------------------------------------------ one step
 
-    def _advance(self, commands: list[np.ndarray]) -> None:
+    def _advance(self, commands: list[np.ndarray], repeats: list[bool] | None = None) -> None:
         k = self.k
         before = list(self.sim.rejected)
-        steps, diverged = self.sim.advance(commands)
+        steps, diverged = self.sim.advance(commands, repeats)
         if self.sim.rejected != before and sum(before) < 3:  # the first few are logged, all are counted
             who = [i + 1 for i, (a, b) in enumerate(zip(before, self.sim.rejected)) if a != b]
             self.get_logger().error(f'step {k}: rejected the command of follower(s) {who} (not finite, wrong '
@@ -278,11 +278,13 @@ class PlantNode(RunNode):
         for _ in range(behind):
             if self.state != 'running':
                 return
-            self._advance(self._realtime_commands())
+            self._advance(*self._realtime_commands())
 
-    def _realtime_commands(self) -> list[np.ndarray]:
+    def _realtime_commands(self) -> tuple[list[np.ndarray], list[bool]]:
+        """The commands of step k, and which of them are the last command held for a late one."""
         k = self.k
         out = []
+        repeats = []
         late_period = False
         c = self.counts
         for i, buf in enumerate(self.cmd_buf):
@@ -297,10 +299,14 @@ class PlantNode(RunNode):
                 c['late'][i] += 1
                 late_period = True
                 u = self.last_cmd[i] if self.last_cmd[i] is not None else self.zero_cmd[i]
+                repeats.append(self.last_cmd[i] is not None)
+                out.append(u)
+                continue
+            repeats.append(False)
             out.append(u)
         if late_period:
             c['late_periods'] += 1
-        return out
+        return out, repeats
 
     # ------------------------------------------------------------------ QoS events
 

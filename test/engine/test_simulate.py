@@ -172,6 +172,10 @@ def test_commands_outside_the_valve_range_are_rejected_unless_saturation_clips_t
     assert np.array_equal(steps[0].applied_input, ok) and sim.rejected == [2]
     assert sim.rejection_faults() == ['follower 1: 2 commands rejected (not finite, wrong length or outside the '
                                       'input range; the previous command was held)']
+    bad = np.array([10.5, 0.0, 0.0])
+    sim.advance([bad])
+    steps, _ = sim.advance([bad], repeats=[True])  # the same command held for a late step: held, not recounted
+    assert np.array_equal(steps[0].applied_input, ok) and sim.rejected == [3]
     data['nonideal'] = {'saturation': 10.0}  # a configured saturation clips first: nothing to reject
     sim = PlantSimulator(scenario_from_dict(data, 'b0', REPO / 'config/scenarios'))
     steps, _ = sim.advance([np.array([12.0, -30.0, 0.5])])
