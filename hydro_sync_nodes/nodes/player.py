@@ -137,6 +137,10 @@ class PlayResult:
     interrupted: bool = False
 
 
+SETTLE_S = 10.0
+"""After the last message, how long play waits at most for the subscribers to acknowledge everything [s]."""
+
+
 def _default_qos(depth: int) -> Any:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -265,15 +269,21 @@ def play(
                 break
             ended = time.monotonic()
             interrupted = stop.event.is_set()
-            # let reliable writers hand out what they still hold before the node goes away
+            # let reliable writers hand out what they still hold before the node goes away (a loaded
+            # subscriber may be seconds behind; the wait ends as soon as every message is acknowledged)
             from rclpy.duration import Duration
 
-            settle = time.monotonic() + 2.0
+            settle = time.monotonic() + SETTLE_S
             now_only = Duration(seconds=0)
+            acked = False
             while time.monotonic() < settle and not stop.event.is_set():
                 if all(p.wait_for_all_acked(now_only) for p in pubs.values() if p.get_subscription_count()):
+                    acked = True
                     break
                 time.sleep(0.02)
+            if not acked and not stop.event.is_set() and log is not None:
+                log(f'warning: after {SETTLE_S:g} s some subscribers had not acknowledged every message; '
+                    'they may miss the last ones')
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
