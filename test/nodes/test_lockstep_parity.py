@@ -106,3 +106,15 @@ def test_b0_arc_through_the_run_command_equals_offline(kit, tmp_path):
     sc = load_scenario(out.parent / 'b0.run' / 'config.yaml')
     assert sc.controller.name == 'arc' and sc.n_steps == 300
     kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), out)
+
+
+def test_the_run_command_takes_a_process_layout(kit, tmp_path):
+    out = tmp_path / 's0'
+    proc = subprocess.run(
+        [sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'run', str(kit.REPO / 'config/scenarios/s0_step_disturbances.yaml'),
+         '--out', str(out), '--duration', '0.1', '--layout', 'followers', '--stall-timeout', '5', '--timeout', '90'],
+        capture_output=True, text=True, timeout=120, cwd=kit.REPO)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (out.parent / 's0.run' / 'followers_1-3.log').exists()
+    sc = load_scenario(out.parent / 's0.run' / 'config.yaml')
+    assert kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), out) == sc.n_steps * 19

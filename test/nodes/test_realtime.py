@@ -7,16 +7,21 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from hydro_sync_nodes.bag import read_run
 from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
 
 
-def test_realtime_run_follows_wall_time_and_reports_its_counts(kit, tmp_path):
+@pytest.mark.parametrize('layout', ['per_node', 'control'])
+def test_realtime_run_follows_wall_time_and_reports_its_counts(kit, tmp_path, layout):
     # 100 Hz control, plant integrating at 1 kHz inside (integrator sub-steps)
     sc = kit.scenario('s0_step_disturbances.yaml', duration=2.0, dt=0.01, integrator__substeps=10)
-    result = kit.distributed(sc, tmp_path / 'dist', mode='realtime')
+    result = kit.distributed(sc, tmp_path / 'dist', mode='realtime', layout=layout)
     assert result.status == 'completed', f'{result.status}\n{kit.log_tail(result)}'
     assert all(code == 0 for code in result.exit_codes.values()), kit.log_tail(result)
+    assert set(result.exit_codes) == ({'recorder', 'control'} if layout == 'control' else
+                                      {'recorder', 'plant', 'leader', 'follower_1', 'follower_2', 'follower_3'})
     md = result.metadata
     assert md['mode'] == 'realtime' and md['engine'] == 'distributed'
     stats = json.loads(md['run_stats'])
