@@ -44,6 +44,9 @@ def unavailable() -> str | None:
         link = _ip('-n', probe, 'link', 'add', 'p0', 'type', 'veth', 'peer', 'name', 'p1', check=False)
         if link.returncode != 0:
             return f'veth links cannot be created: {link.stderr.strip()}'
+        bridge = _ip('-n', probe, 'link', 'add', 'b0', 'type', 'bridge', check=False)
+        if bridge.returncode != 0:
+            return f'bridges cannot be created: {bridge.stderr.strip()}'
     finally:
         _ip('netns', 'del', probe, check=False)
     return None
