@@ -81,12 +81,15 @@ def test_a_cut_host_link_is_detected_held_and_recovered(kit, tmp_path):
     e2 = np.abs(run.followers[1].plant_state.position[:, 0] - ref)
     assert e2[k(back):].max() > 0.1  # it had fallen behind while held
     assert e2[-k(1.0):].max() < 0.05, e2[-k(1.0):].max()
-    # the others kept commanding and stay bounded on their last data of follower 2 (keep last)
+    # the others kept commanding and stay bounded on their last data of follower 2 (keep last); when it is
+    # back, its large error pulls them for a while (consensus), then all re-converge
     stats = json.loads(result.metadata['run_stats'])
     for i in (0, 2):
         assert np.count_nonzero(run.followers[i].plant_state.effort[k(CUT_AT):, 0]) > 0.9 * (sc.n_steps - k(CUT_AT))
-        e = np.abs(run.followers[i].plant_state.position[k(CUT_AT):, 0] - ref[k(CUT_AT):])
-        assert e.max() < 0.1, (i, e.max())
+        e = np.abs(run.followers[i].plant_state.position[:, 0] - ref)
+        assert e[k(detected):k(back)].max() < 0.1, (i, e[k(detected):k(back)].max())
+        assert e[k(back):].max() < 0.5, (i, e[k(back):].max())
+        assert e[-k(1.0):].max() < 0.05, (i, e[-k(1.0):].max())
         assert stats['followers'][f'follower_{i + 1}']['neighbour_substituted'] > 0  # they did lose its data
     assert stats['followers']['follower_2']['plant_lost'] == 1
     # the bag scores, with the fault in its status
