@@ -1,5 +1,9 @@
-"""Fixtures of the bag tests: the typestore and small hand-built run logs."""
+"""Fixtures of the bag tests: the typestore, small hand-built run logs, and a guard against hangs."""
 from __future__ import annotations
+
+import signal
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -84,3 +88,25 @@ def runlog() -> RunLog:
 def make_log():
     """The :func:`make_runlog` factory, for tests that need other sizes."""
     return make_runlog
+
+
+@contextmanager
+def hang_guard(seconds: float) -> Iterator[None]:
+    """Fail (TimeoutError) instead of hanging when the block takes longer than ``seconds``."""
+    def expire(signum, frame):
+        msg = f'took longer than {seconds} s'
+        raise TimeoutError(msg)
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+@pytest.fixture(name='hang_guard')
+def hang_guard_fixture():
+    """The :func:`hang_guard` context manager."""
+    return hang_guard

@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import random
 import resource
-import signal
 import struct
 import tempfile
 from collections import Counter
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -28,20 +26,6 @@ from hydro_sync_nodes.nodes.player import load_playlist
 REPO = Path(__file__).resolve().parents[2]
 CASES = 1000
 HANG_S = 10.0
-
-
-@contextmanager
-def _hang_guard(seconds: float = HANG_S):
-    def expire(signum, frame):
-        raise TimeoutError(f'took longer than {seconds} s')
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def _recover(path: Path):
@@ -94,7 +78,7 @@ def source(tmp_path_factory) -> bytes:
     return next(path.glob('*.mcap')).read_bytes()
 
 
-def test_damaged_bags_give_a_result_or_a_one_line_error(source):
+def test_damaged_bags_give_a_result_or_a_one_line_error(source, hang_guard):
     rng = random.Random(20261214)
     rss_start = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     outcomes: Counter[tuple[str, str]] = Counter()
@@ -107,7 +91,7 @@ def test_damaged_bags_give_a_result_or_a_one_line_error(source):
             (bag / 'case_0.mcap').write_bytes(data)
             command = names[case % len(names)]
             try:
-                with _hang_guard():
+                with hang_guard(HANG_S):
                     COMMANDS[command](bag)
                 outcomes[(command, 'ok')] += 1
             except (BagFormatError, ConfigError) as exc:  # the two errors the CLI prints as one line

@@ -7,11 +7,9 @@ import json
 import random
 import resource
 import shutil
-import signal
 import struct
 import tempfile
 import zlib
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -40,17 +38,18 @@ from hydro_sync_nodes.bag.tools import (
 from hydro_sync_nodes.contract import METADATA_NAME, run_topics
 
 
-def _load_make_runlog():
-    """``make_runlog`` of this directory's conftest (test directories are not packages)."""
+def _load_conftest():
+    """This directory's conftest as a module (test directories are not packages)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location('_bag_conftest', Path(__file__).with_name('conftest.py'))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.make_runlog
+    return module
 
 
-make_runlog = _load_make_runlog()
+_conftest = _load_conftest()
+make_runlog = _conftest.make_runlog
 REPO = Path(__file__).resolve().parents[2]
 S0 = REPO / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
 MAGIC = b'\x89MCAP0\r\n'
@@ -147,20 +146,9 @@ def problems_text(result) -> str:
     return '\n'.join(str(p) for p in result.problems)
 
 
-@contextmanager
 def hang_guard(seconds: float = HANG_GUARD_S):
     """Fail (TimeoutError) instead of hanging when the block takes longer than ``seconds``."""
-    def expire(signum, frame):
-        msg = f'took longer than {seconds} s'
-        raise TimeoutError(msg)
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+    return _conftest.hang_guard(seconds)
 
 
 def digest(path: Path) -> str:
