@@ -71,6 +71,14 @@ def missed_from_status(status: str | None) -> tuple[int, int] | None:
     return (int(m.group(1)), int(m.group(2))) if m else None
 
 
+def dropped_in(case: dict[str, Any]) -> tuple[int | None, int | None]:
+    """``(dropped, total)`` messages of a realtime run: from its status, 0 for a completed run, else unknown."""
+    missed = missed_from_status(case.get('status'))
+    if missed:
+        return missed
+    return (0 if case.get('status') == 'completed' else None), None
+
+
 def section_state(data: dict[str, Any], key: str) -> tuple[dict[str, Any] | None, str]:
     """The result of benchmark ``key`` and a line to print when there is none."""
     entry = (data.get('benchmarks') or {}).get(key) or {}
@@ -101,6 +109,11 @@ LAYOUT_LABEL = {'per_node': 'a process per node', 'followers': 'followers in one
                 'control': 'plant + leader + followers in one process'}
 
 
+def layout_label(entry: dict[str, Any]) -> str:
+    """How the process layout of a benchmark entry reads in the tables."""
+    return LAYOUT_LABEL[entry.get('layout', 'per_node')]
+
+
 def lockstep_runs(lock: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     """(layout, run) of the lockstep section: the main run, then the other layouts measured after it."""
     return [(lock.get('layout', 'per_node'), lock)] + list((lock.get('layouts') or {}).items())
@@ -122,7 +135,7 @@ def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         for name, case in (rt.get('by_case') or {}).items():
             if case.get('control_hz') != 1000:
                 continue
-            label = LAYOUT_LABEL[case.get('layout', 'per_node')]
+            label = layout_label(case)
             rows.append((f'Realtime 1 kHz, 3 followers, {label}: periods on time', pct(case.get('on_time_share'), 2),
                          '>= 99.5 %', verdict(case.get('on_time_share'), case.get('target_on_time', 0.995))))
             lat = case.get('latency_ms') or {}
@@ -132,7 +145,7 @@ def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     if sc:
         for row in sc.get('rows', []):
             if row['n'] == 10:
-                rows.append((f'Lockstep N = 10, {row["topology"]}, {LAYOUT_LABEL[row.get("layout", "per_node")]}: '
+                rows.append((f'Lockstep N = 10, {row["topology"]}, {layout_label(row)}: '
                              'real-time factor', fmt(row.get('rtf')), '>= 0.5',
                              verdict(row.get('rtf'), sc.get('target_n10_rtf', 0.5))))
         grouped = [r for r in sc.get('rows', []) if r.get('layout', 'per_node') != 'per_node']
@@ -145,10 +158,9 @@ def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
                      verdict(fr.get('dropped'), 0, higher_is_better=False)))
     if rt:
         for name, case in (rt.get('by_case') or {}).items():
-            missed = missed_from_status(case.get('status'))
-            n = missed[0] if missed else (0 if case.get('status') == 'completed' else None)
+            n, _ = dropped_in(case)
             rows.append((f'Recorder: messages dropped in the realtime {case.get("control_hz")} Hz run, '
-                         f'{LAYOUT_LABEL[case.get("layout", "per_node")]}', fmt(n), '0',
+                         f'{layout_label(case)}', fmt(n), '0',
                          verdict(n, 0, higher_is_better=False)))
     eng, _ = section_state(data, 'engine')
     if eng:
@@ -250,7 +262,7 @@ def render(data: dict[str, Any]) -> str:
             target = case.get('control_hz') == 1000
             rows.append((f'{case.get("control_hz")} Hz control, plant {case.get("plant_hz")} Hz '
                          f'({case.get("substeps")} sub-step{"s" if case.get("substeps") != 1 else ""}), '
-                         f'{LAYOUT_LABEL[case.get("layout", "per_node")]}',
+                         f'{layout_label(case)}',
                          case.get('status'), pct(case.get('on_time_share'), 2),
                          verdict(case.get('on_time_share'), 0.995) if target else 'reference',
                          fmt(lat.get('p50'), 3), fmt(lat.get('p99'), 3),
@@ -265,7 +277,7 @@ def render(data: dict[str, Any]) -> str:
             hist = case.get('hist_window_latency_p99') or []
             n = sum(r['count'] for r in hist)
             if n:
-                L += [f'{case.get("control_hz")} Hz, {LAYOUT_LABEL[case.get("layout", "per_node")]}: latency p99 '
+                L += [f'{case.get("control_hz")} Hz, {layout_label(case)}: latency p99 '
                       'over the last 2000 steps, as the plant reported it '
                       f'about five times a second ({n} reports; the plant publishes percentiles, not samples):', '']
                 L += ['```', *text_histogram(hist), '```', '']
@@ -359,11 +371,10 @@ def render(data: dict[str, Any]) -> str:
                       '', '')]
         rt_rec, _ = section_state(data, 'realtime')
         for name, case in ((rt_rec or {}).get('by_case') or {}).items():
-            missed = missed_from_status(case.get('status'))
-            n = missed[0] if missed else (0 if case.get('status') == 'completed' else None)
-            of = f' of {fmt(missed[1])}' if missed else ''
+            n, total = dropped_in(case)
+            of = f' of {fmt(total)}' if total is not None else ''
             rows.append((f'messages dropped in the realtime {case.get("control_hz")} Hz run, '
-                         f'{LAYOUT_LABEL[case.get("layout", "per_node")]} (section 3)', f'{fmt(n)}{of}',
+                         f'{layout_label(case)} (section 3)', f'{fmt(n)}{of}',
                          '0', verdict(n, 0, False)))
         L += table(('figure', 'value', 'target', 'met?'), rows)
         L += [f'Cost on the RTF: {rec.get("without_recorder")}; the offline writer ceiling and the recorder '
