@@ -291,6 +291,7 @@ class PlantNode(RunNode):
             u = buf.pop(k, None)
             for s in [s for s in buf if s < k]:
                 del buf[s]
+            held = False
             if self.dead[i] or self.stale[i]:
                 u = self.zero_cmd[i]
                 c['centred'][i] += 1
@@ -298,12 +299,10 @@ class PlantNode(RunNode):
             elif u is None:
                 c['late'][i] += 1
                 late_period = True
-                u = self.last_cmd[i] if self.last_cmd[i] is not None else self.zero_cmd[i]
-                repeats.append(self.last_cmd[i] is not None)
-                out.append(u)
-                continue
-            repeats.append(False)
+                held = self.last_cmd[i] is not None
+                u = self.last_cmd[i] if held else self.zero_cmd[i]
             out.append(u)
+            repeats.append(held)
         if late_period:
             c['late_periods'] += 1
         return out, repeats
