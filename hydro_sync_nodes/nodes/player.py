@@ -62,6 +62,12 @@ class Playlist:
         return (self.times_ns[-1] - self.times_ns[0]) / 1e9 if self.times_ns else 0.0
 
 
+def check_seconds(name: str, value: float | None, *, zero_ok: bool) -> None:
+    """A time option: a finite number of seconds, ``>= 0`` (``zero_ok``) or ``> 0``; ``None`` (not given) passes."""
+    if value is not None and not (math.isfinite(value) and (value >= 0.0 if zero_ok else value > 0.0)):
+        raise ConfigError(f'{name} must be a finite number of seconds {">= 0" if zero_ok else "> 0"}, got {value}')
+
+
 def load_playlist(path: str | Path, *, topics: Sequence[str] | None = None, start: float = 0.0) -> Playlist:
     """Read the messages to play from a bag (a truncated bag plays what its complete chunks hold).
 
@@ -74,8 +80,7 @@ def load_playlist(path: str | Path, *, topics: Sequence[str] | None = None, star
         BagFormatError: not a readable bag.
         ConfigError: a requested topic is not in the bag, ``start`` is negative or past the end.
     """
-    if not (start >= 0.0 and math.isfinite(start)):
-        raise ConfigError(f'--start must be a finite number of seconds >= 0, got {start}')
+    check_seconds('--start', start, zero_ok=True)
     files, _ = bag_files(path)
     scans = [scan_mcap(f, topics=topics, allow_truncated=True) for f in files]
     types: dict[str, str] = {}
@@ -211,10 +216,8 @@ def play(
     """
     if not (rate > 0.0 and rate < float('inf')):
         raise ConfigError(f'--rate must be a positive number, got {rate}')
-    if not (delay >= 0.0 and math.isfinite(delay)):
-        raise ConfigError(f'--delay must be a finite number of seconds >= 0, got {delay}')
-    if wait_for_subscribers is not None and not (wait_for_subscribers >= 0.0 and math.isfinite(wait_for_subscribers)):
-        raise ConfigError(f'--wait-for-subscribers must be a finite number of seconds >= 0, got {wait_for_subscribers}')
+    check_seconds('--delay', delay, zero_ok=True)
+    check_seconds('--wait-for-subscribers', wait_for_subscribers, zero_ok=True)
     if clock and TOPIC_CLOCK in playlist.topics:
         raise ConfigError(f'the bag holds {TOPIC_CLOCK} already; play it without --clock')
     refuse_secure_mode()
@@ -361,8 +364,7 @@ def record(
     if stamp not in ('receive', 'header'):
         raise ConfigError(f'--stamp must be receive or header, got {stamp!r}')
     for name, value in (('--duration', duration), ('--idle', idle), ('--discovery', discovery)):
-        if value is not None and not (value > 0.0 and math.isfinite(value)):
-            raise ConfigError(f'{name} must be a finite number of seconds > 0, got {value}')
+        check_seconds(name, value, zero_ok=False)
     refuse_secure_mode()
     out = Path(out)
     if out.exists():
