@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ['Actuator', 'ActuatorSpec', 'Sensor', 'SensorSpec']
+__all__ = ['Actuator', 'ActuatorSpec', 'LaneSensor', 'Sensor', 'SensorSpec']
 
 
 @dataclass(frozen=True)
@@ -76,12 +76,50 @@ class Sensor:
             self._buffer.append(sample)
             position, velocity, extra = self._buffer.popleft()
         if spec.noisy:
-            rng = self._rng
-            position = position + spec.noise_position * rng.standard_normal(position.shape)
-            velocity = velocity + spec.noise_velocity * rng.standard_normal(velocity.shape)
+            z_pos, z_vel, z_extra = self._normal_draws(position.shape, extra.shape)
+            position = position + spec.noise_position * z_pos
+            velocity = velocity + spec.noise_velocity * z_vel
             if extra.size:
-                extra = extra + spec.noise_extra * rng.standard_normal(extra.shape)
+                extra = extra + spec.noise_extra * z_extra
         return position, velocity, extra
+
+    def _normal_draws(self, shape: tuple[int, ...], extra_shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        """Standard normal draws of one step: position, velocity, then extra (none if it is empty)."""
+        rng = self._rng
+        z_pos, z_vel = rng.standard_normal(shape), rng.standard_normal(shape)
+        return z_pos, z_vel, rng.standard_normal(extra_shape) if extra_shape[0] else z_vel[:0]
+
+
+class LaneSensor(Sensor):
+    """The :class:`Sensor` of one follower in B runs at once (lanes: the last axis of every value).
+
+    Every lane draws its noise from its own generator, seeded ``(seeds[b], follower_index)`` as
+    the run made alone would, in the same order; the draws are taken a block of steps at a time.
+    """
+
+    BLOCK = 1024
+    """Steps of noise drawn per generator call."""
+
+    def __init__(self, spec: SensorSpec, seeds: list[int], follower_index: int) -> None:
+        self._lanes = [Sensor(spec, seed, follower_index) for seed in seeds]
+        super().__init__(spec, seeds[0], follower_index)
+
+    def reset(self) -> None:
+        super().reset()
+        for lane in self._lanes:
+            lane.reset()
+        self._block: np.ndarray | None = None
+        self._row = 0
+
+    def _normal_draws(self, shape: tuple[int, ...], extra_shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        n, m = shape[0], extra_shape[0]
+        if self._block is None or self._row == self._block.shape[0]:
+            width = 2 * n + m
+            self._block = np.stack([lane._rng.standard_normal((self.BLOCK, width)) for lane in self._lanes], axis=-1)
+            self._row = 0
+        z = self._block[self._row]
+        self._row += 1
+        return z[:n], z[n:2 * n], z[2 * n:]
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from ..core.references import Reference
 from ..core.types import AgentState, ControlInput, ControlOutput, LeaderSample
 from .scenario import Scenario
 
-__all__ = ['FollowerAgent', 'Leader', 'Measurement', 'PlantSimulator', 'PlantStep']
+__all__ = ['FollowerAgent', 'Leader', 'Measurement', 'PlantSimulator', 'PlantStep', 'rejection_lines']
 
 
 class Leader:
@@ -129,9 +129,7 @@ class PlantSimulator:
 
     def rejection_faults(self) -> list[str]:
         """One line per follower with rejected commands (the run's ``faults``), empty if none."""
-        return [f'follower {i + 1}: {n} command{"s" if n != 1 else ""} rejected (not finite, wrong length or '
-                f'outside the input range; the previous command was held)'
-                for i, n in enumerate(self.rejected) if n]
+        return rejection_lines(self.rejected)
 
     def advance(self, commands: list[np.ndarray],
                 repeats: Sequence[bool] | None = None) -> tuple[list[PlantStep], int | None]:
@@ -167,6 +165,13 @@ class PlantSimulator:
             self.states[i] = x_new
         self.k += 1
         return steps, diverged
+
+
+def rejection_lines(rejected: Sequence[int]) -> list[str]:
+    """The ``faults`` lines of per-follower rejected-command counts, one per follower with any."""
+    return [f'follower {i + 1}: {n} command{"s" if n != 1 else ""} rejected (not finite, wrong length or '
+            f'outside the input range; the previous command was held)'
+            for i, n in enumerate(rejected) if n]
 
 
 class FollowerAgent:

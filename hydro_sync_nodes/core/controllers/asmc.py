@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -104,10 +105,10 @@ class AsmcController(BaselineController):
             k_min, k_max, dead = p.K_min, self._k_max, p.dead_zone
             for k in range(n):
                 a = abs(s[k])
-                rate = g * a if (not dead or a > phi) else 0.0
+                rate = lanes.where(a > phi, g * a, 0.0) if dead else g * a
                 if sigma:
                     rate -= sigma * (K[k] - k0)
-                K[k] = min(k_max, max(k_min, K[k] + h * rate))
+                K[k] = lanes.clip(K[k] + h * rate, k_min, k_max)
         return u, acc
 
     def step(self, inp: ControlInput) -> ControlOutput:

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, LocalGraph
@@ -109,7 +110,7 @@ class BaselineController(Controller):
                 e_v = [e * inv for e in e_v]
                 acc = [a * inv for a in acc]
             return e_p, e_v, acc, True
-        return [0.0] * self.n, inp.own.velocity.tolist(), [0.0] * self.n, False
+        return [0.0] * self.n, lanes.rows(inp.own.velocity), [0.0] * self.n, False
 
     def _command(
         self, inp: ControlInput, a_eq: list[float], w: list[float], extra: list[float] | None = None
@@ -121,7 +122,7 @@ class BaselineController(Controller):
         ``extra`` (the disturbance-free acceleration the law asks for).
         """
         if self.stage == 'position':
-            v = float(inp.own.velocity[0])
+            v = lanes.rows(inp.own.velocity)[0]
             u = -w[0]
             if self.feedforward:
                 u += (self._m * a_eq[0] + self._c * v) * self._inv_b

@@ -6,6 +6,7 @@ from typing import Callable
 
 import numpy as np
 
+from .. import lanes
 from ..errors import ConfigError
 from ..types import ControlInput, LocalGraph
 
@@ -36,7 +37,8 @@ def sig(s: np.ndarray, p: float) -> np.ndarray:
 
 # --------------------------------------------------------------------------- float-level helpers
 # The scalar laws run tens of thousands of steps per run, so the helpers below work on Python
-# floats and lists (one element per joint) instead of tiny numpy arrays.
+# floats and lists (one element per joint) instead of tiny numpy arrays. Each value may also be
+# a lane array (one entry per run of a batch, :mod:`hydro_sync_nodes.core.lanes`).
 
 MIN_DT = 1e-7
 """Smallest control period a controller accepts [s]; a smaller (or zero, negative, NaN) ``dt`` is rejected."""
@@ -56,20 +58,20 @@ def check_dt(dt: float) -> float:
     return dt
 
 
-def make_switch(kind: str, phi: float) -> Callable[[float], float]:
-    """Scalar switching function ``s -> tanh(s/phi) | sat(s/phi) | sign(s)`` (``sign(0) = 0``)."""
+def make_switch(kind: str, phi: float) -> Callable[[lanes.Value], lanes.Value]:
+    """Switching function ``s -> tanh(s/phi) | sat(s/phi) | sign(s)`` (``sign(0) = 0``) of a float or lanes."""
     if kind == 'tanh':
-        return lambda s: math.tanh(s / phi)
+        return lambda s: lanes.tanh(s / phi)
     if kind == 'sat':
-        return lambda s: min(1.0, max(-1.0, s / phi))
+        return lambda s: lanes.clip(s / phi, -1.0, 1.0)
     if kind == 'sign':
-        return lambda s: 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+        return lanes.sign
     raise ConfigError(f'switch must be one of {SWITCHES}, got {kind!r}')
 
 
-def sig_f(s: float, p: float) -> float:
-    """Scalar ``|s|^p sign(s)`` (0 at ``s = 0`` for every ``p > 0``)."""
-    return math.copysign(abs(s) ** p, s) if s != 0.0 else 0.0
+def sig_f(s: lanes.Value, p: float) -> lanes.Value:
+    """``|s|^p sign(s)`` of a float or lanes (0 at ``s = 0`` for every ``p > 0``)."""
+    return lanes.where(s != 0.0, lanes.copysign(lanes.power(abs(s), p), s), 0.0)
 
 
 def local_errors(
@@ -86,19 +88,19 @@ def local_errors(
     present, else (and with ``'shared'``) the neighbour's shared acceleration, NaN counting as 0;
     ``degree = 0`` means no information at all.
     """
-    x = inp.own.position.tolist()
-    v = inp.own.velocity.tolist()
+    x = lanes.rows(inp.own.position)
+    v = lanes.rows(inp.own.velocity)
     n = len(x)
     leader = inp.leader
     if mode == 'tracking':
         if leader is None:
             return [0.0] * n, [0.0] * n, [0.0] * n, 0.0
-        x0 = leader.position.tolist()
-        v0 = leader.velocity.tolist()
+        x0 = lanes.rows(leader.position)
+        v0 = lanes.rows(leader.velocity)
         return (
             [x[k] - x0[k] for k in range(n)],
             [v[k] - v0[k] for k in range(n)],
-            leader.acceleration.tolist(),
+            lanes.rows(leader.acceleration),
             1.0,
         )
     if local.pinning <= 0.0:
@@ -107,18 +109,18 @@ def local_errors(
     e_v = [0.0] * n
     acc = [0.0] * n
     degree = 0.0
-    a0 = leader.acceleration.tolist() if leader is not None else None
+    a0 = lanes.rows(leader.acceleration) if leader is not None else None
     for j, a_ij in local.neighbour_weights.items():
         nb = inp.neighbours.get(j)
         if nb is None:
             continue
         a_ij = float(a_ij)
-        xj = nb.position.tolist()
-        vj = nb.velocity.tolist()
+        xj = lanes.rows(nb.position)
+        vj = lanes.rows(nb.velocity)
         if accel_source == 'leader' and a0 is not None:
             aj = a0
         else:
-            aj = [0.0 if a != a else a for a in nb.acceleration.tolist()]  # NaN counts as 0
+            aj = [lanes.nan_to_zero(a) for a in lanes.rows(nb.acceleration)]  # NaN counts as 0
         for k in range(n):
             e_p[k] += a_ij * (x[k] - xj[k])
             e_v[k] += a_ij * (v[k] - vj[k])
@@ -126,8 +128,8 @@ def local_errors(
         degree += a_ij
     if leader is not None:
         b = float(local.pinning)
-        x0 = leader.position.tolist()
-        v0 = leader.velocity.tolist()
+        x0 = lanes.rows(leader.position)
+        v0 = lanes.rows(leader.velocity)
         for k in range(n):
             e_p[k] += b * (x[k] - x0[k])
             e_v[k] += b * (v[k] - v0[k])

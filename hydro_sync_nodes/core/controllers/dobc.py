@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -172,11 +173,11 @@ class DobcController(BaselineController):
         a_eq = [a_ref[k] - lam * e_v[k] for k in range(n)]
         obs = self.observer
         if self.stage == 'position':
-            v = float(inp.own.velocity[0])
+            v = lanes.rows(inp.own.velocity)[0]
             d_hat = obs.estimate(v)
             inv_b = self._inv_b
             u, acc = self._command(inp, a_eq, [ks * s[0] * inv_b], [d_hat * inv_b])
-            obs.update(v, float(u[0]), dt)
+            obs.update(v, lanes.rows(u)[0], dt)
             d_list = [d_hat]
         else:
             q, qd = inp.own.position, inp.own.velocity

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -84,19 +85,25 @@ class EtasmcController(AsmcController):
         s_k = self._s_k
         if s_k is None or self._held is None:
             fire = True
-        elif p.max_hold > 0.0 and self._elapsed >= p.max_hold - _TIME_TOL:
-            fire = True
         else:
-            fire = (max(abs(s[k] - s_k[k]) for k in range(self.n)) >= p.delta_s
-                    and self._elapsed >= p.min_inter_event - _TIME_TOL)
+            fire = ((lanes.maximum([abs(s[k] - s_k[k]) for k in range(self.n)]) >= p.delta_s)
+                    & (self._elapsed >= p.min_inter_event - _TIME_TOL))
+            if p.max_hold > 0.0:
+                fire = fire | (self._elapsed >= p.max_hold - _TIME_TOL)
         k_used = list(self.K_hat)
-        if fire:
-            self._held = self._law(inp, e_v, a_ref, s, self._elapsed, informed)
-            self._s_k = s
-            self._elapsed = 0.0
-            self.events += 1
-        u, acc = self._held
-        if not fire:  # fresh arrays, so that a caller modifying an output cannot alter the held command
-            u, acc = u.copy(), acc.copy()
-        values = s + k_used + [1.0 if fire else 0.0, float(self.events)]
+        if lanes.any_true(fire):
+            u, acc = self._law(inp, e_v, a_ref, s, self._elapsed, informed)
+            if isinstance(fire, np.ndarray) and not fire.all():  # lanes without an event keep what they hold
+                self.K_hat = [np.where(fire, new, old) for new, old in zip(self.K_hat, k_used)]
+                u, acc = np.where(fire, u, self._held[0]), np.where(fire, acc, self._held[1])
+                self._s_k = [np.where(fire, new, old) for new, old in zip(s, s_k)]
+                self._elapsed = np.where(fire, 0.0, self._elapsed)
+            else:
+                self._s_k = s
+                self._elapsed = 0.0
+            self._held = (u, acc)
+            self.events = self.events + fire
+        else:  # fresh arrays, so that a caller modifying an output cannot alter the held command
+            u, acc = self._held[0].copy(), self._held[1].copy()
+        values = s + k_used + [lanes.where(fire, 1.0, 0.0), self.events * 1.0]
         return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, values)))

@@ -36,6 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -126,17 +127,15 @@ class FtsmcParams:
             raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {self.accel_source!r}')
 
 
-def fractional_term(e: float, gamma: float, k_t: float) -> tuple[float, float]:
-    """``(psi(e), psi'(e))`` with ``psi(e) = |e|^gamma tanh(k_t e)`` (both 0 at ``e = 0``).
+def fractional_term(e: lanes.Value, gamma: float, k_t: float) -> tuple[lanes.Value, lanes.Value]:
+    """``(psi(e), psi'(e))`` with ``psi(e) = |e|^gamma tanh(k_t e)`` (both 0 at ``e = 0``), of a float or lanes.
 
     ``psi'`` uses ``sech^2 = 1 - tanh^2`` so that it stays finite for any ``e``.
     """
     a = abs(e)
-    if a == 0.0:
-        return 0.0, 0.0
-    ag = a ** gamma
-    th = math.tanh(k_t * a)
-    return math.copysign(ag * th, e), gamma * ag / a * th + k_t * ag * (1.0 - th * th)
+    ag = lanes.power(a, gamma)
+    th = lanes.tanh(k_t * a)
+    return lanes.copysign(ag * th, e), gamma * ag / lanes.where(a > 0.0, a, 1.0) * th + k_t * ag * (1.0 - th * th)
 
 
 def reaching_time_bound(
@@ -241,7 +240,7 @@ class FtsmcController(Controller):
     def _step_position(self, inp: ControlInput, dt: float) -> ControlOutput:
         p = self.params
         e_p, e_v, ff, degree = local_errors(inp, self.local, 'consensus', p.accel_source)
-        v = float(inp.own.velocity[0])
+        v = lanes.rows(inp.own.velocity)[0]
         k1 = self.K1_hat
         if degree > 0.0:
             e, ev = e_p[0], e_v[0]
@@ -265,7 +264,7 @@ class FtsmcController(Controller):
             rate = p.gamma_a * abs(s)
             if p.sigma_a:
                 rate -= p.sigma_a * (k1 - p.K1_0)
-            self.K1_hat = min(p.K_max, max(p.K_min, k1 + dt * rate))
+            self.K1_hat = lanes.clip(k1 + dt * rate, p.K_min, p.K_max)
         return ControlOutput(
             u=np.array((u,)), acceleration=np.array((a_cmd,)), diagnostics=dict(zip(self.diagnostic_names, values))
         )

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -121,7 +122,7 @@ class PidController(BaselineController):
         e_p, e_v, a_ref, informed = self._errors(inp)
         if self.feedforward:
             if self.stage == 'position':
-                ff = [(self._m * a_ref[0] + self._c * float(inp.own.velocity[0])) * self._inv_b]
+                ff = [(self._m * a_ref[0] + self._c * lanes.rows(inp.own.velocity)[0]) * self._inv_b]
             else:
                 q, qd = inp.own.position, inp.own.velocity
                 ff = (self.model.mass_matrix(q) @ np.asarray(a_ref) + self.model.coriolis_matrix(q, qd) @ qd
@@ -136,21 +137,22 @@ class PidController(BaselineController):
         for k in range(n):
             err = -e_p[k]
             uu = ff[k] + kp * err + I[k] - kd * e_v[k]
-            uk = min(lim, max(-lim, uu))
+            uk = lanes.clip(uu, -lim, lim)
             u_unsat[k] = uu
             u[k] = uk
             if not informed:
                 continue
-            if self._strategy == 'conditional_integration' and uk != uu and err * (uu - uk) > 0.0:
-                pass  # saturated and the error pushes further into saturation: hold the integral
-            else:
-                I[k] += dt * ki * err
+            integrated = I[k] + dt * ki * err
+            if self._strategy == 'conditional_integration':
+                # saturated and the error pushes further into saturation: hold the integral
+                integrated = lanes.where((uk != uu) & (err * (uu - uk) > 0.0), I[k], integrated)
+            I[k] = integrated
             if self._strategy == 'back_calculation' and ki > 0.0:
                 I[k] += dt * self._inv_tt * (uk - uu)
-            I[k] = min(self._i_lim, max(-self._i_lim, I[k]))
+            I[k] = lanes.clip(I[k], -self._i_lim, self._i_lim)
         u_arr = np.array(u)
         if self.stage == 'position':
-            v = float(inp.own.velocity[0])
+            v = lanes.rows(inp.own.velocity)[0]
             acc = np.array(((self._b * u[0] - self._c * v) / self._m,))
         else:
             q, qd = inp.own.position, inp.own.velocity

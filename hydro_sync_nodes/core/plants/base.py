@@ -13,6 +13,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..errors import ConfigError
+
 __all__ = ['Plant']
 
 
@@ -56,6 +58,17 @@ class Plant(ABC):
         Returns:
             dx/dt, (n_states,). Must not modify ``x``.
         """
+
+    @classmethod
+    def lanes(cls, plants: 'list[Plant]') -> 'Plant':
+        """One plant that integrates every plant of ``plants`` (same kind) at once.
+
+        Its states, inputs and disturbances carry one lane per plant on their last axis
+        (:mod:`hydro_sync_nodes.core.lanes`): ``x`` (n_states, B), ``u`` (n_inputs, B),
+        ``d`` (n_joints, B); lane ``b`` gives exactly what ``plants[b]`` gives alone.
+        Plants that do not support this raise ConfigError.
+        """
+        raise ConfigError(f'plant {cls.kind!r} cannot run as lanes of a batch (only normalized_cylinder can)')
 
     def project(self, x: np.ndarray) -> np.ndarray:
         """Return ``x`` mapped back onto its admissible set (for example pressure clamps).

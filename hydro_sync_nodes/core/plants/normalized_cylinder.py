@@ -13,6 +13,7 @@ State ``[x, v]``, input ``[u]``, joint ``'cylinder'``.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..types import PositionModel
+from .base import Plant
 from ._common import ConfiguredPlant, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale
 
 __all__ = ['NormalizedCylinder', 'NormalizedCylinderParams']
@@ -85,6 +87,17 @@ class NormalizedCylinder(ConfiguredPlant):
         """``[v, (-c v + b_u sigma u + d) / m]``; ``x`` (2,), ``u`` (1,), ``d`` (1,)."""
         v = x[1]
         return np.array((v, (self._gain * u[0] + d[0] - self._damping * v) * self._inv_mass))
+
+    @classmethod
+    def lanes(cls, plants: list[Plant]) -> NormalizedCylinder:  # type: ignore[override]
+        """The plants' gains, dampings and inverse masses as lane arrays (``params`` stays the first's)."""
+        if not plants or any(type(p) is not cls for p in plants):
+            raise ConfigError('lanes of a normalized_cylinder batch must all be normalized_cylinder plants')
+        out = copy.copy(plants[0])
+        out._gain = np.array([p._gain for p in plants])
+        out._damping = np.array([p._damping for p in plants])
+        out._inv_mass = np.array([p._inv_mass for p in plants])
+        return out
 
     def position_model(self) -> PositionModel:
         """The exact model ``PositionModel(mass=m, damping=c, gain=b_u sigma)``."""

@@ -1,0 +1,109 @@
+"""Batch mode: every lane equals the run the per-step engine makes of it alone, bit for bit."""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydro_sync_nodes.core.errors import ConfigError
+from hydro_sync_nodes.engine.batch import batch_key, check_batchable, simulate_batch
+from hydro_sync_nodes.engine.runlog import RunLog
+from hydro_sync_nodes.engine.scenario import load_scenario, scenario_from_dict
+from hydro_sync_nodes.engine.simulate import simulate
+
+SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
+
+PAPER_CONTROLLERS = ('ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc')
+ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'shared_acceleration', 'command',
+          'diagnostics', 'true_position', 'true_velocity', 'applied_input', 'internals')
+
+
+def assert_same_run(batch: RunLog, alone: RunLog) -> None:
+    for name in ('t', 'reference_position', 'reference_velocity', 'reference_acceleration'):
+        assert np.array_equal(getattr(batch, name), getattr(alone, name)), name
+    assert len(batch.followers) == len(alone.followers)
+    for fb, fa in zip(batch.followers, alone.followers):
+        for name in ('joint_names', 'input_names', 'diagnostic_names', 'internal_names', 'extra_names'):
+            assert getattr(fb, name) == getattr(fa, name), name
+        for name in ARRAYS:
+            b, a = getattr(fb, name), getattr(fa, name)
+            assert b.shape == a.shape, name
+            assert np.array_equal(b, a, equal_nan=True), f'{name}: largest difference {np.nanmax(np.abs(b - a))}'
+    assert batch.metadata == alone.metadata
+    assert batch.extra == alone.extra
+
+
+def _variants(s0_dict: dict, controller: str) -> list[dict]:
+    """S0, S1, S2-P3 and a shifted start, each 0.4 s with the disturbances moved into that window."""
+    base = copy.deepcopy(s0_dict)
+    base.update(duration=0.4, controller={'name': controller},
+                metrics={'follower': 1, 'eps': 0.025, 't_w': 0.05, 't_d': 0.1})
+    base['disturbance'] = {'kind': 'steps', 'times': [0.1, 0.25], 'levels': [0.0, 0.8, -1.0]}
+    s1 = copy.deepcopy(base)
+    s1.update(name='S1', disturbance={'kind': 'sinusoid', 'amplitude': [2.0], 'omega': 2.0, 'start': 0.1})
+    p3 = copy.deepcopy(base)
+    p3.update(name='S2-P3', perturbation={'mass': 1.3, 'damping': 0.7})
+    shifted = copy.deepcopy(base)
+    shifted['name'] = 'shifted'
+    shifted['plant']['initial_positions'] = [-0.3, 0.05, 0.4]
+    shifted['reference'] = {'kind': 'sinusoid', 'amplitude': 0.5, 'omega': 2.0}
+    return [base, s1, p3, shifted]
+
+
+@pytest.mark.parametrize('controller', PAPER_CONTROLLERS)
+def test_each_lane_equals_its_run_alone(s0_dict, controller):
+    scenarios = [scenario_from_dict(d) for d in _variants(s0_dict, controller)]
+    for lane, sc in zip(simulate_batch(scenarios), scenarios):
+        assert_same_run(lane, simulate(sc))
+
+
+@pytest.mark.parametrize('controller', PAPER_CONTROLLERS)
+def test_noisy_delayed_saturated_lanes_equal_their_runs_alone(s0_dict, controller):
+    data = copy.deepcopy(s0_dict)
+    data.update(duration=0.4, controller={'name': controller},
+                nonideal={'saturation': 1.0, 'rate_limit': 50.0, 'noise_position': 1e-3, 'noise_velocity': 1e-2,
+                          'delay_steps': 5})
+    scenarios = [scenario_from_dict({**data, 'seed': seed}) for seed in (1, 2, 7)]
+    logs = simulate_batch(scenarios)
+    for lane, sc in zip(logs, scenarios):
+        assert_same_run(lane, simulate(sc))
+    assert not np.array_equal(logs[0].followers[0].measured_position, logs[1].followers[0].measured_position)
+
+
+def test_the_comparison_scenarios_batch_by_structure():
+    s0, s1, s3 = (load_scenario(SCENARIOS / f) for f in ('s0_step_disturbances.yaml', 's1_continuous_disturbance.yaml',
+                                                         's3_nonideal.yaml'))
+    assert batch_key(s0) == batch_key(s1) == batch_key(s0.replace(seed=4, name='other'))
+    assert batch_key(s3) != batch_key(s0)  # sensor and actuator are structure
+    with pytest.raises(ConfigError, match=r"'nonideal' differs"):
+        check_batchable([s0, s3])
+
+
+@pytest.mark.filterwarnings('ignore:overflow encountered')
+def test_a_diverging_lane_is_cut_like_its_run_alone_and_the_others_run_on(s0_dict):
+    data = copy.deepcopy(s0_dict)
+    data.update(duration=0.6)
+    unstable = {**copy.deepcopy(data), 'name': 'unstable', 'perturbation': {'mass': 1e-4, 'damping': 1.0}}
+    scenarios = [scenario_from_dict(data), scenario_from_dict(unstable)]
+    stable, diverged = simulate_batch(scenarios)
+    assert diverged.metadata['status'].startswith('diverged: follower 1 state became non-finite')
+    assert len(diverged.t) < len(stable.t) == 600
+    for lane, sc in zip((stable, diverged), scenarios):
+        assert_same_run(lane, simulate(sc))
+
+
+def test_what_cannot_form_a_batch_is_refused_in_one_line(s0_dict):
+    a = scenario_from_dict(s0_dict)
+    with pytest.raises(ConfigError, match=r"'controller' differs"):
+        check_batchable([a, scenario_from_dict({**s0_dict, 'controller': {'name': 'smc'}})])
+    with pytest.raises(ConfigError, match='at least one'):
+        simulate_batch([])
+    faulty = copy.deepcopy(s0_dict)
+    faulty['links'] = [{'from': 1, 'to': 2, 'drop': 0.1}]
+    with pytest.raises(ConfigError, match='link faults'):
+        simulate_batch([scenario_from_dict(faulty)])
+    arm = load_scenario(SCENARIOS / 'a0_angle_stage.yaml')
+    with pytest.raises(ConfigError, match='cannot run as lanes'):
+        simulate_batch([arm])
