@@ -91,18 +91,19 @@ class Sensor:
 
 
 class LaneSensor(Sensor):
-    """The :class:`Sensor` of one follower in B runs at once (lanes: the last axis of every value).
+    """The :class:`Sensor` of many followers at once (lanes: the last axis of every value).
 
-    Every lane draws its noise from its own generator, seeded ``(seeds[b], follower_index)`` as
-    the run made alone would, in the same order; the draws are taken a block of steps at a time.
+    Lane ``l`` draws its noise from its own generator, seeded ``keys[l] = (seed, follower_index)``
+    as that follower's sensor in a run made alone would, in the same order; the draws are taken a
+    block of steps at a time.
     """
 
     BLOCK = 1024
     """Steps of noise drawn per generator call."""
 
-    def __init__(self, spec: SensorSpec, seeds: list[int], follower_index: int) -> None:
-        self._lanes = [Sensor(spec, seed, follower_index) for seed in seeds]
-        super().__init__(spec, seeds[0], follower_index)
+    def __init__(self, spec: SensorSpec, keys: list[tuple[int, int]]) -> None:
+        self._lanes = [Sensor(spec, seed, index) for seed, index in keys]
+        super().__init__(spec, *keys[0])
 
     def reset(self) -> None:
         super().reset()

@@ -22,11 +22,12 @@ from typing import Any
 
 import numpy as np
 
+from ..core.controllers import make_controller
 from ..core.errors import ConfigError
 from ..core.integrators import integrate
 from ..core.nonideal import Actuator, LaneSensor
-from ..core.types import LeaderSample
-from .agents import FollowerAgent, Leader, PlantSimulator, PlantStep, rejection_lines
+from ..core.types import AgentState, LeaderSample, LocalGraph
+from .agents import FollowerAgent, Leader, PlantStep, rejection_lines
 from .runlog import FollowerLog, RunLog
 from .scenario import Scenario
 from .simulate import ProgressFn, run_metadata
@@ -66,108 +67,113 @@ def check_batchable(scenarios: Sequence[Scenario]) -> None:
             raise ConfigError(f'scenarios {first.name!r} and {sc.name!r} cannot share a batch: their {differs!r} differs')
 
 
-class LanePlantSimulator(PlantSimulator):
-    """The :class:`PlantSimulator` of B runs at once: every plant state is (n_states, B)."""
+class LanePlantSimulator:
+    """The plant side of a batch: every follower plant of every run as one lane set.
+
+    Lane ``i * B + b`` is follower ``i`` of run ``b``. Per step the same work as
+    :class:`~hydro_sync_nodes.engine.agents.PlantSimulator` does (sensor, screening, actuator,
+    input range, disturbance, integration), once for all lanes.
+    """
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
         first = scenarios[0]
-        self.scenario = first
-        self.n = first.n_followers
+        n, B = first.n_followers, len(scenarios)
+        self.n_followers, self.runs, self.lanes = n, B, n * B
         self.dt, self.dt_ns = first.dt, first.dt_ns
         self.method, self.substeps = first.integrator.method, first.integrator.substeps
-        self.lanes = B = len(scenarios)
-        self.plants = [type(first.true_plant(i)).lanes([sc.true_plant(i) for sc in scenarios]) for i in range(self.n)]
-        self.sensors = [LaneSensor(first.sensor, [sc.seed for sc in scenarios], i) for i in range(self.n)]
-        self.actuators = [Actuator(first.actuator, p.n_inputs) for p in self.plants]
-        self.disturbances = []  # replaced by the tables below
-        self._tables = _disturbance_tables(scenarios)
-        self.states = [
-            np.stack([p.initial_state(sc.plant.initial_positions[i], sc.plant.initial_velocities[i])
-                      for sc in scenarios], axis=-1)
-            for i, p in enumerate(self.plants)
-        ]
+        plants = [sc.true_plant(i) for i in range(n) for sc in scenarios]
+        self.plant = type(plants[0]).lanes(plants)
+        self.sensor = LaneSensor(first.sensor, [(sc.seed, i) for i in range(n) for sc in scenarios])
+        self.actuator = Actuator(first.actuator, self.plant.n_inputs)
+        self.disturbance = _disturbance_table(scenarios)
+        self.state = np.stack([p.initial_state(sc.plant.initial_positions[i], sc.plant.initial_velocities[i])
+                               for p, (i, sc) in zip(plants, ((i, sc) for i in range(n) for sc in scenarios))],
+                              axis=-1)
         self.k = 0
-        self.rejected = [np.zeros(B, dtype=np.int64) for _ in range(self.n)]
-        self._accepted = [np.zeros((p.n_inputs, B)) for p in self.plants]
-        self._applied = [np.zeros((p.n_inputs, B)) for p in self.plants]
+        n_in = self.plant.n_inputs
+        self.rejected = np.zeros(self.lanes, dtype=np.int64)
+        self._accepted = np.zeros((n_in, self.lanes))
+        self._applied = np.zeros((n_in, self.lanes))
 
-    def screen(self, i: int, command: np.ndarray) -> np.ndarray:
-        """Per lane as :meth:`PlantSimulator.screen`; a command of the wrong shape is rejected in every lane."""
-        n_in = self.plants[i].n_inputs
-        u = np.asarray(command, dtype=float)
-        if u.shape not in ((n_in,), (n_in, self.lanes)):
-            self.rejected[i] += 1
-            return self._accepted[i]
-        u = np.broadcast_to(u, (n_in, self.lanes))
+    @property
+    def t(self) -> float:
+        return int(self.k * self.dt_ns) / 1e9
+
+    def internal_names(self) -> tuple[str, ...]:
+        p = self.plant
+        return tuple(f'disturbance/{j}' for j in p.joint_names) + tuple(p.internal_names)
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sensor output (position, velocity, extra) of every lane at the current step."""
+        p, x = self.plant, self.state
+        return self.sensor.measure(p.positions(x), p.velocities(x), p.extra_states(x))
+
+    def screen(self, u: np.ndarray) -> np.ndarray:
+        """Per lane as :meth:`PlantSimulator.screen <hydro_sync_nodes.engine.agents.PlantSimulator.screen>`."""
         ok = np.isfinite(u).all(axis=0)
         if not ok.all():
-            self.rejected[i] += ~ok
-            u = np.where(ok, u, self._accepted[i])
-        self._accepted[i] = u
+            self.rejected += ~ok
+            u = np.where(ok, u, self._accepted)
+        self._accepted = u
         return u
 
-    def _within_range(self, i: int, applied: np.ndarray) -> np.ndarray:
-        limit = self.plants[i].input_range
+    def _within_range(self, applied: np.ndarray) -> np.ndarray:
+        limit = self.plant.input_range
         if limit == np.inf:
             return applied
         bad = np.abs(applied).max(axis=0) > limit
         if bad.any():
-            self.rejected[i] += bad
-            applied = np.where(bad, self._applied[i], applied)
-            self.actuators[i].hold(applied)
-            self._accepted[i] = np.where(bad, applied, self._accepted[i])
-        self._applied[i] = applied
+            self.rejected += bad
+            applied = np.where(bad, self._applied, applied)
+            self.actuator.hold(applied)
+            self._accepted = np.where(bad, applied, self._accepted)
+        self._applied = applied
         return applied.copy()
 
     def lane_faults(self, b: int) -> list[str]:
-        """:meth:`PlantSimulator.rejection_faults` of lane ``b``."""
-        return rejection_lines([int(r[b]) for r in self.rejected])
+        """The rejected-command ``faults`` lines of run ``b``."""
+        return rejection_lines([int(self.rejected[i * self.runs + b]) for i in range(self.n_followers)])
 
-    def advance(self, commands: list[np.ndarray], repeats: Sequence[bool] | None = None) -> tuple[list[PlantStep], np.ndarray]:
-        """Apply the commands and integrate one step; returns the steps and, per lane, the first
-        follower whose state became non-finite (-1 where none did)."""
-        if repeats is not None:
-            raise ConfigError('batch mode has no held (repeated) commands')
-        t = self.t
-        steps = []
-        diverged = np.full(self.lanes, -1)
-        dt, method, substeps = self.dt, self.method, self.substeps
-        for i, (plant, act) in enumerate(zip(self.plants, self.actuators)):
-            x = self.states[i]
-            u = self._within_range(i, act.apply(self.screen(i, commands[i]), dt))
-            d = self._tables[i][self.k]
-            steps.append(PlantStep(plant.positions(x), plant.velocities(x), u, d, np.asarray(plant.internals(x, u))))
-            x_new = integrate(plant, t, x, u, d, dt, method, substeps)
-            bad = ~np.isfinite(x_new).all(axis=0)
-            if bad.any():
-                diverged = np.where(bad & (diverged < 0), i, diverged)
-            self.states[i] = x_new
+    def advance(self, commands: np.ndarray) -> tuple[PlantStep, np.ndarray]:
+        """Apply the commands (n_inputs, lanes) and integrate one step; returns what the plants did
+        and, per run, the first follower whose state became non-finite (-1 where none did)."""
+        plant, x = self.plant, self.state
+        u = self._within_range(self.actuator.apply(self.screen(commands), self.dt))
+        d = self.disturbance[self.k]
+        step = PlantStep(plant.positions(x), plant.velocities(x), u, d, np.asarray(plant.internals(x, u)))
+        x_new = integrate(plant, self.t, x, u, d, self.dt, self.method, self.substeps)
+        diverged = np.full(self.runs, -1)
+        if not np.isfinite(x_new).all():
+            bad = ~np.isfinite(x_new).all(axis=0).reshape(self.n_followers, self.runs)
+            diverged = np.where(bad.any(axis=0), bad.argmax(axis=0), -1)
+        self.state = x_new
         self.k += 1
-        return steps, diverged
+        return step, diverged
 
 
-def _disturbance_tables(scenarios: Sequence[Scenario]) -> list[np.ndarray]:
-    """``d_i(t_k)`` of every follower, step and lane, (K, n_joints, B) per follower (one table per
-    distinct disturbance, sampled by the scenario's own disturbance objects)."""
+def _disturbance_table(scenarios: Sequence[Scenario]) -> np.ndarray:
+    """``d_i(t_k)`` of every step and lane, (K, n_joints, n * B), sampled by the scenarios' own
+    disturbance objects (once per distinct disturbance)."""
     first = scenarios[0]
     K, n = first.n_steps, first.n_followers
     times = [int(k * first.dt_ns) / 1e9 for k in range(K)]
     sampled: dict[str, list[np.ndarray]] = {}
-    per_lane = []
+    per_run = []
     for sc in scenarios:
         key = json.dumps(sc.resolved()['disturbance'], sort_keys=True)
         if key not in sampled:
-            dists = [sc.build_disturbance(i) for i in range(n)]
-            sampled[key] = [np.array([d(t) for t in times], dtype=float).reshape(K, -1) for d in dists]
-        per_lane.append(sampled[key])
-    return [np.stack([lane[i] for lane in per_lane], axis=-1) for i in range(n)]
+            sampled[key] = [np.array([d(t) for t in times], dtype=float).reshape(K, -1)
+                            for d in (sc.build_disturbance(i) for i in range(n))]
+        per_run.append(sampled[key])
+    return np.stack([run[i] for i in range(n) for run in per_run], axis=-1)
 
 
-def _reference_table(scenarios: Sequence[Scenario]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The leader samples of every step: (K, n_joints) if all lanes share one reference, else (K, n_joints, B)."""
+def _reference_table(scenarios: Sequence[Scenario], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Leader samples of every step: (K, n_joints) if all runs share one reference, else
+    (K, n_joints, n * B) in lane order; and the same per run, (K, n_joints, B) or (K, n_joints)."""
     K = scenarios[0].n_steps
     sampled: dict[str, tuple[np.ndarray, ...]] = {}
-    per_lane = []
+    per_run = []
     for sc in scenarios:
         key = json.dumps(sc.resolved()['reference'], sort_keys=True)
         if key not in sampled:
@@ -175,20 +181,55 @@ def _reference_table(scenarios: Sequence[Scenario]) -> tuple[np.ndarray, np.ndar
             samples = [leader.sample(k) for k in range(K)]
             sampled[key] = tuple(np.array([getattr(s, f) for s in samples], dtype=float)
                                  for f in ('position', 'velocity', 'acceleration'))
-        per_lane.append(sampled[key])
+        per_run.append(sampled[key])
     if len(sampled) == 1:
-        return per_lane[0]
-    return tuple(np.stack([lane[f] for lane in per_lane], axis=-1) for f in range(3))  # type: ignore[return-value]
+        return per_run[0]  # type: ignore[return-value]
+    return tuple(np.stack([run[f] for _ in range(n) for run in per_run], axis=-1)  # type: ignore[return-value]
+                 for f in range(3))
 
 
-class _LaneLog:
-    """One follower's log of every lane, (K, width, B) per quantity."""
+class _Group:
+    """Followers that one controller object runs: their lanes and, per neighbour key of the
+    controller's local graph, the lanes that neighbour's data comes from."""
 
-    def __init__(self, K: int, B: int, widths: dict[str, int]) -> None:
-        self.arrays = {name: np.empty((K, w, B)) for name, w in widths.items()}
+    def __init__(self, agent: FollowerAgent, lanes: np.ndarray | slice, sources: dict[int, np.ndarray | slice]) -> None:
+        self.agent, self.lanes, self.sources = agent, lanes, sources
 
-    def lane(self, b: int, end: int) -> dict[str, np.ndarray]:
-        return {name: np.ascontiguousarray(a[:end, :, b]) for name, a in self.arrays.items()}
+
+def _groups(first: Scenario, B: int) -> list[_Group]:
+    """One group of every follower if their local graphs agree slot by slot (same neighbour
+    weights in the same order, same pinning) and so do their nominal plants, else one group per
+    follower."""
+    n = first.n_followers
+    topo = first.topology
+    locals_ = [topo.local(i) for i in range(n)]
+    weights = [tuple(loc.neighbour_weights.values()) for loc in locals_]
+    stackable = (n > 1 and len(set(weights)) == 1 and len({loc.pinning for loc in locals_}) == 1
+                 and len(set(first.plant.heterogeneity)) == 1)  # the nominal plants are then equal too
+    if not stackable:
+        return [_Group(FollowerAgent(first, i), slice(i * B, (i + 1) * B),
+                       {j: slice(j * B, (j + 1) * B) for j in locals_[i].neighbour_weights}) for i in range(n)]
+    lane_run = np.tile(np.arange(B), n)
+    lane_follower = np.repeat(np.arange(n), B)
+    neighbour_of = [list(loc.neighbour_weights) for loc in locals_]
+    slots = {m: np.array([neighbour_of[i][m] for i in lane_follower]) * B + lane_run for m in range(len(weights[0]))}
+    slot_graph = LocalGraph(index=0, neighbour_weights=dict(enumerate(weights[0])), pinning=locals_[0].pinning)
+    return [_Group(_StackedAgent(first, slot_graph), slice(0, n * B), slots)]
+
+
+class _StackedAgent(FollowerAgent):
+    """A :class:`FollowerAgent` for every follower at once: its neighbours are the slots of a
+    local graph all followers share (slot m: each follower's m-th neighbour)."""
+
+    def __init__(self, scenario: Scenario, slot_graph: LocalGraph) -> None:
+        self.index = 0
+        self.local = slot_graph
+        self.model = scenario.nominal_plant(0)
+        self.controller = make_controller(scenario.controller.name, scenario.controller.params, slot_graph, self.model)
+        self.dt = scenario.dt
+        self.neighbours = tuple(sorted(slot_graph.neighbour_weights))
+        self.pinned = slot_graph.pinned
+        self._last_acc = np.full(self.model.n_joints, np.nan)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None = None) -> list[RunLog]:
@@ -199,56 +240,65 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
     """
     check_batchable(scenarios)
     first = scenarios[0]
-    K, B = first.n_steps, len(scenarios)
+    K, B, n = first.n_steps, len(scenarios), first.n_followers
     leader = Leader(first)
     plant = LanePlantSimulator(scenarios)
-    agents = [FollowerAgent(first, i) for i in range(first.n_followers)]
-    ref_p, ref_v, ref_a = _reference_table(scenarios)
+    groups = _groups(first, B)
+    ref_p, ref_v, ref_a = _reference_table(scenarios, n)
     lag = first.lag
-    p0 = plant.plants[0]
+    p0 = plant.plant
+    L = plant.lanes
     nj, n_in, n_internal, n_extra = p0.n_joints, p0.n_inputs, len(p0.internal_names), len(p0.extra_names)
-    logs = [_LaneLog(K, B, {
-        'measured_position': nj, 'measured_velocity': nj, 'measured_extra': len(p0.extra_names),
-        'shared_acceleration': nj, 'command': n_in, 'diagnostics': len(a.controller.diagnostic_names),
-        'true_position': nj, 'true_velocity': nj, 'applied_input': n_in,
-        'internals': nj + len(p0.internal_names)}) for a in agents]
+    diag_names = groups[0].agent.controller.diagnostic_names
+    log = {name: np.empty((K, w, L)) for name, w in (
+        ('measured_position', nj), ('measured_velocity', nj), ('measured_extra', n_extra),
+        ('shared_acceleration', nj), ('command', n_in), ('diagnostics', len(diag_names)),
+        ('true_position', nj), ('true_velocity', nj), ('applied_input', n_in), ('internals', nj + n_internal))}
+    mp, mv, mx, sa = log['measured_position'], log['measured_velocity'], log['measured_extra'], log['shared_acceleration']
+    cmd, diag, tp, tv = log['command'], log['diagnostics'], log['true_position'], log['true_velocity']
+    ui, internals = log['applied_input'], log['internals']
     done = np.full(B, K)
     status = ['completed'] * B
-    cut_faults: dict[int, list[str]] = {}  # a diverged lane's faults when it was cut
+    cut_faults: dict[int, list[str]] = {}  # a diverged run's faults when it was cut
     report_every = max(1, K // 100)
-    previous: list[Any] | None = None
+    previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    commands = np.empty((n_in, L))
     with np.errstate(all='ignore'):  # a diverged lane runs on in NaN until the batch ends
         for k in range(K):
             tk = leader.time(k)
             ref = LeaderSample(ref_p[k], ref_v[k], ref_a[k])
-            measured = plant.measure()
-            shared = [a.share(m) for a, m in zip(agents, measured)]
+            pos, vel, extra = plant.measure()
+            acc = sa[k]
+            for g in groups:
+                acc[:, g.lanes] = g.agent._last_acc
+            shared = (pos, vel, acc)
             source = shared if lag == 0 else previous
-            commands = []
-            for a, m, log in zip(agents, measured, logs):
-                own = shared[a.index]
-                nbs = {j: (source[j] if source is not None else None) for j in a.neighbours}
-                out = a.control(tk, own, m.extra, nbs, ref)
-                commands.append(out.u)
-                arr = log.arrays
-                arr['measured_position'][k] = own.position
-                arr['measured_velocity'][k] = own.velocity
-                if n_extra:
-                    arr['measured_extra'][k] = m.extra
-                arr['shared_acceleration'][k] = own.acceleration
-                arr['command'][k] = out.u if np.shape(out.u)[:1] == (n_in,) else np.nan
-                diag = arr['diagnostics']
-                for col, name in enumerate(a.controller.diagnostic_names):
-                    diag[k, col] = out.diagnostics[name]
-            steps, diverged = plant.advance(commands)
-            for log, st in zip(logs, steps):
-                arr = log.arrays
-                arr['true_position'][k] = st.true_position
-                arr['true_velocity'][k] = st.true_velocity
-                arr['applied_input'][k] = st.applied_input
-                arr['internals'][k, :nj] = st.disturbance
-                if n_internal:
-                    arr['internals'][k, nj:] = st.internals
+            for g in groups:
+                a, lanes = g.agent, g.lanes
+                own = AgentState(pos[:, lanes], vel[:, lanes], acc[:, lanes])
+                nbs = {j: (AgentState(source[0][:, src], source[1][:, src], source[2][:, src])
+                           if source is not None else None) for j, src in g.sources.items()}
+                out = a.control(tk, own, extra[:, lanes], nbs, ref)
+                u = out.u
+                if np.shape(u)[:1] == (n_in,):
+                    commands[:, lanes] = u
+                    cmd[k, :, lanes] = u
+                else:  # the plant rejects a command of the wrong length: NaN in the log, the last one held
+                    commands[:, lanes] = np.nan
+                    cmd[k, :, lanes] = np.nan
+                for col, name in enumerate(diag_names):
+                    diag[k, col, lanes] = out.diagnostics[name]
+            mp[k] = pos
+            mv[k] = vel
+            if n_extra:
+                mx[k] = extra
+            st, diverged = plant.advance(commands)
+            tp[k] = st.true_position
+            tv[k] = st.true_velocity
+            ui[k] = st.applied_input
+            internals[k, :nj] = st.disturbance
+            if n_internal:
+                internals[k, nj:] = st.internals
             previous = shared
             for b in np.flatnonzero((diverged >= 0) & (done == K)):
                 done[b] = k + 1
@@ -258,21 +308,20 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
                 progress(k + 1, K)
 
     t = np.arange(K, dtype=np.int64) * first.dt_ns / 1e9
-    names = [(tuple(p.joint_names), tuple(p.input_names), tuple(a.controller.diagnostic_names),
-              plant.internal_names(i), tuple(p.extra_names)) for i, (p, a) in enumerate(zip(plant.plants, agents))]
-    bounds = [getattr(a.controller, 'reaching_time_bound', None) for a in agents]
+    names = dict(joint_names=tuple(p0.joint_names), input_names=tuple(p0.input_names), diagnostic_names=diag_names,
+                 internal_names=plant.internal_names(), extra_names=tuple(p0.extra_names))
+    bounds = [getattr(g.agent.controller, 'reaching_time_bound', None) for g in groups]
     out = []
     for b, sc in enumerate(scenarios):
         end = int(done[b])
-        followers = [FollowerLog(joint_names=jn, input_names=inn, diagnostic_names=dn, internal_names=itn,
-                                 extra_names=en, **log.lane(b, end))
-                     for (jn, inn, dn, itn, en), log in zip(names, logs)]
+        followers = [FollowerLog(**names, **{name: np.ascontiguousarray(a[:end, :, i * B + b]) for name, a in log.items()})
+                     for i in range(n)]
         metadata = run_metadata(sc, 'offline')
         faults = cut_faults[b] if b in cut_faults else plant.lane_faults(b)
-        lane_status = status[b]
-        if faults and lane_status == 'completed':
-            lane_status = 'degraded: ' + '; '.join(faults)
-        metadata['status'] = lane_status
+        run_status = status[b]
+        if faults and run_status == 'completed':
+            run_status = 'degraded: ' + '; '.join(faults)
+        metadata['status'] = run_status
         if faults:
             metadata['faults'] = json.dumps(faults)
         extra: dict[str, Any] = {}
@@ -280,15 +329,23 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
             try:
                 extra['reaching_time_bound'] = {
                     'controller': sc.controller.name,
-                    'per_follower': [float(_lane_view(a.controller, b, B).reaching_time_bound()) for a in agents]}
+                    'per_follower': [float(_lane_view(*_controller_lane(groups, i, b, B, n)).reaching_time_bound())
+                                     for i in range(n)]}
             except Exception:  # noqa: BLE001 - an optional report must never break a run
                 pass
-        lane_ref = [r[:end] if r.ndim == 2 else np.ascontiguousarray(r[:end, :, b]) for r in (ref_p, ref_v, ref_a)]
+        run_ref = [r[:end] if r.ndim == 2 else np.ascontiguousarray(r[:end, :, b]) for r in (ref_p, ref_v, ref_a)]
         out.append(RunLog(t=t[:end].copy(), dt=sc.dt, leader_joint_names=tuple(leader.joint_names),
-                          reference_position=lane_ref[0].copy(), reference_velocity=lane_ref[1].copy(),
-                          reference_acceleration=lane_ref[2].copy(), followers=followers, metadata=metadata,
+                          reference_position=run_ref[0].copy(), reference_velocity=run_ref[1].copy(),
+                          reference_acceleration=run_ref[2].copy(), followers=followers, metadata=metadata,
                           extra=extra))
     return out
+
+
+def _controller_lane(groups: list[_Group], i: int, b: int, B: int, n: int) -> tuple[Any, int, int]:
+    """The controller of follower ``i`` of run ``b``, its lane there and its number of lanes."""
+    if len(groups) == 1:  # every follower in one controller
+        return groups[0].agent.controller, i * B + b, n * B
+    return groups[i].agent.controller, b, B
 
 
 def _lane_view(obj: Any, b: int, B: int) -> Any:

@@ -107,3 +107,21 @@ def test_what_cannot_form_a_batch_is_refused_in_one_line(s0_dict):
     arm = load_scenario(SCENARIOS / 'a0_angle_stage.yaml')
     with pytest.raises(ConfigError, match='cannot run as lanes'):
         simulate_batch([arm])
+
+
+@pytest.mark.parametrize('controller', ('ftsmc', 'asmc'))
+@pytest.mark.parametrize('neighbour_data', ('previous_step', 'same_step'))
+def test_lanes_equal_their_runs_on_a_chain_and_with_same_step_data(s0_dict, controller, neighbour_data):
+    """A chain (followers differ in neighbours and pinning: one controller per follower) and a ring
+    of 4 (every follower alike: one controller for all), with either neighbour-data rule."""
+    for topology, n in (({'preset': 'chain', 'n': 3, 'pinned': [1]}, 3), ({'preset': 'ring', 'n': 4}, 4)):
+        data = copy.deepcopy(s0_dict)
+        data.update(duration=0.3, topology=topology, neighbour_data=neighbour_data,
+                    controller={'name': controller, 'params': {'error': 'consensus'} if controller == 'asmc' else {}},
+                    metrics={'follower': 1, 'eps': 0.025, 't_w': 0.05, 't_d': 0.1})
+        data['plant']['initial_positions'] = [0.1 * (i + 1) for i in range(n)]
+        data['plant']['initial_velocities'] = [0.0] * n
+        scenarios = [scenario_from_dict({**data, 'seed': seed, 'perturbation': {'mass': m, 'damping': 1.0}})
+                     for seed, m in ((0, 1.0), (1, 1.4))]
+        for lane, sc in zip(simulate_batch(scenarios), scenarios):
+            assert_same_run(lane, simulate(sc))
