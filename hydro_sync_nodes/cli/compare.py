@@ -49,6 +49,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='parallel runs (processes); default: the number of cores (%(default)s here); '
                    'results do not depend on it')
     p.add_argument('--overwrite', action='store_true', help='replace the bags and results already in DIR')
+    p.add_argument('--no-batch', dest='batch', action='store_false',
+                   help='run every run alone (default: runs of one structure as one batch; same results)')
     p.add_argument('--report', type=Path, metavar='FILE',
                    help='also write the paper comparison report (Markdown) and its figures')
     p.add_argument('--figures', type=Path, metavar='DIR', help='figure directory of --report (default: FILE\'s '
@@ -89,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     command = 'hydrosync ' + ' '.join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ['compare'] else ''
     start = time.perf_counter()
     result = run_comparison(config, args.out, jobs=args.jobs, overwrite=args.overwrite,
-                            progress=None if args.quiet else _log, command=command)
+                            progress=None if args.quiet else _log, command=command, batch=args.batch)
     wall = time.perf_counter() - start
     runs = result.runs()
     print(f'{len(runs)} runs in {wall:.1f} s ({args.jobs} job{"s" if args.jobs != 1 else ""}); '

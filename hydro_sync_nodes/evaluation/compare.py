@@ -57,8 +57,10 @@ __all__ = [
     'ScenarioEntry',
     'TuningSpec',
     'bag_name',
+    'batches',
     'display_path',
     'execute',
+    'execute_batch',
     'format_csv',
     'format_json',
     'format_markdown',
@@ -624,13 +626,30 @@ def score_run(log: Any, scenario: Scenario) -> dict[str, float]:
 
 def execute(task: RunTask, out_dir: str | None) -> dict[str, Any]:
     """Simulate one task, write its bag (if any) and return its results row."""
-    from ..bag.export import write_run
     from ..engine.simulate import simulate
 
     scenario = scenario_from_dict(task.data, f'{task.scenario}/{task.controller}')
     start = time.perf_counter()
     log = simulate(scenario)
-    wall = time.perf_counter() - start
+    return _finish(task, scenario, log, time.perf_counter() - start, out_dir)
+
+
+def execute_batch(tasks: Sequence[RunTask], out_dir: str | None) -> list[dict[str, Any]]:
+    """Simulate tasks of one structure as one batch (:mod:`hydro_sync_nodes.engine.batch`); each
+    row's ``wall_s`` is its share of the batch's time."""
+    from ..engine.batch import simulate_batch
+
+    scenarios = [scenario_from_dict(t.data, f'{t.scenario}/{t.controller}') for t in tasks]
+    start = time.perf_counter()
+    logs = simulate_batch(scenarios)
+    share = (time.perf_counter() - start) / len(tasks)
+    return [_finish(t, sc, log, share, out_dir) for t, sc, log in zip(tasks, scenarios, logs)]
+
+
+def _finish(task: RunTask, scenario: Scenario, log: Any, wall: float, out_dir: str | None) -> dict[str, Any]:
+    """Write the run's bag (if any) and return its results row."""
+    from ..bag.export import write_run
+
     status = log.metadata.get('status', 'completed')
     if task.bag is not None and out_dir is not None:
         write_run(log, Path(out_dir) / task.bag)
@@ -641,37 +660,80 @@ def execute(task: RunTask, out_dir: str | None) -> dict[str, Any]:
     return row
 
 
-def _execute_packed(args: tuple[RunTask, str | None]) -> tuple[int, dict[str, Any]]:
-    return args[0].index, execute(*args)
+BATCH_MAX_RUNS = 24
+"""Most runs in one batch (its log holds every step of every run until the batch ends)."""
+
+
+def batches(tasks: Sequence[RunTask], max_runs: int = BATCH_MAX_RUNS) -> list[list[RunTask]]:
+    """The tasks in work items: tasks of one batch structure together (at most ``max_runs``, split
+    evenly), every other task alone; items in plan order of their first task."""
+    from ..engine.batch import batch_key, check_batchable
+
+    groups: dict[str, list[RunTask]] = {}
+    items: list[list[RunTask]] = []
+    for t in tasks:
+        sc = scenario_from_dict(t.data, f'{t.scenario}/{t.controller}')
+        try:
+            check_batchable([sc])
+        except ConfigError:
+            items.append([t])
+            continue
+        key = batch_key(sc)
+        if key not in groups:
+            groups[key] = []
+            items.append(groups[key])
+        groups[key].append(t)
+    out = []
+    for item in items:
+        parts = -(-len(item) // max_runs)
+        size = -(-len(item) // parts)
+        out.extend(item[i:i + size] for i in range(0, len(item), size))
+    return out
+
+
+def _execute_item(args: tuple[list[RunTask], str | None]) -> list[tuple[int, dict[str, Any]]]:
+    item, out_dir = args
+    rows = execute_batch(item, out_dir) if len(item) > 1 else [execute(item[0], out_dir)]
+    return [(t.index, row) for t, row in zip(item, rows)]
 
 
 def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
-              progress: ProgressFn | None = None) -> list[dict[str, Any]]:
-    """Run tasks (``jobs > 1``: a process pool, longest runs first); rows come back in plan order."""
+              progress: ProgressFn | None = None, *, batch: bool = True) -> list[dict[str, Any]]:
+    """Run tasks (``jobs > 1``: a process pool, longest work first); rows come back in plan order.
+
+    With ``batch`` the tasks that can share a batch run as one (same rows, bit for bit: each
+    batch lane equals its run alone), the others one by one.
+    """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ConfigError(f'--jobs must be an integer >= 1, got {jobs!r}')
-    rows: list[dict[str, Any]] = []
     total = len(tasks)
+    reported = 0
 
     def report(row: dict[str, Any]) -> None:
-        rows.append(row)
+        nonlocal reported
+        reported += 1
         if progress is not None:
-            progress(f'[{len(rows)}/{total}] {row["gains"]} {row["scenario"]} {row["controller"]} seed {row["seed"]}: '
+            progress(f'[{reported}/{total}] {row["gains"]} {row["scenario"]} {row["controller"]} seed {row["seed"]}: '
                      f'RMSE {_fmt_sig(row["rmse"])}, ST2 {_fmt_sig(row["st2"])} s, '
                      f'E {_fmt_sig(row["energy_u2"])} ({row["wall_s"]:.1f} s, {row["status"]})')
 
-    if jobs == 1 or total <= 1:
-        for t in tasks:
-            report(execute(t, out_dir))
-        return rows
-    # longest runs first, so that no long run starts last and leaves the other workers idle
-    order = sorted(tasks, key=lambda t: -estimated_cost(t))
-    ctx = multiprocessing.get_context('spawn')
+    items = batches(tasks) if batch else [[t] for t in tasks]
     done: list[tuple[int, dict[str, Any]]] = []
-    with ctx.Pool(processes=min(jobs, total)) as pool:
-        for index, row in pool.imap_unordered(_execute_packed, [(t, out_dir) for t in order], chunksize=1):
-            done.append((index, row))
-            report(row)
+    if jobs == 1 or len(items) <= 1:
+        for item in items:
+            for index, row in _execute_item((item, out_dir)):
+                done.append((index, row))
+                report(row)
+    else:
+        # longest work first, so that no long item starts last and leaves the other workers idle
+        # (a batch of B runs costs about 1 + B / 16 runs alone)
+        order = sorted(items, key=lambda item: -estimated_cost(item[0]) * (1.0 + (len(item) - 1) / 16.0))
+        ctx = multiprocessing.get_context('spawn')
+        with ctx.Pool(processes=min(jobs, len(items))) as pool:
+            for rows in pool.imap_unordered(_execute_item, [(item, out_dir) for item in order], chunksize=1):
+                for index, row in rows:
+                    done.append((index, row))
+                    report(row)
     done.sort(key=lambda item: item[0])
     return [row for _, row in done]
 
@@ -773,6 +835,7 @@ def run_comparison(
     bags: bool = True,
     progress: ProgressFn | None = None,
     command: str = '',
+    batch: bool = True,
 ) -> ComparisonResult:
     """Run the whole comparison and write its results into ``out_dir`` (see :func:`write_results`).
 
@@ -792,7 +855,7 @@ def run_comparison(
             progress(f'skipped: {s["controller"]} on {s["scenario"]} ({s["gains"]}): {s["reason"]}')
         progress(f'{len(tasks)} runs, {jobs} job{"s" if jobs != 1 else ""}')
     start, cpu0, load0 = time.perf_counter(), _cpu_seconds(), _load()
-    rows = run_tasks(tasks, str(out), jobs, progress)
+    rows = run_tasks(tasks, str(out), jobs, progress, batch=batch)
     wall, cpu, load1 = time.perf_counter() - start, _cpu_seconds() - cpu0, _load()
     info = {
         'name': config.name,
@@ -801,6 +864,7 @@ def run_comparison(
         'out_dir': display_path(out),
         'command': command,
         'jobs': jobs,
+        'batch': batch,
         'cpu_count': os.cpu_count(),
         'n_runs': len(tasks),
         'wall_time_s': wall,

@@ -13,8 +13,10 @@ from hydro_sync_nodes.core.controllers import make_params
 from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.evaluation.compare import (
     CSV_FIELDS,
+    batches,
     latin_hypercube,
     load_comparison,
+    plan_runs,
     read_results,
     run_comparison,
     tune_gains,
@@ -115,6 +117,35 @@ def test_parallel_jobs_give_the_rows_of_one_job(tmp_path):
     two = run_comparison(config, tmp_path / 'two', jobs=2).runs()
     assert [(r['controller'], r['rmse'], r['energy_u2']) for r in one] == \
         [(r['controller'], r['rmse'], r['energy_u2']) for r in two]
+
+
+def test_batched_runs_give_the_rows_and_bags_of_runs_alone(tmp_path):
+    """S0, S1 and S3 (two seeds) for two controllers: the S3 seeds batch together, S0 and S1 together."""
+    config = load_comparison([S0, SCENARIOS / 's1_continuous_disturbance.yaml', S3], controllers='ftsmc,etasmc',
+                             seeds=2, duration=0.5)
+    tasks, _ = plan_runs(config)
+    assert sorted(len(item) for item in batches(tasks)) == [2, 2, 2, 2]
+    for jobs in (1, 2):
+        run_comparison(config, tmp_path / f'alone{jobs}', batch=False, jobs=jobs)
+        run_comparison(config, tmp_path / f'batched{jobs}', jobs=jobs)
+        alone, batched = (_csv_rows(tmp_path / f'{kind}{jobs}' / 'results.csv') for kind in ('alone', 'batched'))
+        assert len(alone) == 12
+        assert [{k: v for k, v in r.items() if k != 'wall_s'} for r in alone] == \
+            [{k: v for k, v in r.items() if k != 'wall_s'} for r in batched]
+    for bag in (tmp_path / 'alone1' / 'bags').iterdir():
+        files = sorted(p.relative_to(bag) for p in bag.rglob('*') if p.is_file())
+        assert files == sorted(p.relative_to(tmp_path / 'batched1' / 'bags' / bag.name)
+                               for p in (tmp_path / 'batched1' / 'bags' / bag.name).rglob('*') if p.is_file())
+        for f in files:
+            assert (bag / f).read_bytes() == (tmp_path / 'batched1' / 'bags' / bag.name / f).read_bytes(), f
+
+
+def test_batches_keep_plan_order_and_split_large_groups_evenly():
+    config = load_comparison([S3], controllers='pid', seeds=30, duration=0.2)
+    tasks, _ = plan_runs(config)
+    items = batches(tasks, max_runs=24)
+    assert [len(i) for i in items] == [15, 15]
+    assert [t.index for i in items for t in i] == list(range(30))
 
 
 def test_existing_results_are_kept_unless_overwrite(tmp_path):
