@@ -27,7 +27,9 @@ Value = Union[float, np.ndarray]
 
 def rows(vector: np.ndarray) -> list[Any]:
     """A per-joint vector as a list with one value per joint: floats for ``(n,)``, lane arrays for ``(n, B)``."""
-    return vector.tolist() if vector.ndim == 1 else list(vector)
+    if vector.ndim == 1:
+        return vector.tolist()
+    return [vector[0]] if vector.shape[0] == 1 else list(vector)
 
 
 def tanh(x: Value) -> Value:
@@ -39,9 +41,13 @@ def tanh(x: Value) -> Value:
 def power(x: Value, p: float) -> Value:
     """``x ** p``; for lanes with an array exponent, since numpy computes ``x ** 0.5`` and ``x ** 2``
     with ``sqrt`` and ``square``, whose results differ in the last bit from ``pow``."""
-    if isinstance(x, np.ndarray):
+    if isinstance(x, np.ndarray) and p in _FAST_POWERS:
         return np.power(x, np.full(x.shape, p))
     return x ** p
+
+
+_FAST_POWERS = (0.5, 2.0, -1.0, 0.0, 1.0)
+"""Exponents numpy replaces by another function when the exponent is a Python number."""
 
 
 def sqrt(x: Value) -> Value:

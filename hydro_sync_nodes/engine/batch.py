@@ -261,7 +261,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
     status = ['completed'] * B
     cut_faults: dict[int, list[str]] = {}  # a diverged run's faults when it was cut
     report_every = max(1, K // 100)
-    previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    previous: np.ndarray | None = None
     commands = np.empty((n_in, L))
     with np.errstate(all='ignore'):  # a diverged lane runs on in NaN until the batch ends
         for k in range(K):
@@ -271,13 +271,12 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
             acc = sa[k]
             for g in groups:
                 acc[:, g.lanes] = g.agent._last_acc
-            shared = (pos, vel, acc)
+            shared = np.concatenate((pos, vel, acc))  # (3 n_joints, lanes): one gather per neighbour
             source = shared if lag == 0 else previous
             for g in groups:
                 a, lanes = g.agent, g.lanes
                 own = AgentState(pos[:, lanes], vel[:, lanes], acc[:, lanes])
-                nbs = {j: (AgentState(source[0][:, src], source[1][:, src], source[2][:, src])
-                           if source is not None else None) for j, src in g.sources.items()}
+                nbs = {j: (_state_of(source[:, src], nj) if source is not None else None) for j, src in g.sources.items()}
                 out = a.control(tk, own, extra[:, lanes], nbs, ref)
                 u = out.u
                 if np.shape(u)[:1] == (n_in,):
@@ -339,6 +338,11 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
                           reference_acceleration=run_ref[2].copy(), followers=followers, metadata=metadata,
                           extra=extra))
     return out
+
+
+def _state_of(rows: np.ndarray, nj: int) -> AgentState:
+    """The AgentState in ``rows``: position, velocity and acceleration stacked, (3 n_joints, lanes)."""
+    return AgentState(rows[:nj], rows[nj:2 * nj], rows[2 * nj:])
 
 
 def _controller_lane(groups: list[_Group], i: int, b: int, B: int, n: int) -> tuple[Any, int, int]:
