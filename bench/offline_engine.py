@@ -1,8 +1,9 @@
-"""Speed of the offline engine on S0 for three controllers, with and without the bag (prints figures).
+"""Speed of the offline engine: runs alone, with and without the bag; batch mode; the comparison (prints figures).
 
 Usage::
 
-    .venv/bin/python bench/offline_engine.py [--controllers ftsmc pid dobc] [--duration 20] [--repeat 1] [--json FILE]
+    .venv/bin/python bench/offline_engine.py [--controllers ftsmc pid dobc] [--duration 20] [--repeat 1]
+        [--batch-sizes 1 10 100 300] [--no-target-comparison] [--json FILE]
 
 Each run is made as ``hydrosync compare`` makes it (:func:`hydro_sync_nodes.evaluation.compare.load_comparison`
 on S0, :func:`~hydro_sync_nodes.evaluation.compare.plan_runs`), then timed in two parts:
@@ -10,6 +11,12 @@ on S0, :func:`~hydro_sync_nodes.evaluation.compare.plan_runs`), then timed in tw
 log into a temporary bag. The figure is simulated seconds per wall second (the engine's
 real-time factor), without and with the bag. If ``runs/comparison/results.json`` exists, the
 wall time of that whole comparison is quoted from its ``info`` (it is not rerun here).
+
+Batch mode (:func:`hydro_sync_nodes.engine.batch.simulate_batch`), side by side with the same
+runs made alone: S3 (noise, delay, saturation) with FTSMC for B seeds at once, in runs x
+simulated seconds per CPU second. Then the comparison the target names, 7 controllers on S0,
+S1, S2-P1..P3 and S3 x 10 seeds, 20 s each (105 runs, no bags), run as ``hydrosync compare``
+runs it (batched, every core), and a sample of those runs made alone for the per-step figure.
 """
 from __future__ import annotations
 
@@ -51,7 +58,78 @@ def recorded_comparison(path: Path = COMPARISON_RESULTS) -> dict[str, Any] | Non
     return out
 
 
-def run(controllers: tuple[str, ...] = ('ftsmc', 'pid', 'dobc'), duration: float = 20.0, repeat: int = 1) -> dict[str, Any]:
+PAPER_CONTROLLERS = ('ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc')
+TARGET_SCENARIOS = ('s0_step_disturbances', 's1_continuous_disturbance', 's2_p1_mass', 's2_p2_damping', 's2_p3_both',
+                    's3_nonideal')
+
+
+def batch_throughput(sizes: tuple[int, ...] = (1, 10, 100, 300), duration: float = 2.0) -> dict[str, Any]:
+    """Runs x simulated seconds per CPU second of S3 / FTSMC: B seeds as one batch, and runs alone."""
+    from hydro_sync_nodes.engine.batch import simulate_batch
+    from hydro_sync_nodes.engine.scenario import load_scenario
+    from hydro_sync_nodes.engine.simulate import simulate
+
+    base = load_scenario(REPO / 'config' / 'scenarios' / 's3_nonideal.yaml').replace(duration=duration)
+    simulate(base.replace(duration=0.05))
+    simulate_batch([base.replace(duration=0.05)])
+    alone = []
+    for seed in range(3):
+        t0 = time.process_time()
+        simulate(base.replace(seed=seed))
+        alone.append(time.process_time() - t0)
+    alone_rate = duration / statistics.median(alone)
+    rows = {}
+    for B in sizes:
+        t0, w0 = time.process_time(), time.perf_counter()
+        simulate_batch([base.replace(seed=s) for s in range(B)])
+        cpu, wall = time.process_time() - t0, time.perf_counter() - w0
+        rate = B * duration / cpu
+        rows[str(B)] = {'runs': B, 'cpu_s': round(cpu, 3), 'wall_s': round(wall, 3), 'run_sim_s_per_cpu_s': round(rate, 1),
+                        'vs_alone': round(rate / alone_rate, 1)}
+        print(f'batch B = {B:>4}: {rate:7.1f} runs x sim s per CPU s ({rate / alone_rate:.1f}x runs alone)', flush=True)
+    print(f'runs alone: {alone_rate:.1f} runs x sim s per CPU s', flush=True)
+    return {'scenario': 'S3', 'controller': 'ftsmc', 'duration_s': duration, 'n_followers': 3,
+            'alone_run_sim_s_per_cpu_s': round(alone_rate, 2), 'alone_cpu_s': [round(x, 3) for x in alone],
+            'by_batch_size': rows}
+
+
+def target_comparison(duration: float = 20.0, seeds: int = 10, jobs: int | None = None) -> dict[str, Any]:
+    """The comparison of the target (7 controllers x S0-S3, S3 with ``seeds`` seeds; no bags), batched,
+    and two of its runs alone (FTSMC on S0 and on S3) for the per-step estimate."""
+    import os
+
+    from hydro_sync_nodes.engine.scenario import scenario_from_dict
+    from hydro_sync_nodes.engine.simulate import simulate
+    from hydro_sync_nodes.evaluation.compare import batches, load_comparison, plan_runs, run_tasks
+
+    jobs = jobs or os.cpu_count() or 1
+    files = [REPO / 'config' / 'scenarios' / f'{name}.yaml' for name in TARGET_SCENARIOS]
+    config = load_comparison(files, controllers=','.join(PAPER_CONTROLLERS), seeds=seeds, duration=duration)
+    tasks, _ = plan_runs(config, bags=False)
+    sample = [t for t in tasks if t.controller == 'ftsmc' and t.scenario in ('S0', 'S3')][:2]
+    alone = []
+    for t in sample:
+        t0 = time.perf_counter()
+        simulate(scenario_from_dict(t.data, 'sample'))
+        alone.append(time.perf_counter() - t0)
+    per_run_alone = statistics.mean(alone)
+    t0 = time.perf_counter()
+    rows = run_tasks(tasks, None, jobs)
+    wall = time.perf_counter() - t0
+    estimate_alone = per_run_alone * len(tasks) / jobs
+    items = batches(tasks)
+    print(f'target comparison ({len(tasks)} runs of {duration:g} s, no bags, {jobs} jobs, {len(items)} batches): '
+          f'{wall:.1f} s batched; runs alone would take about {estimate_alone:.0f} s '
+          f'({per_run_alone:.2f} s per run); target {TARGET_COMPARISON_S:g} s', flush=True)
+    return {'n_runs': len(tasks), 'duration_s': duration, 'seeds': seeds, 'jobs': jobs, 'bags': False,
+            'batches': [len(i) for i in items], 'wall_s': round(wall, 2), 'target_s': TARGET_COMPARISON_S,
+            'alone_sample_s': [round(x, 2) for x in alone], 'alone_estimate_s': round(estimate_alone, 1),
+            'speedup': round(estimate_alone / wall, 1),
+            'completed': sum(1 for r in rows if r['status'] == 'completed')}
+
+
+def run(controllers: tuple[str, ...] = ('ftsmc', 'pid', 'dobc'), duration: float = 20.0, repeat: int = 1,
+        batch_sizes: tuple[int, ...] = (1, 10, 100, 300), target: bool = True) -> dict[str, Any]:
     from hydro_sync_nodes.bag.export import write_run
     from hydro_sync_nodes.engine.scenario import scenario_from_dict
     from hydro_sync_nodes.engine.simulate import simulate
@@ -94,8 +172,10 @@ def run(controllers: tuple[str, ...] = ('ftsmc', 'pid', 'dobc'), duration: float
     if comparison and comparison.get('wall_time_s'):
         print(f'full comparison ({comparison["n_runs"]} runs, {comparison["jobs"]} jobs) took '
               f'{comparison["wall_time_s"]:.0f} s; target {TARGET_COMPARISON_S:g} s: {comparison["gap_factor"]}x over')
+    batch = batch_throughput(batch_sizes, 2.0 if duration >= 2.0 else duration)
+    target_run = target_comparison(duration, 10 if duration >= 20.0 else 2) if target else None
     return {'scenario': 'S0', 'duration_s': duration, 'dt_s': 0.001, 'n_followers': 3, 'repeat': repeat,
-            'by_controller': rows, 'comparison': comparison}
+            'by_controller': rows, 'comparison': comparison, 'batch': batch, 'target_comparison': target_run}
 
 
 def main() -> int:
@@ -103,9 +183,14 @@ def main() -> int:
     parser.add_argument('--controllers', nargs='+', default=['ftsmc', 'pid', 'dobc'])
     parser.add_argument('--duration', type=float, default=20.0, help='simulated seconds (default 20)')
     parser.add_argument('--repeat', type=int, default=1, help='runs per controller (median; default 1)')
+    parser.add_argument('--batch-sizes', type=int, nargs='+', default=[1, 10, 100, 300], metavar='B',
+                        help='runs per batch to measure (default 1 10 100 300)')
+    parser.add_argument('--no-target-comparison', action='store_true',
+                        help='leave out the 105-run comparison of the target (about a minute on 2 cores)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='also write the figures as JSON')
     args = parser.parse_args()
-    write_json(args.json, run(tuple(args.controllers), args.duration, args.repeat))
+    write_json(args.json, run(tuple(args.controllers), args.duration, args.repeat, tuple(args.batch_sizes),
+                              not args.no_target_comparison))
     return 0
 
 

@@ -164,9 +164,20 @@ def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
                          verdict(n, 0, higher_is_better=False)))
     eng, _ = section_state(data, 'engine')
     if eng:
+        tc = eng.get('target_comparison') or {}
+        if tc:
+            rows.append((f'Comparison of the target ({tc.get("n_runs")} runs: 7 controllers x S0-S3, '
+                         f'{fmt(tc.get("duration_s"), 0)} s each, no bags), batched, wall time',
+                         fmt(tc.get('wall_s'), 1, 's'), '<= 10 s', verdict(tc.get('wall_s'), 10.0, higher_is_better=False)))
         comp = eng.get('comparison') or {}
-        rows.append(('Full controller comparison, wall time (recorded)', fmt(comp.get('wall_time_s'), 0, 's'),
-                     '<= 10 s', verdict(comp.get('wall_time_s'), 10.0, higher_is_better=False)))
+        rows.append(('Full controller comparison with bags, A0 and B0, wall time (recorded)',
+                     fmt(comp.get('wall_time_s'), 0, 's'), '<= 10 s',
+                     verdict(comp.get('wall_time_s'), 10.0, higher_is_better=False)))
+        batch = (eng.get('batch') or {}).get('by_batch_size') or {}
+        if batch:
+            best = max(batch.values(), key=lambda r: r['run_sim_s_per_cpu_s'])
+            rows.append((f'Batch mode, runs x sim s per CPU s (S3, B = {best["runs"]})', fmt(best['run_sim_s_per_cpu_s'], 0),
+                         'measured', f'{fmt(best["vs_alone"], 1)}x runs alone'))
     return rows
 
 
@@ -332,17 +343,36 @@ def render(data: dict[str, Any]) -> str:
               'Simulated seconds per wall second (runs x sim s / s for one run at a time):', '']
         L += table(('controller', 'simulate [s]', 'sim s per s', '+ bag [s]', 'sim s per s with bag', 'steps/s',
                     'bag msg/s'), rows)
+        batch = eng.get('batch') or {}
+        if batch.get('by_batch_size'):
+            L += [f'Batch mode (`engine/batch.py`): {batch.get("scenario")} with {batch.get("controller")} (noise, delay, '
+                  f'saturation), B seeds as one batch, {fmt(batch.get("duration_s"), 0)} s each; every lane equals '
+                  'its run alone bit for bit (tested). Runs alone, side by side: '
+                  f'{fmt(batch.get("alone_run_sim_s_per_cpu_s"), 1)} runs x sim s per CPU s.', '']
+            L += table(('runs per batch', 'CPU [s]', 'runs x sim s per CPU s', 'vs runs alone'),
+                       [(r['runs'], fmt(r['cpu_s'], 2), fmt(r['run_sim_s_per_cpu_s'], 1), f'{fmt(r["vs_alone"], 1)}x')
+                        for r in batch['by_batch_size'].values()])
+        tc = eng.get('target_comparison')
+        if tc:
+            L += [f'The comparison the target names ({tc.get("n_runs")} runs: 7 controllers on S0, S1, S2-P1..P3 and S3 '
+                  f'x {tc.get("seeds")} seeds, {fmt(tc.get("duration_s"), 0)} s at 1 ms, no bags), run as `hydrosync '
+                  f'compare` runs it ({len(tc.get("batches") or [])} batches of {", ".join(map(str, tc.get("batches") or []))} '
+                  f'runs, {tc.get("jobs")} jobs): **{fmt(tc.get("wall_s"), 1)} s** of wall time, target <= 10 s: '
+                  f'{verdict(tc.get("wall_s"), 10.0, False)}. The same runs alone would take about '
+                  f'{fmt(tc.get("alone_estimate_s"), 0)} s (two of them timed alone in this run, '
+                  f'{", ".join(fmt(x, 2) for x in tc.get("alone_sample_s") or [])} s), {fmt(tc.get("speedup"), 1)}x more. '
+                  'A batch step costs about as many numpy calls whatever its width, and on these cores one call on a '
+                  'few dozen lanes costs about 1 us: the structure of the target gives only 14 batches of 5 and 10 runs '
+                  '(sensor delay and gains are structure), so the per-step cost dominates; 10 s would need batches of '
+                  'about 3x the width (for example the sensor delay as a lane value) or fewer numpy calls per step.', '']
         comp = eng.get('comparison')
         if comp and comp.get('wall_time_s'):
-            L += [f'The full comparison (`{comp.get("command")}`; {comp.get("n_runs")} runs, {comp.get("jobs")} jobs on '
-                  f'{comp.get("cpu_count")} CPUs) took {fmt(comp.get("wall_time_s"), 0)} s of wall time and '
-                  f'{fmt(comp.get("cpu_time_s"), 0)} s of CPU as recorded in `{comp.get("source")}` '
-                  f'({comp.get("file_date", "")}); it is not rerun here. Target <= 10 s: '
-                  f'{verdict(comp.get("wall_time_s"), 10.0, False)}, {fmt(comp.get("gap_factor"), 1)}x over. '
-                  f'At about {fmt(comp.get("per_run_s"), 1)} s per 20 s run the per-step Python engine cannot get '
-                  'there with 2 cores: 10 s for all runs needs a vectorized batch engine that steps every run '
-                  '(scenario x controller x seed) of a comparison as one array per time step, about '
-                  f'{fmt(comp.get("gap_factor"), 0)}x less wall time than now.', '']
+            L += [f'The full comparison (`{comp.get("command")}`; {comp.get("n_runs")} runs with a bag each, A0 and B0 '
+                  f'included, {comp.get("jobs")} jobs on {comp.get("cpu_count")} CPUs) took '
+                  f'{fmt(comp.get("wall_time_s"), 0)} s of wall time and {fmt(comp.get("cpu_time_s"), 0)} s of CPU as '
+                  f'recorded in `{comp.get("source")}` ({comp.get("file_date", "")}); it is not rerun here. '
+                  'Besides the batches it holds the bag of every run (about 1.3 s each) and runs that cannot batch: '
+                  'A0 on the excavator arm and B0 (one 80,000-step run of the 3-DOF arm).', '']
         else:
             L += ['No recorded full comparison (`runs/comparison/results.json`) to quote.', '']
         L += [phase_note(data, 'engine'), '']

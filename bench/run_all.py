@@ -121,7 +121,7 @@ def main() -> int:
     def engine() -> dict[str, Any]:
         import offline_engine
 
-        return offline_engine.run(('ftsmc', 'pid', 'dobc'), 5.0 if quick else 20.0, 1)
+        return offline_engine.run(('ftsmc', 'pid', 'dobc'), 5.0 if quick else 20.0, 1, (1, 10) if quick else (1, 10, 100, 300))
 
     def recorder() -> dict[str, Any]:
         import recorder as recorder_mod

@@ -123,7 +123,14 @@ def _fake_bench() -> dict:
                 'pid': {'sim_s': 2.0, 'rtf_no_bag': 10.0, 'write_s': 1.0, 'rtf_with_bag': 6.7, 'steps_per_s': 10000.0,
                         'bag_msg_per_s': 380000.0}},
                 'comparison': {'wall_time_s': 394.0, 'n_runs': 162, 'jobs': 2, 'cpu_count': 2, 'gap_factor': 39.4,
-                               'per_run_s': 4.9, 'command': 'hydrosync compare', 'source': 'runs/x'}}},
+                               'per_run_s': 4.9, 'command': 'hydrosync compare', 'source': 'runs/x'},
+                'batch': {'scenario': 'S3', 'controller': 'ftsmc', 'duration_s': 2.0, 'alone_run_sim_s_per_cpu_s': 3.4,
+                          'by_batch_size': {'1': {'runs': 1, 'cpu_s': 0.4, 'run_sim_s_per_cpu_s': 5.0, 'vs_alone': 1.5},
+                                            '100': {'runs': 100, 'cpu_s': 1.8, 'run_sim_s_per_cpu_s': 113.0,
+                                                    'vs_alone': 33.2}}},
+                'target_comparison': {'n_runs': 105, 'duration_s': 20.0, 'seeds': 10, 'jobs': 2, 'batches': [5, 10],
+                                      'wall_s': 30.5, 'alone_sample_s': [5.1, 6.3], 'alone_estimate_s': 300.0,
+                                      'speedup': 9.8}}},
             'recorder': {'result': {'from_run': recorder.from_run(lock_raw), 'without_recorder': 'not possible',
                                     'writer_ceiling': {'write': {'msg_per_s': 400000.0},
                                                        'write_many': {'msg_per_s': 500000.0},
@@ -155,6 +162,9 @@ def test_report_renders_every_section_with_targets():
     assert 'the benchmark failed (RuntimeError: boom)' in md
     assert 'Not measured in this run: not selected (--only).' in md
     assert '22.5 %' in md and '2026-01-01' in md
+    target = next(r for r in report.headline(data) if r[0].startswith('Comparison of the target'))
+    assert target[1:] == ('30.5 s', '<= 10 s', 'missed')
+    assert '| 100 | 1.80 | 113.0 | 33.2x |' in md
 
 
 @pytest.mark.parametrize('value, target, higher, expected', [
