@@ -6,9 +6,12 @@ gains, sensor and actuator. They may differ in what is only numbers: seed (senso
 reference, disturbance, perturbation of the true plants, initial state, name and metrics.
 Every value then carries one *lane* per run on its last axis
 (:mod:`hydro_sync_nodes.core.lanes`) and each step costs one pass through the same controller,
-plant, sensor and actuator code the per-step engine and the nodes use. Lane ``b`` of the result
-is bit for bit the run :func:`~hydro_sync_nodes.engine.simulate.simulate` makes of
-``scenarios[b]`` alone (tested), metadata included.
+plant, sensor and actuator code the per-step engine and the nodes use. The plant side also
+stacks the followers (lane ``i * B + b``: follower ``i`` of run ``b``), and so does the controller
+side when every follower's local graph has the same weights slot by slot (all-to-all, rings):
+one controller object then runs every follower of every run. Run ``b`` of the result is bit for
+bit the run :func:`~hydro_sync_nodes.engine.simulate.simulate` makes of ``scenarios[b]`` alone
+(tested), metadata included.
 
 Not supported (the per-step engine runs them): plants without a lane form (only the normalized
 cylinder has one), link faults.

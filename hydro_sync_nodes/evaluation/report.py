@@ -444,8 +444,10 @@ def _section_setup(lines: list[str], res: _Results, info: Mapping[str, Any], map
         cpu_text = (f' and {float(cpu):.0f} s ({float(cpu) / 60:.1f} min) of CPU time' if _finite(cpu) else '')
         add(f'The full comparison ({info.get("n_runs", "?")} runs, bags included) took **{float(wall):.0f} s '
             f'({float(wall) / 60:.1f} min)** of wall time{cpu_text} with `--jobs {info.get("jobs", 1)}` on a '
-            f'{info.get("cpu_count", "?")}-core machine' + _load_text(info) + '. The report itself takes a few '
-            'seconds more (it reads the dual-stage and B0 bags for the figures).')
+            f'{info.get("cpu_count", "?")}-core machine' + _load_text(info)
+            + ('; runs of one structure ran as one batch (the same results as alone, bit for bit)'
+               if info.get('batch') else '')
+            + '. The report itself takes a few seconds more (it reads the dual-stage and B0 bags for the figures).')
         add('')
 
 

@@ -125,3 +125,22 @@ def test_lanes_equal_their_runs_on_a_chain_and_with_same_step_data(s0_dict, cont
                      for seed, m in ((0, 1.0), (1, 1.4))]
         for lane, sc in zip(simulate_batch(scenarios), scenarios):
             assert_same_run(lane, simulate(sc))
+
+
+@pytest.mark.parametrize('controller, params', [
+    ('pid', {'u_limit': 0.6, 'i_clamp': 0.3}),  # conditional integration while saturated
+    ('pid', {'antiwindup': 'back_calculation', 'u_limit': 0.6, 'error': 'consensus', 'feedforward': True}),
+    ('asmc', {'dead_zone': True, 'leakage': 0.5, 'K_max': 1.5, 'K_min': 1.0}),
+    ('etasmc', {'delta_s': 0.01, 'min_inter_event': 0.003, 'max_hold': 0.02}),
+    ('fixed_time_smc', {'alpha': 0.5, 'beta': 2.0}),  # exponents numpy computes by sqrt and square
+    ('ftsmc', {'use_do': True, 'sigma_a': 0.5, 'switch': 'sat', 'gamma': 0.5, 'accel_source': 'shared'}),
+    ('smc', {'switch': 'sign', 'error': 'consensus', 'accel_source': 'shared'}),
+    ('dobc', {'error': 'consensus', 'feedforward': False}),
+])
+def test_lanes_equal_their_runs_alone_with_other_options(s0_dict, controller, params):
+    data = _variants(s0_dict, controller)
+    for d in data:
+        d['controller'] = {'name': controller, 'params': params}
+    scenarios = [scenario_from_dict(d) for d in data]
+    for lane, sc in zip(simulate_batch(scenarios), scenarios):
+        assert_same_run(lane, simulate(sc))
