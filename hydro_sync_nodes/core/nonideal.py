@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ['Actuator', 'ActuatorSpec', 'LaneSensor', 'Sensor', 'SensorSpec']
+__all__ = ['Actuator', 'ActuatorSpec', 'LaneActuator', 'LaneSensor', 'Sensor', 'SensorSpec']
 
 
 @dataclass(frozen=True)
@@ -76,51 +76,84 @@ class Sensor:
             self._buffer.append(sample)
             position, velocity, extra = self._buffer.popleft()
         if spec.noisy:
-            z_pos, z_vel, z_extra = self._normal_draws(position.shape, extra.shape)
-            position = position + spec.noise_position * z_pos
-            velocity = velocity + spec.noise_velocity * z_vel
+            rng = self._rng
+            position = position + spec.noise_position * rng.standard_normal(position.shape)
+            velocity = velocity + spec.noise_velocity * rng.standard_normal(velocity.shape)
             if extra.size:
-                extra = extra + spec.noise_extra * z_extra
+                extra = extra + spec.noise_extra * rng.standard_normal(extra.shape)
         return position, velocity, extra
 
-    def _normal_draws(self, shape: tuple[int, ...], extra_shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-        """Standard normal draws of one step: position, velocity, then extra (none if it is empty)."""
-        rng = self._rng
-        z_pos, z_vel = rng.standard_normal(shape), rng.standard_normal(shape)
-        return z_pos, z_vel, rng.standard_normal(extra_shape) if extra_shape[0] else z_vel[:0]
 
+class LaneSensor:
+    """:class:`Sensor` s of many followers at once (lanes: the last axis of every value).
 
-class LaneSensor(Sensor):
-    """The :class:`Sensor` of many followers at once (lanes: the last axis of every value).
-
-    Lane ``l`` draws its noise from its own generator, seeded ``keys[l] = (seed, follower_index)``
-    as that follower's sensor in a run made alone would, in the same order; the draws are taken a
-    block of steps at a time.
+    Lane ``l`` has its own spec ``specs[l]`` and noise generator, seeded ``keys[l] = (seed,
+    follower_index)``, so that it reports exactly what that follower's :class:`Sensor` reports in
+    a run made alone: the sample of ``delay_steps`` steps ago (the first sample until there is
+    one), plus noise drawn in the same order. Draws are taken a block of steps at a time.
     """
 
     BLOCK = 1024
     """Steps of noise drawn per generator call."""
 
-    def __init__(self, spec: SensorSpec, keys: list[tuple[int, int]]) -> None:
-        self._lanes = [Sensor(spec, seed, index) for seed, index in keys]
-        super().__init__(spec, *keys[0])
+    def __init__(self, specs: list[SensorSpec], keys: list[tuple[int, int]]) -> None:
+        for spec in specs:
+            spec.validate()
+        self.specs = specs
+        self._keys = [(int(seed), int(index)) for seed, index in keys]
+        delays = np.array([spec.delay_steps for spec in specs])
+        self._depth = int(delays.max())
+        self._by_delay = {int(d): np.flatnonzero(delays == d) for d in np.unique(delays)}
+        noisy = np.array([spec.noisy for spec in specs])
+        self._noisy: np.ndarray | bool | None = (True if noisy.all() else noisy) if noisy.any() else None
+        self._sigma = tuple(np.array([getattr(spec, f) for spec in specs])
+                            for f in ('noise_position', 'noise_velocity', 'noise_extra'))
+        self.reset()
 
     def reset(self) -> None:
-        super().reset()
-        for lane in self._lanes:
-            lane.reset()
+        self._rngs = [np.random.default_rng(key) for key in self._keys]
+        self._buffer: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=self._depth + 1)
         self._block: np.ndarray | None = None
         self._row = 0
 
-    def _normal_draws(self, shape: tuple[int, ...], extra_shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-        n, m = shape[0], extra_shape[0]
+    def measure(
+        self, position: np.ndarray, velocity: np.ndarray, extra: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Push the true sample of this step (every value (width, lanes)) and return the measured one."""
+        if self._depth:
+            sample = (position.copy(), velocity.copy(), extra.copy())
+            if not self._buffer:
+                self._buffer.extend([sample] * self._depth)
+            self._buffer.append(sample)
+            if len(self._by_delay) == 1:
+                position, velocity, extra = self._buffer[0]
+            else:  # lanes with delay d take the sample of d steps ago
+                position, velocity, extra = (a.copy() for a in sample)
+                for d, lanes in self._by_delay.items():
+                    if d:
+                        old = self._buffer[-1 - d]
+                        position[:, lanes], velocity[:, lanes], extra[:, lanes] = (a[:, lanes] for a in old)
+        noisy = self._noisy
+        if noisy is not None:
+            n, m = position.shape[0], extra.shape[0]
+            z = self._draws(2 * n + m)
+            sp, sv, sx = self._sigma
+            position = np.where(noisy, position + sp * z[:n], position)
+            velocity = np.where(noisy, velocity + sv * z[n:2 * n], velocity)
+            if m:
+                extra = np.where(noisy, extra + sx * z[2 * n:], extra)
+        return position, velocity, extra
+
+    def _draws(self, width: int) -> np.ndarray:
+        """One step of standard normal draws, (width, lanes): a lane's position, velocity, then extra draws."""
         if self._block is None or self._row == self._block.shape[0]:
-            width = 2 * n + m
-            self._block = np.stack([lane._rng.standard_normal((self.BLOCK, width)) for lane in self._lanes], axis=-1)
+            self._block = np.stack([rng.standard_normal((self.BLOCK, width)) if spec.noisy
+                                    else np.zeros((self.BLOCK, width)) for rng, spec in zip(self._rngs, self.specs)],
+                                   axis=-1)
             self._row = 0
         z = self._block[self._row]
         self._row += 1
-        return z[:n], z[n:2 * n], z[2 * n:]
+        return z
 
 
 @dataclass(frozen=True)
@@ -166,6 +199,36 @@ class Actuator:
             out = np.clip(out, -spec.saturation, spec.saturation)
         if spec.rate_limit != math.inf:
             step = spec.rate_limit * dt
+            out = np.clip(out, self._last - step, self._last + step)
+        self._last = out
+        return out.copy()
+
+
+class LaneActuator(Actuator):
+    """:class:`Actuator` s of many followers at once: lane ``l`` saturates and rate-limits with
+    ``specs[l]`` (an unbounded limit leaves its lanes as they are, bit for bit)."""
+
+    def __init__(self, specs: list[ActuatorSpec], n_inputs: int, lanes: int) -> None:
+        for spec in specs:
+            spec.validate()
+        self.specs = specs
+        self.n_inputs = n_inputs
+        saturation = np.array([spec.saturation for spec in specs])
+        rate = np.array([spec.rate_limit for spec in specs])
+        self._saturation = saturation if np.isfinite(saturation).any() else None
+        self._rate = rate if np.isfinite(rate).any() else None
+        self._lanes = lanes
+        self.reset()
+
+    def reset(self) -> None:
+        self._last = np.zeros((self.n_inputs, self._lanes))
+
+    def apply(self, u: np.ndarray, dt: float) -> np.ndarray:
+        out = np.array(u, dtype=float)
+        if self._saturation is not None:
+            out = np.clip(out, -self._saturation, self._saturation)
+        if self._rate is not None:
+            step = self._rate * dt
             out = np.clip(out, self._last - step, self._last + step)
         self._last = out
         return out.copy()

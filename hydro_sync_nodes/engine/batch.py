@@ -2,8 +2,9 @@
 
 A batch is a list of scenarios that share their structure: followers and topology, time step
 and horizon, neighbour data, integrator, plant kind and nominal parameters, controller and its
-gains, sensor and actuator. They may differ in what is only numbers: seed (sensor noise),
-reference, disturbance, perturbation of the true plants, initial state, name and metrics.
+gains. They may differ in what is only numbers: seed, sensor (delay, noise) and actuator
+(saturation, rate limit), reference, disturbance, perturbation of the true plants, initial
+state, name and metrics.
 Every value then carries one *lane* per run on its last axis
 (:mod:`hydro_sync_nodes.core.lanes`) and each step costs one pass through the same controller,
 plant, sensor and actuator code the per-step engine and the nodes use. The plant side also
@@ -28,7 +29,7 @@ import numpy as np
 from ..core.controllers import make_controller
 from ..core.errors import ConfigError
 from ..core.integrators import integrate
-from ..core.nonideal import Actuator, LaneSensor
+from ..core.nonideal import Actuator, LaneActuator, LaneSensor
 from ..core.types import AgentState, LeaderSample, LocalGraph
 from .agents import FollowerAgent, Leader, PlantStep, rejection_lines
 from .runlog import FollowerLog, RunLog
@@ -37,7 +38,7 @@ from .simulate import ProgressFn, run_metadata
 
 __all__ = ['BATCH_VARYING', 'batch_key', 'check_batchable', 'simulate_batch']
 
-BATCH_VARYING = ('name', 'description', 'seed', 'reference', 'disturbance', 'perturbation', 'metrics',
+BATCH_VARYING = ('name', 'description', 'seed', 'reference', 'disturbance', 'perturbation', 'nonideal', 'metrics',
                  'plant.initial_positions', 'plant.initial_velocities')
 """Resolved-scenario entries that may differ between the runs of one batch."""
 
@@ -86,12 +87,14 @@ class LanePlantSimulator:
         self.method, self.substeps = first.integrator.method, first.integrator.substeps
         plants = [sc.true_plant(i) for i in range(n) for sc in scenarios]
         self.plant = type(plants[0]).lanes(plants)
-        self.sensor = LaneSensor(first.sensor, [(sc.seed, i) for i in range(n) for sc in scenarios])
-        self.actuator = Actuator(first.actuator, self.plant.n_inputs)
+        lanes = [(i, sc) for i in range(n) for sc in scenarios]
+        self.sensor = LaneSensor([sc.sensor for _, sc in lanes], [(sc.seed, i) for i, sc in lanes])
+        actuators = [sc.actuator for _, sc in lanes]
+        self.actuator = (Actuator(first.actuator, self.plant.n_inputs) if all(a == first.actuator for a in actuators)
+                         else LaneActuator(actuators, self.plant.n_inputs, n * B))
         self.disturbance = _disturbance_table(scenarios)
         self.state = np.stack([p.initial_state(sc.plant.initial_positions[i], sc.plant.initial_velocities[i])
-                               for p, (i, sc) in zip(plants, ((i, sc) for i in range(n) for sc in scenarios))],
-                              axis=-1)
+                               for p, (i, sc) in zip(plants, lanes)], axis=-1)
         self.k = 0
         n_in = self.plant.n_inputs
         self.rejected = np.zeros(self.lanes, dtype=np.int64)

@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hydro_sync_nodes.core.controllers import make_params
 from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.engine.batch import batch_key, check_batchable, simulate_batch
 from hydro_sync_nodes.engine.runlog import RunLog
-from hydro_sync_nodes.engine.scenario import load_scenario, scenario_from_dict
+from hydro_sync_nodes.engine.scenario import ControllerSpec, load_scenario, scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
@@ -75,10 +76,20 @@ def test_noisy_delayed_saturated_lanes_equal_their_runs_alone(s0_dict, controlle
 def test_the_comparison_scenarios_batch_by_structure():
     s0, s1, s3 = (load_scenario(SCENARIOS / f) for f in ('s0_step_disturbances.yaml', 's1_continuous_disturbance.yaml',
                                                          's3_nonideal.yaml'))
-    assert batch_key(s0) == batch_key(s1) == batch_key(s0.replace(seed=4, name='other'))
-    assert batch_key(s3) != batch_key(s0)  # sensor and actuator are structure
-    with pytest.raises(ConfigError, match=r"'nonideal' differs"):
-        check_batchable([s0, s3])
+    assert batch_key(s0) == batch_key(s1) == batch_key(s3) == batch_key(s0.replace(seed=4, name='other'))
+    with pytest.raises(ConfigError, match=r"'controller' differs"):
+        check_batchable([s0, s3.replace(controller=ControllerSpec('smc', make_params('smc')))])
+
+
+def test_lanes_with_different_sensors_and_actuators_equal_their_runs_alone(s0_dict):
+    """S0-like lanes beside noisy, delayed, saturated ones (and other delays) in one batch."""
+    base = _variants(s0_dict, 'ftsmc')[0]
+    nonideal = [{}, {'saturation': 1.0, 'rate_limit': 50.0, 'noise_position': 1e-3, 'noise_velocity': 1e-2,
+                     'delay_steps': 5},
+                {'delay_steps': 2}, {'noise_velocity': 2e-2}, {'rate_limit': 20.0}]
+    scenarios = [scenario_from_dict({**base, 'seed': k, 'nonideal': ni}) for k, ni in enumerate(nonideal)]
+    for lane, sc in zip(simulate_batch(scenarios), scenarios):
+        assert_same_run(lane, simulate(sc))
 
 
 @pytest.mark.filterwarnings('ignore:overflow encountered')

@@ -120,11 +120,11 @@ def test_parallel_jobs_give_the_rows_of_one_job(tmp_path):
 
 
 def test_batched_runs_give_the_rows_and_bags_of_runs_alone(tmp_path):
-    """S0, S1 and S3 (two seeds) for two controllers: the S3 seeds batch together, S0 and S1 together."""
+    """S0, S1 and S3 (two seeds) for two controllers: one batch per controller."""
     config = load_comparison([S0, SCENARIOS / 's1_continuous_disturbance.yaml', S3], controllers='ftsmc,etasmc',
                              seeds=2, duration=0.5)
     tasks, _ = plan_runs(config)
-    assert sorted(len(item) for item in batches(tasks)) == [2, 2, 2, 2]
+    assert [len(item) for item in batches(tasks)] == [4, 4]
     for jobs in (1, 2):
         run_comparison(config, tmp_path / f'alone{jobs}', batch=False, jobs=jobs)
         run_comparison(config, tmp_path / f'batched{jobs}', jobs=jobs)
