@@ -19,7 +19,7 @@ from typing import Any, Union
 
 import numpy as np
 
-__all__ = ['Value', 'any_true', 'clip', 'copysign', 'maximum', 'nan_to_zero', 'power', 'rows', 'sign', 'sqrt', 'tanh', 'where']
+__all__ = ['Value', 'any_true', 'clip', 'copysign', 'maximum', 'nan_to_zero', 'power', 'rows', 'value', 'sign', 'sqrt', 'tanh', 'where']
 
 Value = Union[float, np.ndarray]
 """A float (one run) or an array with one entry per lane on its last axis."""
@@ -41,6 +41,8 @@ def tanh(x: Value) -> Value:
 def power(x: Value, p: float) -> Value:
     """``x ** p``; for lanes with an array exponent, since numpy computes ``x ** 0.5`` and ``x ** 2``
     with ``sqrt`` and ``square``, whose results differ in the last bit from ``pow``."""
+    if isinstance(p, np.ndarray):  # an array exponent never takes numpy's shortcuts
+        return np.power(x, p)
     if isinstance(x, np.ndarray) and p in _FAST_POWERS:
         return np.power(x, np.full(x.shape, p))
     return x ** p
@@ -48,6 +50,11 @@ def power(x: Value, p: float) -> Value:
 
 _FAST_POWERS = (0.5, 2.0, -1.0, 0.0, 1.0)
 """Exponents numpy replaces by another function when the exponent is a Python number."""
+
+
+def value(x: Any) -> Value:
+    """``float(x)`` for a number, a copy for lanes (a gain that differs between the runs of a batch)."""
+    return x.astype(float) if isinstance(x, np.ndarray) else float(x)
 
 
 def sqrt(x: Value) -> Value:

@@ -1,10 +1,12 @@
 """Batch mode of the offline engine: many runs of one structure, integrated together.
 
 A batch is a list of scenarios that share their structure: followers and topology, time step
-and horizon, neighbour data, integrator, plant kind and nominal parameters, controller and its
-gains. They may differ in what is only numbers: seed, sensor (delay, noise) and actuator
-(saturation, rate limit), reference, disturbance, perturbation of the true plants, initial
-state, name and metrics.
+and horizon, neighbour data, integrator, plant kind and nominal parameters, the controller and
+its options (switch, error mode, anti-windup strategy ...). They may differ in what is only
+numbers: the controller's gains, seed, sensor (delay, noise) and actuator (saturation, rate
+limit), reference, disturbance, perturbation of the true plants, initial state, name and
+metrics. A gain that differs becomes a lane array in the controller's Params
+(:func:`~hydro_sync_nodes.core.controllers.common.stack_params`).
 Every value then carries one *lane* per run on its last axis
 (:mod:`hydro_sync_nodes.core.lanes`) and each step costs one pass through the same controller,
 plant, sensor and actuator code the per-step engine and the nodes use. The plant side also
@@ -20,6 +22,7 @@ cylinder has one), link faults.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 from collections.abc import Sequence
 from typing import Any
@@ -27,13 +30,14 @@ from typing import Any
 import numpy as np
 
 from ..core.controllers import make_controller
+from ..core.controllers.common import lane_params, stack_params
 from ..core.errors import ConfigError
 from ..core.integrators import integrate
 from ..core.nonideal import Actuator, LaneActuator, LaneSensor
 from ..core.types import AgentState, LeaderSample, LocalGraph
 from .agents import FollowerAgent, Leader, PlantStep, rejection_lines
 from .runlog import FollowerLog, RunLog
-from .scenario import Scenario
+from .scenario import ControllerSpec, Scenario
 from .simulate import ProgressFn, run_metadata
 
 __all__ = ['BATCH_VARYING', 'batch_key', 'check_batchable', 'simulate_batch']
@@ -44,8 +48,11 @@ BATCH_VARYING = ('name', 'description', 'seed', 'reference', 'disturbance', 'per
 
 
 def batch_key(scenario: Scenario) -> str:
-    """What runs of one batch must share: the resolved scenario without :data:`BATCH_VARYING`."""
+    """What runs of one batch must share: the resolved scenario without :data:`BATCH_VARYING` and
+    without the controller's numeric gains (those may differ too; its options may not)."""
     data = scenario.resolved()
+    gains = data['controller']['params']
+    data['controller']['params'] = {k: v for k, v in gains.items() if isinstance(v, (bool, str))}
     for name in BATCH_VARYING:
         section, _, key = name.partition('.')
         if key:
@@ -202,7 +209,7 @@ class _Group:
         self.agent, self.lanes, self.sources = agent, lanes, sources
 
 
-def _groups(first: Scenario, B: int) -> list[_Group]:
+def _groups(gains: list[Any], first: Scenario, B: int) -> list[_Group]:
     """One group of every follower if their local graphs agree slot by slot (same neighbour
     weights in the same order, same pinning) and so do their nominal plants, else one group per
     follower."""
@@ -213,14 +220,16 @@ def _groups(first: Scenario, B: int) -> list[_Group]:
     stackable = (n > 1 and len(set(weights)) == 1 and len({loc.pinning for loc in locals_}) == 1
                  and len(set(first.plant.heterogeneity)) == 1)  # the nominal plants are then equal too
     if not stackable:
-        return [_Group(FollowerAgent(first, i), slice(i * B, (i + 1) * B),
+        per_run = first.replace(controller=ControllerSpec(first.controller.name, stack_params(gains)))
+        return [_Group(FollowerAgent(per_run, i), slice(i * B, (i + 1) * B),
                        {j: slice(j * B, (j + 1) * B) for j in locals_[i].neighbour_weights}) for i in range(n)]
     lane_run = np.tile(np.arange(B), n)
     lane_follower = np.repeat(np.arange(n), B)
     neighbour_of = [list(loc.neighbour_weights) for loc in locals_]
     slots = {m: np.array([neighbour_of[i][m] for i in lane_follower]) * B + lane_run for m in range(len(weights[0]))}
     slot_graph = LocalGraph(index=0, neighbour_weights=dict(enumerate(weights[0])), pinning=locals_[0].pinning)
-    return [_Group(_StackedAgent(first, slot_graph), slice(0, n * B), slots)]
+    every_lane = first.replace(controller=ControllerSpec(first.controller.name, stack_params(gains * n)))
+    return [_Group(_StackedAgent(every_lane, slot_graph), slice(0, n * B), slots)]
 
 
 class _StackedAgent(FollowerAgent):
@@ -249,7 +258,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
     K, B, n = first.n_steps, len(scenarios), first.n_followers
     leader = Leader(first)
     plant = LanePlantSimulator(scenarios)
-    groups = _groups(first, B)
+    groups = _groups([sc.controller.params for sc in scenarios], first, B)
     ref_p, ref_v, ref_a = _reference_table(scenarios, n)
     lag = first.lag
     p0 = plant.plant
@@ -359,10 +368,12 @@ def _controller_lane(groups: list[_Group], i: int, b: int, B: int, n: int) -> tu
 
 
 def _lane_view(obj: Any, b: int, B: int) -> Any:
-    """A shallow copy of ``obj`` whose lane arrays (last axis B) hold only lane ``b``."""
+    """A shallow copy of ``obj`` whose lane arrays (last axis B) and lane gains hold only lane ``b``."""
     view = copy.copy(obj)
     for name, value in vars(obj).items():
         if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[-1] == B:
             lane = value[..., b]
             setattr(view, name, float(lane) if lane.ndim == 0 else lane.copy())
+        elif name == 'params' and dataclasses.is_dataclass(value):
+            setattr(view, name, lane_params(value, b))
     return view

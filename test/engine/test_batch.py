@@ -155,3 +155,30 @@ def test_lanes_equal_their_runs_alone_with_other_options(s0_dict, controller, pa
     scenarios = [scenario_from_dict(d) for d in data]
     for lane, sc in zip(simulate_batch(scenarios), scenarios):
         assert_same_run(lane, simulate(sc))
+
+
+GAIN_SETS = {  # per controller: lanes with other gains, limits switched on in some lanes only
+    'ftsmc': [{}, {'lambda1': 3.0, 'K2': 2.0, 'gamma_a': 10.0}, {'sigma_a': 0.5, 'gamma': 0.5}],
+    'smc': [{}, {'K': 2.0, 'lam': 1.6}, {'K': 0.6, 'lam': 0.4}],
+    'etasmc': [{}, {'K0': 2.0, 'gamma_K': 1.0, 'lam': 1.2}, {'max_hold': 0.02, 'min_inter_event': 0.003}],
+    'pid': [{}, {'Kp': 20.0, 'Ki': 0.0, 'Kd': 6.0}, {'u_limit': 0.6, 'i_clamp': 0.3}],
+    'fixed_time_smc': [{}, {'k1': 2.0, 'k2': 0.5, 'lam': 1.6}, {'alpha': 0.7, 'beta': 2.0}],
+    'dobc': [{}, {'lam': 1.6, 'k_s': 2.5, 'L': 40.0}, {'L': 5.0}],
+    'asmc': [{}, {'K0': 2.0, 'gamma_K': 1.0, 'lam': 1.2}, {'K_max': 1.4, 'leakage': 0.5, 'K_min': 1.0}],
+}
+
+
+@pytest.mark.parametrize('controller', PAPER_CONTROLLERS)
+def test_lanes_with_other_gains_equal_their_runs_alone(s0_dict, controller):
+    base = _variants(s0_dict, controller)[0]
+    scenarios = [scenario_from_dict({**base, 'controller': {'name': controller, 'params': gains}})
+                 for gains in GAIN_SETS[controller]]
+    scenarios.append(scenario_from_dict({**base, 'name': 'S3', 'seed': 3,
+                                         'controller': {'name': controller, 'params': GAIN_SETS[controller][1]},
+                                         'nonideal': {'noise_position': 1e-3, 'delay_steps': 5, 'saturation': 1.0}}))
+    check_batchable(scenarios)
+    for lane, sc in zip(simulate_batch(scenarios), scenarios):
+        assert_same_run(lane, simulate(sc))
+    with pytest.raises(ConfigError, match=r"'controller' differs"):  # an option is structure
+        option = {'ftsmc': {'switch': 'sat'}, 'pid': {'antiwindup': 'none'}}.get(controller, {'error': 'consensus'})
+        check_batchable([scenarios[0], scenario_from_dict({**base, 'controller': {'name': controller, 'params': option}})])

@@ -82,13 +82,13 @@ class AsmcController(BaselineController):
     def __init__(self, params: AsmcParams, local: LocalGraph, model: Plant) -> None:
         super().__init__(params, local, model)
         self._sw = make_switch(params.switch, params.phi)
-        self._k_max = params.K_max if params.K_max > 0.0 else float('inf')
+        self._k_max = lanes.where(params.K_max > 0.0, params.K_max, float('inf'))
         self.diagnostic_names = tuple(f's/{j}' for j in self.joints) + tuple(f'K_hat/{j}' for j in self.joints)
         self.reset()
 
     def reset(self) -> None:
         """Gains back to ``K0``."""
-        self.K_hat: list[float] = [float(self.params.K0)] * self.n
+        self.K_hat: list[lanes.Value] = [lanes.value(self.params.K0)] * self.n
 
     def _law(self, inp: ControlInput, e_v: list[float], a_ref: list[float], s: list[float], h: float,
              informed: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -106,7 +106,7 @@ class AsmcController(BaselineController):
             for k in range(n):
                 a = abs(s[k])
                 rate = lanes.where(a > phi, g * a, 0.0) if dead else g * a
-                if sigma:
+                if lanes.any_true(sigma != 0.0):  # rate >= 0: a lane with no leakage keeps its bits
                     rate -= sigma * (K[k] - k0)
                 K[k] = lanes.clip(K[k] + h * rate, k_min, k_max)
         return u, acc

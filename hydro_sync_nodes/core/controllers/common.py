@@ -1,8 +1,9 @@
 """Building blocks shared by the follower control laws: consensus errors and smooth switches."""
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -15,11 +16,14 @@ __all__ = [
     'MIN_DT',
     'SWITCHES',
     'check_dt',
+    'lane_params',
     'local_errors',
     'make_switch',
+    'per_lane',
     'sat',
     'sig',
     'sig_f',
+    'stack_params',
 ]
 
 ACCEL_SOURCES = ('leader', 'shared')
@@ -48,6 +52,40 @@ SWITCHES = ('tanh', 'sat', 'sign')
 
 ERROR_MODES = ('tracking', 'consensus')
 """Error definitions a baseline may use: original tracking errors (spec 4) or consensus errors (spec 1.2)."""
+
+
+def stack_params(params: list[Any]) -> Any:
+    """One Params object for the lanes of a batch: a number that differs between ``params`` becomes
+    an array with one entry per lane, everything else stays as it is (it must then be equal).
+
+    Each entry must be validated already; the result is not validated again.
+    """
+    first = params[0]
+    changes = {}
+    for f in dataclasses.fields(first):
+        values = [getattr(p, f.name) for p in params]
+        if all(v == values[0] for v in values):
+            continue
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+            raise ConfigError(f'parameter {f.name!r} differs between the runs of a batch but is not a number')
+        changes[f.name] = np.array(values, dtype=float)
+    return dataclasses.replace(first, **changes) if changes else first
+
+
+def lane_params(params: Any, lane: int) -> Any:
+    """The Params of one lane of :func:`stack_params`' result."""
+    changes = {f.name: float(getattr(params, f.name)[lane]) for f in dataclasses.fields(params)
+               if isinstance(getattr(params, f.name), np.ndarray)}
+    return dataclasses.replace(params, **changes) if changes else params
+
+
+def per_lane(params: Any, fn: Callable[[Any], float]) -> lanes.Value:
+    """``fn(params)``, lane by lane if ``params`` holds lanes (:func:`stack_params`)."""
+    widths = {getattr(params, f.name).shape[0] for f in dataclasses.fields(params)
+              if isinstance(getattr(params, f.name), np.ndarray)}
+    if not widths:
+        return fn(params)
+    return np.array([fn(lane_params(params, b)) for b in range(widths.pop())])
 
 
 def check_dt(dt: float) -> float:

@@ -35,14 +35,14 @@ __all__ = ['DobcController', 'DobcParams', 'ElDisturbanceObserver', 'ScalarDistu
 
 
 class ScalarDisturbanceObserver:
-    """Acceleration-free observer of ``d`` in ``m dv/dt = -c v + b u + d`` (floats only).
+    """Acceleration-free observer of ``d`` in ``m dv/dt = -c v + b u + d`` (floats or lanes).
 
     Call :meth:`estimate` with the measured velocity, then :meth:`update` with the command that is
     applied over the next ``h`` seconds.
     """
 
     def __init__(self, gain: float, mass: float, damping: float, input_gain: float) -> None:
-        self.L = float(gain)
+        self.L = lanes.value(gain)
         self._lm = self.L * float(mass)
         self._c = float(damping)
         self._b = float(input_gain)

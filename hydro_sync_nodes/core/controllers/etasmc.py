@@ -88,8 +88,8 @@ class EtasmcController(AsmcController):
         else:
             fire = ((lanes.maximum([abs(s[k] - s_k[k]) for k in range(self.n)]) >= p.delta_s)
                     & (self._elapsed >= p.min_inter_event - _TIME_TOL))
-            if p.max_hold > 0.0:
-                fire = fire | (self._elapsed >= p.max_hold - _TIME_TOL)
+            if lanes.any_true(p.max_hold > 0.0):
+                fire = fire | ((p.max_hold > 0.0) & (self._elapsed >= p.max_hold - _TIME_TOL))
         k_used = list(self.K_hat)
         if lanes.any_true(fire):
             u, acc = self._law(inp, e_v, a_ref, s, self._elapsed, informed)

@@ -217,7 +217,7 @@ class FtsmcController(Controller):
 
     def reset(self) -> None:
         """Adaptive gain to its initial value, observer to ``d_hat = 0``, ``s(0)`` forgotten."""
-        self.K1_hat = float(self.params.K1_0)
+        self.K1_hat = lanes.value(self.params.K1_0)
         self.theta_hat = 0.0
         self.s0: float | None = None
         if self.observer is not None:
@@ -262,7 +262,7 @@ class FtsmcController(Controller):
             values.append(d_hat)
         if degree > 0.0:
             rate = p.gamma_a * abs(s)
-            if p.sigma_a:
+            if lanes.any_true(p.sigma_a != 0.0):  # rate >= 0: a lane with sigma_a = 0 keeps its bits
                 rate -= p.sigma_a * (k1 - p.K1_0)
             self.K1_hat = lanes.clip(k1 + dt * rate, p.K_min, p.K_max)
         return ControlOutput(

@@ -35,7 +35,7 @@ from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
-from .common import check_dt
+from .common import check_dt, per_lane
 
 __all__ = ['ANTIWINDUP_STRATEGIES', 'PidController', 'PidParams']
 
@@ -101,10 +101,11 @@ class PidController(BaselineController):
 
     def __init__(self, params: PidParams, local: LocalGraph, model: Plant) -> None:
         super().__init__(params, local, model)
-        self._u_lim = params.u_limit if params.u_limit > 0.0 else math.inf
-        self._i_lim = params.i_clamp if params.i_clamp > 0.0 else math.inf
-        tt = params.tracking_time()
-        self._inv_tt = 0.0 if math.isinf(tt) else 1.0 / tt
+        self._u_lim = lanes.where(params.u_limit > 0.0, params.u_limit, math.inf)
+        self._i_lim = lanes.where(params.i_clamp > 0.0, params.i_clamp, math.inf)
+        # 1 / T_t where back-calculation can use it (T_t = 0, possible with Kp = Kd = 0, is refused for it)
+        self._inv_tt = per_lane(params, lambda p: 1.0 / p.tracking_time() if 0.0 < p.tracking_time() < math.inf
+                                else 0.0)
         self._strategy = params.antiwindup
         self.diagnostic_names = tuple(f'i_term/{j}' for j in self.joints) + tuple(
             f'u_unsat/{j}' for j in self.joints
@@ -147,8 +148,8 @@ class PidController(BaselineController):
                 # saturated and the error pushes further into saturation: hold the integral
                 integrated = lanes.where((uk != uu) & (err * (uu - uk) > 0.0), I[k], integrated)
             I[k] = integrated
-            if self._strategy == 'back_calculation' and ki > 0.0:
-                I[k] += dt * self._inv_tt * (uk - uu)
+            if self._strategy == 'back_calculation' and lanes.any_true(ki > 0.0):
+                I[k] += lanes.where(ki > 0.0, dt * self._inv_tt * (uk - uu), 0.0)
             I[k] = lanes.clip(I[k], -self._i_lim, self._i_lim)
         u_arr = np.array(u)
         if self.stage == 'position':
