@@ -105,3 +105,12 @@ def test_invalid_gains_are_rejected_with_the_parameter_named() -> None:
         make_params('pid', {'antiwindup': 'clamp'})
     with pytest.raises(ConfigError, match='u_limit'):
         make_params('pid', {'u_limit': float('nan')})
+
+
+@pytest.mark.parametrize('strategy', ['none', 'conditional_integration'])
+def test_a_pure_integral_law_builds_and_integrates(strategy) -> None:
+    """Kp = Kd = 0 gives a zero tracking time, which only back-calculation would use (and refuses)."""
+    ctl = make({'Kp': 0.0, 'Kd': 0.0, 'Ki': 10.0, 'antiwindup': strategy})
+    step(ctl, 0.1)
+    out = step(ctl, 0.1)
+    assert out.u[0] == pytest.approx(-10.0 * 0.1 * DT)
