@@ -182,3 +182,18 @@ def test_lanes_with_other_gains_equal_their_runs_alone(s0_dict, controller):
     with pytest.raises(ConfigError, match=r"'controller' differs"):  # an option is structure
         option = {'ftsmc': {'switch': 'sat'}, 'pid': {'antiwindup': 'none'}}.get(controller, {'error': 'consensus'})
         check_batchable([scenarios[0], scenario_from_dict({**base, 'controller': {'name': controller, 'params': option}})])
+
+
+def test_commands_outside_the_input_range_are_held_per_lane_as_alone(s0_dict, monkeypatch):
+    """With a valve range of 2 commands are rejected (held) lane by lane, more of them with stiffer gains."""
+    from hydro_sync_nodes.core.plants.normalized_cylinder import NormalizedCylinder
+
+    monkeypatch.setattr(NormalizedCylinder, 'input_range', property(lambda self: 2.0))
+    base = _variants(s0_dict, 'pid')[0]
+    scenarios = [scenario_from_dict({**base, 'controller': {'name': 'pid', 'params': {'Kp': kp}}})
+                 for kp in (1.0, 40.0, 80.0)]
+    logs = simulate_batch(scenarios)
+    for lane, sc in zip(logs, scenarios):
+        assert_same_run(lane, simulate(sc))
+    faults = [log.metadata.get('faults', '') for log in logs]
+    assert len(set(faults)) >= 2 and logs[2].metadata['status'].startswith('degraded: follower 1: ')
