@@ -181,6 +181,25 @@ def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+def _batch_step_text(tc: dict[str, Any]) -> str:
+    """Why the batched comparison takes the time it takes, from its figures."""
+    sizes, jobs = tc.get('batches') or [], tc.get('jobs') or 1
+    if not sizes or not tc.get('wall_s') or not tc.get('duration_s'):
+        return ''
+    rounds = -(-len(sizes) // jobs)
+    steps = round(tc['duration_s'] / 0.001)
+    per_step = tc['wall_s'] / rounds / steps * 1e6
+    return (f'A batch of {max(sizes)} runs ({3 * max(sizes)} lanes) takes about {fmt(per_step, 0)} us per step, so '
+            f'{len(sizes)} batches {rounds} deep on {jobs} cores take {rounds} x {steps:,} steps x that. A step costs '
+            'about as many numpy calls whatever its width (the laws, the consensus errors, the sensor and actuator, '
+            'the integration and the log: on the order of a hundred calls of about 1-3 us each here), so widening a '
+            'batch is cheap (table above) and the number of calls per step is the limit: 10 s would need about '
+            f'{fmt(tc["wall_s"] / 10.0, 1)}x fewer calls per step, or more cores (one batch per controller: '
+            f'{len(sizes)} batches on {len(sizes)} cores would take about {fmt(tc["wall_s"] / rounds, 0)} s), '
+            'or the controllers of a comparison stepped in one array (their laws differ, so they do not share a '
+            'batch now).')
+
+
 def render(data: dict[str, Any]) -> str:
     m = data.get('machine') or {}
     v = data.get('versions') or {}
@@ -361,10 +380,7 @@ def render(data: dict[str, Any]) -> str:
                   f'{verdict(tc.get("wall_s"), 10.0, False)}. The same runs alone would take about '
                   f'{fmt(tc.get("alone_estimate_s"), 0)} s (two of them timed alone in this run, '
                   f'{", ".join(fmt(x, 2) for x in tc.get("alone_sample_s") or [])} s), {fmt(tc.get("speedup"), 1)}x more. '
-                  'A batch step costs about as many numpy calls whatever its width, and on these cores one call on a '
-                  'few dozen lanes costs about 1 us: the structure of the target gives only 14 batches of 5 and 10 runs '
-                  '(sensor delay and gains are structure), so the per-step cost dominates; 10 s would need batches of '
-                  'about 3x the width (for example the sensor delay as a lane value) or fewer numpy calls per step.', '']
+                  + _batch_step_text(tc), '']
         comp = eng.get('comparison')
         if comp and comp.get('wall_time_s'):
             L += [f'The full comparison (`{comp.get("command")}`; {comp.get("n_runs")} runs with a bag each, A0 and B0 '
@@ -489,6 +505,7 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
                               f'`/clock` {d.get("/clock")}, `plant_state` + `plant_internals` '
                               f'{(d.get("plant_state") or 0) + (d.get("plant_internals") or 0)}, `controller_state` '
                               f'{d.get("controller_state")}, reference {d.get("/leader/reference")}.')
+                break  # the same messages in every layout
         tens = [r for r in sc.get('rows', []) if r['n'] == 10 and r.get('cpu_ms_per_step')]
         for r in tens:
             points.append(f'N = 10 {r["topology"]}, {r.get("layout", "per_node")}: '
