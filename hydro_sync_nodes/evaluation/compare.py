@@ -726,8 +726,9 @@ def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
                 report(row)
     else:
         # longest work first, so that no long item starts last and leaves the other workers idle
-        # (a batch of B runs costs about 1 + B / 16 runs alone)
-        order = sorted(items, key=lambda item: -estimated_cost(item[0]) * (1.0 + (len(item) - 1) / 16.0))
+        # (a batch of B runs costs about 0.65 + B / 35 runs alone: docs/performance.md, section 5)
+        order = sorted(items, key=lambda item: -estimated_cost(item[0]) * (1.0 if len(item) == 1
+                                                                            else 0.65 + len(item) / 35.0))
         ctx = multiprocessing.get_context('spawn')
         with ctx.Pool(processes=min(jobs, len(items))) as pool:
             for rows in pool.imap_unordered(_execute_item, [(item, out_dir) for item in order], chunksize=1):
