@@ -3,6 +3,9 @@
 Per sample the order is: delay buffer -> measurement noise -> controller -> saturation ->
 rate limit -> plant. :class:`Sensor` implements the first two, :class:`Actuator` the last two;
 the offline engine and the plant node both use these classes, so both see the same numbers.
+:class:`LaneSensor` and :class:`LaneActuator` do the same for the lanes of a batch
+(:mod:`hydro_sync_nodes.engine.batch`), each lane with its own spec; every lane gives the bits
+the one-run class gives (tested in ``test/engine/test_batch.py``).
 """
 from __future__ import annotations
 
