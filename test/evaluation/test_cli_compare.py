@@ -1,6 +1,7 @@
 """``hydrosync compare`` / ``report`` / ``tune`` as programs: a smoke run and one-line errors with exit 2."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -35,6 +36,21 @@ def test_compare_and_report_smoke(tmp_path):
     proc = _hydrosync('report', str(out), '--out', str(tmp_path / 'again.md'), '--quiet')
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / 'again.md').is_file()
+
+
+def test_compare_batches_by_default_and_no_batch_runs_each_alone(tmp_path):
+    s3 = S0.parent / 's3_nonideal.yaml'
+    for flag, batched in (([], True), (['--no-batch'], False)):
+        out = tmp_path / f'cmp{len(flag)}'
+        proc = _hydrosync('compare', str(S0), str(s3), '--controllers', 'smc', '--seeds', '2', '--duration', '0.3',
+                          '--out', str(out), '--jobs', '1', '--quiet', *flag)
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads((out / 'results.json').read_text())['info']['batch'] is batched
+    strip = [{k: v for k, v in r.items() if k != 'wall_s'} for r in
+             json.loads((tmp_path / 'cmp0' / 'results.json').read_text())['rows']]
+    assert strip == [{k: v for k, v in r.items() if k != 'wall_s'} for r in
+                     json.loads((tmp_path / 'cmp1' / 'results.json').read_text())['rows']]
+    assert len(strip) == 5  # S0, two S3 seeds, their mean and std
 
 
 @pytest.mark.parametrize('args, needle', [
