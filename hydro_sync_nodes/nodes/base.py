@@ -403,9 +403,16 @@ TEARDOWN_LIMIT = 2.0
 
 
 def _bound_teardown(code: int) -> None:
-    """Exit with ``code`` if ``destroy_node`` / ``try_shutdown`` hang (seen now and then with these wheels)."""
+    """Exit with ``code`` if ``destroy_node`` / ``try_shutdown`` hang (seen now and then with these wheels).
+
+    A hang that holds the GIL stops the Python timer too; for that case the C watchdog of
+    ``faulthandler`` writes every thread's stack to the log a second later and exits with 1.
+    """
+    import faulthandler
     import os
     import threading
+
+    faulthandler.dump_traceback_later(TEARDOWN_LIMIT + 1.0, exit=True)
 
     def _exit() -> None:
         sys.stdout.flush()
