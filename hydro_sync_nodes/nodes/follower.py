@@ -22,7 +22,7 @@ In ``lockstep`` mode step 2 waits as long as needed (the plant waits for every c
 ``realtime`` mode it waits at most ``wait_budget`` control periods, then computes with the
 freshest data it has (the newest older reference; a neighbour's newest older state, or none if
 that neighbour missed its deadline); a step whose successor's ``joint_states`` arrives first is
-skipped; a neighbour whose stream missed its QoS deadline is not waited for at all (it counts
+skipped, and so is one whose budget runs out before any reference has arrived; a neighbour whose stream missed its QoS deadline is not waited for at all (it counts
 as missing until its next message). The counts of such substitutions are logged and published
 in the node status.
 """
@@ -284,8 +284,13 @@ class FollowerNode(RunNode):
             ref = self.ref_buf.get(k)
             if ref is None:
                 ref = self._held_reference(k)
-                if ref is None:
+                if ref is None:  # no reference yet at all: the step is skipped, once, and the next one awaited
                     self.counts['steps_skipped'] += 1
+                    del self.js_buf[k]
+                    self.next_k = k + 1
+                    self.progress()
+                    if self.next_k >= self.n_steps:
+                        self._report_done()
                     return
                 self.counts['reference_substituted'] += 1
         nbs: dict[int, AgentState | None] = {}
