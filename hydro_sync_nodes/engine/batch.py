@@ -24,7 +24,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -99,7 +99,7 @@ class LanePlantSimulator:
         actuators = [sc.actuator for _, sc in lanes]
         self.actuator = (Actuator(first.actuator, self.plant.n_inputs) if all(a == first.actuator for a in actuators)
                          else LaneActuator(actuators, self.plant.n_inputs, n * B))
-        self.disturbance = _disturbance_table(scenarios)
+        self.disturbance = _disturbance_table(scenarios, [self.time(k) for k in range(first.n_steps)])
         self.state = np.stack([p.initial_state(sc.plant.initial_positions[i], sc.plant.initial_velocities[i])
                                for p, (i, sc) in zip(plants, lanes)], axis=-1)
         self.k = 0
@@ -108,9 +108,12 @@ class LanePlantSimulator:
         self._accepted = np.zeros((n_in, self.lanes))
         self._applied = np.zeros((n_in, self.lanes))
 
+    def time(self, k: int) -> float:
+        return int(k * self.dt_ns) / 1e9
+
     @property
     def t(self) -> float:
-        return int(self.k * self.dt_ns) / 1e9
+        return self.time(self.k)
 
     def internal_names(self) -> tuple[str, ...]:
         p = self.plant
@@ -164,40 +167,44 @@ class LanePlantSimulator:
         return step, diverged
 
 
-def _disturbance_table(scenarios: Sequence[Scenario]) -> np.ndarray:
-    """``d_i(t_k)`` of every step and lane, (K, n_joints, n * B), sampled by the scenarios' own
-    disturbance objects (once per distinct disturbance)."""
-    first = scenarios[0]
-    K, n = first.n_steps, first.n_followers
-    times = [int(k * first.dt_ns) / 1e9 for k in range(K)]
-    sampled: dict[str, list[np.ndarray]] = {}
-    per_run = []
+def _per_run(scenarios: Sequence[Scenario], section: str, sample: Callable[[Scenario], Any]) -> tuple[list[Any], int]:
+    """``sample(sc)`` of every scenario, computed once per distinct resolved ``section``, and how
+    many distinct ones there were."""
+    cache: dict[str, Any] = {}
+    out = []
     for sc in scenarios:
-        key = json.dumps(sc.resolved()['disturbance'], sort_keys=True)
-        if key not in sampled:
-            sampled[key] = [np.array([d(t) for t in times], dtype=float).reshape(K, -1)
-                            for d in (sc.build_disturbance(i) for i in range(n))]
-        per_run.append(sampled[key])
-    return np.stack([run[i] for i in range(n) for run in per_run], axis=-1)
+        key = json.dumps(sc.resolved()[section], sort_keys=True)
+        if key not in cache:
+            cache[key] = sample(sc)
+        out.append(cache[key])
+    return out, len(cache)
+
+
+def _disturbance_table(scenarios: Sequence[Scenario], times: list[float]) -> np.ndarray:
+    """``d_i(t)`` of every step time and lane, (K, n_joints, n * B), sampled by the scenarios' own
+    disturbance objects."""
+    n = scenarios[0].n_followers
+    runs, _ = _per_run(scenarios, 'disturbance', lambda sc: [
+        np.array([d(t) for t in times], dtype=float).reshape(len(times), -1)
+        for d in (sc.build_disturbance(i) for i in range(n))])
+    return np.stack([run[i] for i in range(n) for run in runs], axis=-1)
 
 
 def _reference_table(scenarios: Sequence[Scenario], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Leader samples of every step: (K, n_joints) if all runs share one reference, else
-    (K, n_joints, n * B) in lane order; and the same per run, (K, n_joints, B) or (K, n_joints)."""
+    """Leader samples (position, velocity, acceleration) of every step: (K, n_joints) if all runs
+    share one reference, else (K, n_joints, n * B) in lane order."""
     K = scenarios[0].n_steps
-    sampled: dict[str, tuple[np.ndarray, ...]] = {}
-    per_run = []
-    for sc in scenarios:
-        key = json.dumps(sc.resolved()['reference'], sort_keys=True)
-        if key not in sampled:
-            leader = Leader(sc)
-            samples = [leader.sample(k) for k in range(K)]
-            sampled[key] = tuple(np.array([getattr(s, f) for s in samples], dtype=float)
-                                 for f in ('position', 'velocity', 'acceleration'))
-        per_run.append(sampled[key])
-    if len(sampled) == 1:
-        return per_run[0]  # type: ignore[return-value]
-    return tuple(np.stack([run[f] for _ in range(n) for run in per_run], axis=-1)  # type: ignore[return-value]
+
+    def sample(sc: Scenario) -> tuple[np.ndarray, ...]:
+        leader = Leader(sc)
+        samples = [leader.sample(k) for k in range(K)]
+        return tuple(np.array([getattr(s, f) for s in samples], dtype=float)
+                     for f in ('position', 'velocity', 'acceleration'))
+
+    runs, distinct = _per_run(scenarios, 'reference', sample)
+    if distinct == 1:
+        return runs[0]  # type: ignore[return-value]
+    return tuple(np.stack([run[f] for _ in range(n) for run in runs], axis=-1)  # type: ignore[return-value]
                  for f in range(3))
 
 
