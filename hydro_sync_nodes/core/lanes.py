@@ -19,7 +19,7 @@ from typing import Any, Union
 
 import numpy as np
 
-__all__ = ['Value', 'any_true', 'clip', 'copysign', 'maximum', 'nan_to_zero', 'power', 'rows', 'value', 'sign', 'sqrt', 'tanh', 'where']
+__all__ = ['Value', 'any_true', 'clip', 'copysign', 'maximum', 'nan_to_zero', 'power', 'rows', 'sign', 'tanh', 'value', 'where']
 
 Value = Union[float, np.ndarray]
 """A float (one run) or an array with one entry per lane on its last axis."""
@@ -55,10 +55,6 @@ _FAST_POWERS = (0.5, 2.0, -1.0, 0.0, 1.0)
 def value(x: Any) -> Value:
     """``float(x)`` for a number, a copy for lanes (a gain that differs between the runs of a batch)."""
     return x.astype(float) if isinstance(x, np.ndarray) else float(x)
-
-
-def sqrt(x: Value) -> Value:
-    return np.sqrt(x) if isinstance(x, np.ndarray) else math.sqrt(x)
 
 
 def copysign(x: Value, y: Value) -> Value:
