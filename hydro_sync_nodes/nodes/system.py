@@ -343,6 +343,16 @@ class RunResult:
     interrupted: bool = False
 
 
+def _teardown_hung(log: Path) -> bool:
+    """The node's log holds the stacks the teardown watchdog writes when the teardown hangs."""
+    try:
+        with log.open('rb') as f:
+            f.seek(max(0, log.stat().st_size - 65536))
+            return b'Timeout (0:00:' in f.read()
+    except OSError:
+        return False
+
+
 def _last_line(path: Path) -> str:
     try:
         lines = [line for line in path.read_text(errors='replace').splitlines() if line.strip()]
@@ -560,8 +570,12 @@ def run_system(
         status = 'unknown: the recorder did not close the bag' if out.exists() else 'failed: no bag was written'
         problems.append(status)
     for name, code in codes.items():
+        log = run_dir / (name + '.log')
         if code != 0:
-            problems.append(f'{name} exited with code {code} (log: {run_dir / (name + ".log")})')
+            problems.append(f'{name} exited with code {code} (log: {log})')
+        if _teardown_hung(log):
+            problems.append(f'{name}: the middleware teardown hung after its work was done; the watchdog '
+                            f'ended the process with its exit code (every thread\'s stack: {log})')
     stats = _read_json(status_file)
     if progress is not None and stats:
         progress(stats)

@@ -1,0 +1,30 @@
+"""The teardown watchdog ends a process with the run's exit code even while a C call holds the GIL."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+HOLD_THE_GIL = r"""
+import re, sys, threading, os
+from hydro_sync_nodes.nodes import base
+base.TEARDOWN_LIMIT = 0.3
+threading.Timer(0.05, lambda: os._exit(3)).start()  # would win if the GIL were free
+base._bound_teardown(int(sys.argv[1]))
+re.match(r'(a+)+$', 'a' * 60 + 'b')  # backtracks for ages inside _sre, never releasing the GIL
+os._exit(4)
+"""
+
+
+@pytest.mark.skipif(sys.platform != 'linux', reason='the kernel timer exit is Linux (glibc) only')
+@pytest.mark.parametrize('code', [0, 1, 130])
+def test_a_teardown_hung_in_c_ends_with_the_runs_exit_code_and_every_stack(code):
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, '-c', HOLD_THE_GIL, str(code)], capture_output=True,
+                          text=True, timeout=30)
+    assert done.returncode == code, done.stderr
+    assert time.monotonic() - started < 15
+    assert 'Timeout (0:00:00.300000)!' in done.stderr
+    assert 'line 7 in <module>' in done.stderr  # the stack of the hung main thread
