@@ -394,9 +394,8 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
         if nodes:
             _bound_teardown(code)
         if executor is not None:
-            # Let go of every entity while the context is alive: left to the executor's
-            # destructor, the event handlers were destroyed after ``try_shutdown``, where
-            # rcl_event_fini hung now and then.
+            # Let go of every entity while the context is alive (left to the executor's
+            # destructor, the event handlers would be destroyed after ``try_shutdown``).
             try:
                 executor.shutdown(timeout_sec=TEARDOWN_LIMIT)
             except Exception:  # noqa: BLE001 - the run is over; the node's own teardown follows
@@ -414,7 +413,8 @@ TEARDOWN_LIMIT = 2.0
 def _bound_teardown(code: int) -> None:
     """End the process with ``code`` if the middleware teardown hangs (seen now and then with these wheels).
 
-    The hang is a C call that holds the GIL, so no Python thread can run during it: after
+    Seen in about one of several hundred node exits, in the C part of destroying an event handler or the
+    node itself. The hang is a C call that holds the GIL, so no Python thread can run during it: after
     :data:`TEARDOWN_LIMIT` ``faulthandler`` writes every thread's stack to the node's log, and
     half a second later a kernel timer calls ``_exit(code)`` from a thread of its own. The node's
     work (the bag) is finished before this is armed, so the exit code is still the run's.

@@ -28,3 +28,14 @@ def test_a_teardown_hung_in_c_ends_with_the_runs_exit_code_and_every_stack(code)
     assert time.monotonic() - started < 15
     assert 'Timeout (0:00:00.300000)!' in done.stderr
     assert 'line 7 in <module>' in done.stderr  # the stack of the hung main thread
+
+
+def test_the_run_command_tells_a_hung_teardown_from_a_clean_one(tmp_path):
+    from hydro_sync_nodes.nodes.system import _teardown_hung
+
+    clean, hung = tmp_path / 'leader.log', tmp_path / 'plant.log'
+    clean.write_text('[INFO] [1.0] [leader]: the recorder closed the bag; exiting\n')
+    hung.write_text(clean.read_text() + 'x' * 100_000 + '\nTimeout (0:00:02)!\nThread 0x1 (most recent call first):\n')
+    assert not _teardown_hung(clean)
+    assert _teardown_hung(hung)
+    assert not _teardown_hung(tmp_path / 'follower_1.log')  # no log at all
