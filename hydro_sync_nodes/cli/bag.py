@@ -156,7 +156,7 @@ def run_play(args: argparse.Namespace) -> int:
           f'recording at rate {args.rate:g})', flush=True)
     result = play(playlist, rate=args.rate, loop=args.loop, clock=args.clock, delay=args.delay,
                   wait_for_subscribers=args.wait_for_subscribers, queue_depth=args.queue,
-                  log=lambda m: print(m, flush=True))
+                  log=lambda m: print(m, flush=True), bounded_teardown=True)
     return EXIT_OK if result.published else EXIT_FAILURE
 
 
@@ -164,5 +164,5 @@ def run_record(args: argparse.Namespace) -> int:
     from ..nodes.player import record
 
     result = record(args.out, topics=args.topics, duration=args.duration, idle=args.idle, stamp=args.stamp,
-                    discovery=args.discovery, log=lambda m: print(m, flush=True))
+                    discovery=args.discovery, log=lambda m: print(m, flush=True), bounded_teardown=True)
     return EXIT_OK if result.message_count else EXIT_FAILURE

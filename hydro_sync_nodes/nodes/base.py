@@ -42,6 +42,7 @@ from ..engine.scenario import Scenario, load_scenario
 from . import graph_spec, params
 from .qos import MODES, profile, to_rclpy
 from .security import refuse_secure_mode
+from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
 
 __all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'RunNode', 'main_for',
            'msg_class', 'run_nodes']
@@ -392,7 +393,7 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
                 traceback.print_exc()
                 code = code or EXIT_FAILURE
         if nodes:
-            _bound_teardown(code)
+            exit_if_teardown_hangs(code)
         if executor is not None:
             # Let go of every entity while the context is alive (left to the executor's
             # destructor, the event handlers would be destroyed after ``try_shutdown``).
@@ -404,63 +405,3 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
-
-
-TEARDOWN_LIMIT = 2.0
-"""Seconds the middleware teardown may take once the node's own work (bag closed) is done [s]."""
-
-
-def _bound_teardown(code: int) -> None:
-    """End the process with ``code`` if the middleware teardown hangs (seen now and then with these wheels).
-
-    Seen in about one of several hundred node exits, in the C part of destroying an event handler or the
-    node itself. The hang is a C call that holds the GIL, so no Python thread can run during it: after
-    :data:`TEARDOWN_LIMIT` ``faulthandler`` writes every thread's stack to the node's log, and
-    half a second later a kernel timer calls ``_exit(code)`` from a thread of its own. The node's
-    work (the bag) is finished before this is armed, so the exit code is still the run's.
-    """
-    import faulthandler
-
-    sys.stdout.flush()
-    sys.stderr.flush()
-    faulthandler.dump_traceback_later(TEARDOWN_LIMIT, exit=False)
-    if not _exit_after(TEARDOWN_LIMIT + 0.5, code):
-        faulthandler.dump_traceback_later(TEARDOWN_LIMIT, exit=True)
-
-
-def _exit_after(seconds: float, code: int) -> bool:
-    """Arm a POSIX timer whose expiry runs ``_exit(code)`` in a new thread; False where that is unavailable.
-
-    ``timer_create`` with ``SIGEV_THREAD`` calls its function with the timer's ``sigval``, here
-    the exit code, without the GIL or the interpreter (Linux, glibc).
-    """
-    import ctypes
-    import platform
-
-    if sys.platform != 'linux' or platform.libc_ver()[0] != 'glibc':
-        return False
-
-    class SigEvent(ctypes.Structure):
-        _fields_ = [('value', ctypes.c_void_p), ('signo', ctypes.c_int), ('notify', ctypes.c_int),
-                    ('function', ctypes.c_void_p), ('attributes', ctypes.c_void_p),
-                    ('padding', ctypes.c_byte * 32)]
-
-    class TimeSpec(ctypes.Structure):
-        _fields_ = [('sec', ctypes.c_long), ('nsec', ctypes.c_long)]
-
-    class ITimerSpec(ctypes.Structure):
-        _fields_ = [('interval', TimeSpec), ('value', TimeSpec)]
-
-    sigev_thread, clock_monotonic = 2, 1
-    try:
-        libc = ctypes.CDLL(None)
-        event = SigEvent(value=code, notify=sigev_thread,
-                         function=ctypes.cast(libc._exit, ctypes.c_void_p).value)
-        timer = ctypes.c_void_p()
-        if libc.timer_create(clock_monotonic, ctypes.byref(event), ctypes.byref(timer)) != 0:
-            return False
-        whole = int(seconds)
-        expiry = ITimerSpec(TimeSpec(0, 0), TimeSpec(whole, int((seconds - whole) * 1e9)))
-        return libc.timer_settime(timer, 0, ctypes.byref(expiry), None) == 0
-    except (OSError, AttributeError):
-        return False

@@ -15,6 +15,7 @@ from __future__ import annotations
 import heapq
 import math
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from ..bag.typestore import jazzy_typestore
 from ..contract import TOPIC_CLOCK
 from ..core.errors import ConfigError
 from .security import refuse_secure_mode
+from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
 from .wire import stamp_ns
 
 __all__ = ['PlayResult', 'Playlist', 'RecordResult', 'load_playlist', 'play', 'record']
@@ -146,6 +148,11 @@ SETTLE_S = 10.0
 """After the last message, how long play waits at most for the subscribers to acknowledge everything [s]."""
 
 
+def _cli_code(messages: int) -> int:
+    """The exit code of ``hydrosync bag play`` / ``record`` (0 with messages, else 1); 1 while an error propagates."""
+    return 0 if messages and sys.exc_info()[0] is None else 1
+
+
 def _default_qos(depth: int) -> Any:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -200,6 +207,7 @@ def play(
     wait_for_subscribers: float | None = None,
     queue_depth: int = 1000,
     log: Callable[[str], None] | None = None,
+    bounded_teardown: bool = False,
 ) -> PlayResult:
     """Publish ``playlist`` into the ROS graph (``rclpy`` is initialised and shut down here).
 
@@ -210,6 +218,8 @@ def play(
         delay: wait this long after creating the publishers (discovery) [s].
         wait_for_subscribers: wait up to this many seconds until every topic has a subscriber.
         queue_depth: history depth of the (reliable) publishers.
+        bounded_teardown: end the process (code 0 if anything was published, else 1) if the
+            middleware teardown hangs (:mod:`~hydro_sync_nodes.nodes.teardown`); for the CLI.
 
     Raises:
         ConfigError: bad options, a message type that cannot be imported, or no subscribers.
@@ -288,6 +298,8 @@ def play(
                 log(f'warning: after {SETTLE_S:g} s some subscribers had not acknowledged every message; '
                     'they may miss the last ones')
     finally:
+        if bounded_teardown:
+            exit_if_teardown_hangs(_cli_code(published))
         node.destroy_node()
         rclpy.try_shutdown()
     import numpy as np
@@ -343,6 +355,7 @@ def record(
     discovery: float = 10.0,
     queue_depth: int = 1000,
     log: Callable[[str], None] | None = None,
+    bounded_teardown: bool = False,
 ) -> RecordResult:
     """Record topics of the live graph into a new bag until interrupted or a stop condition.
 
@@ -355,6 +368,8 @@ def record(
         stamp: log time of each message: ``'receive'`` (wall clock at arrival) or ``'header'``
             (the message's header stamp, for types that start with a header or a time; others
             keep the arrival time).
+        bounded_teardown: end the process (code 0 if anything was recorded, else 1) if the
+            middleware teardown hangs once the bag is closed; for the CLI.
 
     Raises:
         ConfigError: bad options, ``out`` exists, or a listed topic never appeared.
@@ -381,6 +396,7 @@ def record(
     last_arrival = [0.0]
     reason = 'interrupted'
     bag = BagWriter(out, typestore=store)
+    executor = None
     try:
         with _StopFlag() as stop, bag:
             subscribed: dict[str, Any] = {}
@@ -457,6 +473,13 @@ def record(
             shutil.rmtree(out, ignore_errors=True)  # nothing recorded: leave no empty bag behind
         raise
     finally:
+        if bounded_teardown:
+            exit_if_teardown_hangs(_cli_code(sum(counts.values())))
+        if executor is not None:
+            try:
+                executor.shutdown(timeout_sec=TEARDOWN_LIMIT)
+            except Exception:  # noqa: BLE001 - the bag is closed; an error on its way out is the one to report
+                pass
         node.destroy_node()
         rclpy.try_shutdown()
     result = RecordResult(out, dict(counts), reason)

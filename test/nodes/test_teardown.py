@@ -9,10 +9,10 @@ import pytest
 
 HOLD_THE_GIL = r"""
 import re, sys, threading, os
-from hydro_sync_nodes.nodes import base
-base.TEARDOWN_LIMIT = 0.3
+from hydro_sync_nodes.nodes import teardown
+teardown.TEARDOWN_LIMIT = 0.3
 threading.Timer(0.05, lambda: os._exit(3)).start()  # would win if the GIL were free
-base._bound_teardown(int(sys.argv[1]))
+teardown.exit_if_teardown_hangs(int(sys.argv[1]))
 re.match(r'(a+)+$', 'a' * 60 + 'b')  # backtracks for ages inside _sre, never releasing the GIL
 os._exit(4)
 """
