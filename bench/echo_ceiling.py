@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from hydro_sync_nodes.nodes.teardown import exit_if_teardown_hangs
+
 _HERE = Path(__file__).resolve()
 LAT_BINS_MS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, float('inf'))
 
@@ -214,6 +216,7 @@ def _role_plant(args: argparse.Namespace) -> int:
         result['tick_lateness_hist'] = histogram(tick_late[m] / 1e6)
         result['late_share_over_period'] = round(float(np.mean(~(lat <= dt_ns))), 6)
     Path(args.result).write_text(json.dumps(result))
+    exit_if_teardown_hangs(0 if finished else 1)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if finished else 1
@@ -259,6 +262,7 @@ def _role_follower(args: argparse.Namespace) -> int:
     executor.add_node(node)
     _spin(executor, done, args.timeout)
     pub.wait_for_all_acked(Duration(seconds=2.0))
+    exit_if_teardown_hangs(0)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
