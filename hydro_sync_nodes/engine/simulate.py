@@ -19,6 +19,7 @@ lockstep distributed run reproduces this engine's bag.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import platform
 from typing import Any, Callable
@@ -39,7 +40,9 @@ __all__ = ['run_metadata', 'simulate']
 ProgressFn = Callable[[int, int], None]
 
 
-def _versions() -> dict[str, str]:
+@functools.cache
+def _versions() -> str:
+    """The ``versions`` metadata entry (JSON); looked up once per process."""
     from importlib.metadata import PackageNotFoundError, version
 
     out = {'hydro_sync_nodes': __version__, 'python': platform.python_version()}
@@ -48,13 +51,11 @@ def _versions() -> dict[str, str]:
             out[pkg] = version(pkg)
         except PackageNotFoundError:
             pass
-    return out
+    return json.dumps(out, sort_keys=True)
 
 
 def run_metadata(scenario: Scenario, engine: str) -> dict[str, str]:
     """The ``hydro_sync`` metadata record: resolved config, versions and run facts (all strings)."""
-    import json
-
     return {
         'contract_version': CONTRACT_VERSION,
         'engine': engine,
@@ -67,7 +68,7 @@ def run_metadata(scenario: Scenario, engine: str) -> dict[str, str]:
         'injection_times': json.dumps(list(scenario.injection_times())),
         'metrics': json.dumps(dataclasses.asdict(scenario.metrics)),
         'config_yaml': scenario.resolved_yaml(),
-        'versions': json.dumps(_versions(), sort_keys=True),
+        'versions': _versions(),
     }
 
 
