@@ -5,7 +5,7 @@ import sys
 import time
 from typing import TextIO
 
-__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_OK', 'Progress', 'error']
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_OK', 'Progress', 'error', 'warning']
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -16,6 +16,12 @@ def error(message: str, stream: TextIO | None = None) -> None:
     """Print one ``hydrosync: error: ...`` line (newlines folded)."""
     text = ' '.join(str(message).split())
     print(f'hydrosync: error: {text}', file=stream or sys.stderr)
+
+
+def warning(message: str, stream: TextIO | None = None) -> None:
+    """Print one ``hydrosync: warning: ...`` line (newlines folded)."""
+    text = ' '.join(str(message).split())
+    print(f'hydrosync: warning: {text}', file=stream or sys.stderr)
 
 
 class Progress:

@@ -8,7 +8,7 @@ from typing import Any
 
 from ..core.errors import ConfigError
 from ..engine.scenario import load_scenario
-from .common import EXIT_FAILURE, EXIT_OK, error
+from .common import EXIT_FAILURE, EXIT_OK, error, warning
 from .sim import add_override_arguments, apply_overrides, prepare_out
 
 __all__ = ['add_arguments', 'add_parser', 'run']
@@ -123,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
         print(f'  wall time {result.wall_time:.1f} s in total')
     for line in result.problems:
         error(line)
+    for line in result.warnings:
+        warning(line)
     if result.interrupted:
         return EXIT_INTERRUPTED
     return EXIT_OK if result.ok else EXIT_FAILURE

@@ -328,6 +328,8 @@ class RunResult:
         domain_id: the ROS domain used.
         problems: one line per thing that went wrong.
         interrupted: the run was stopped by Ctrl-C (SIGINT to this process).
+        warnings: one line per thing that did not affect the run (a node whose middleware
+            teardown hung after its work was done and was ended by its watchdog).
     """
 
     bag: Path
@@ -341,6 +343,7 @@ class RunResult:
     domain_id: int
     problems: list[str] = field(default_factory=list)
     interrupted: bool = False
+    warnings: list[str] = field(default_factory=list)
 
 
 def _teardown_hung(log: Path) -> bool:
@@ -569,12 +572,13 @@ def run_system(
     if not status:
         status = 'unknown: the recorder did not close the bag' if out.exists() else 'failed: no bag was written'
         problems.append(status)
+    warnings: list[str] = []
     for name, code in codes.items():
         log = run_dir / (name + '.log')
         if code != 0:
             problems.append(f'{name} exited with code {code} (log: {log})')
         if _teardown_hung(log):
-            problems.append(f'{name}: the middleware teardown hung after its work was done; the watchdog '
+            warnings.append(f'{name}: the middleware teardown hung after its work was done; the watchdog '
                             f'ended the process with its exit code (every thread\'s stack: {log})')
     stats = _read_json(status_file)
     if progress is not None and stats:
@@ -582,4 +586,4 @@ def run_system(
     ok = status == 'completed' and all(c == 0 for c in codes.values()) and not interrupted
     return RunResult(bag=out, run_dir=run_dir, status=status, ok=ok, exit_codes=codes, stats=stats,
                      metadata=metadata, wall_time=wall, domain_id=domain, problems=problems,
-                     interrupted=interrupted)
+                     interrupted=interrupted, warnings=warnings)
