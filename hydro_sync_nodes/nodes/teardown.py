@@ -13,12 +13,13 @@ TEARDOWN_LIMIT = 2.0
 
 
 def exit_if_teardown_hangs(code: int) -> None:
-    """End the process with ``code`` if the teardown that follows takes longer than :data:`TEARDOWN_LIMIT`.
+    """End the process with ``code`` if what follows (teardown, interpreter exit) takes longer than the limit.
 
-    Seen in about one of several hundred node exits. The hang holds the GIL, so no Python
-    thread can run during it: after :data:`TEARDOWN_LIMIT` ``faulthandler`` writes every thread's stack to the node's log, and
-    half a second later a kernel timer calls ``_exit(code)`` from a thread of its own. The node's
-    work (the bag) is finished before this is armed, so the exit code is still the run's.
+    A hang is seen in about one of several hundred node exits. It holds the GIL, so no Python
+    thread can run during it: after :data:`TEARDOWN_LIMIT` ``faulthandler`` writes every
+    thread's stack to stderr (the node's log), and half a second later a kernel timer calls
+    ``_exit(code)`` from a thread of its own. Call it once the process's work is finished (the
+    bag closed, the exit code known).
     """
     import faulthandler
 
