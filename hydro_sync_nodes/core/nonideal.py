@@ -185,10 +185,13 @@ class Actuator:
         spec.validate()
         self.spec = spec
         self.n_inputs = n_inputs
+        self._shape: tuple[int, ...] = (n_inputs,)
+        self._saturation = spec.saturation if spec.saturation != math.inf else None
+        self._rate = spec.rate_limit if spec.rate_limit != math.inf else None
         self.reset()
 
     def reset(self) -> None:
-        self._last = np.zeros(self.n_inputs)
+        self._last = np.zeros(self._shape)
 
     def hold(self, u: np.ndarray) -> None:
         """Make ``u`` the previous applied input (the plant held it instead of this step's output)."""
@@ -196,12 +199,11 @@ class Actuator:
 
     def apply(self, u: np.ndarray, dt: float) -> np.ndarray:
         """Input that reaches the plant this step."""
-        spec = self.spec
         out = np.array(u, dtype=float)
-        if spec.saturation != math.inf:
-            out = np.clip(out, -spec.saturation, spec.saturation)
-        if spec.rate_limit != math.inf:
-            step = spec.rate_limit * dt
+        if self._saturation is not None:
+            out = np.clip(out, -self._saturation, self._saturation)
+        if self._rate is not None:
+            step = self._rate * dt
             out = np.clip(out, self._last - step, self._last + step)
         self._last = out
         return out.copy()
@@ -216,22 +218,9 @@ class LaneActuator(Actuator):
             spec.validate()
         self.specs = specs
         self.n_inputs = n_inputs
+        self._shape = (n_inputs, lanes)
         saturation = np.array([spec.saturation for spec in specs])
         rate = np.array([spec.rate_limit for spec in specs])
         self._saturation = saturation if np.isfinite(saturation).any() else None
         self._rate = rate if np.isfinite(rate).any() else None
-        self._lanes = lanes
         self.reset()
-
-    def reset(self) -> None:
-        self._last = np.zeros((self.n_inputs, self._lanes))
-
-    def apply(self, u: np.ndarray, dt: float) -> np.ndarray:
-        out = np.array(u, dtype=float)
-        if self._saturation is not None:
-            out = np.clip(out, -self._saturation, self._saturation)
-        if self._rate is not None:
-            step = self._rate * dt
-            out = np.clip(out, self._last - step, self._last + step)
-        self._last = out
-        return out.copy()
