@@ -49,7 +49,15 @@ BATCH_VARYING = ('name', 'description', 'seed', 'reference', 'disturbance', 'per
 
 def batch_key(scenario: Scenario) -> str:
     """What runs of one batch must share: the resolved scenario without :data:`BATCH_VARYING` and
-    without the controller's numeric gains (those may differ too; its options may not)."""
+    without the controller's numeric gains (those may differ too; its options may not).
+
+    Raises ConfigError for a scenario that cannot run in a batch at all (link faults, a plant
+    without a lane form).
+    """
+    if scenario.links:
+        raise ConfigError(f'scenario {scenario.name!r} has link faults, which batch mode does not support')
+    plant = scenario.true_plant(0)
+    type(plant).lanes([plant])  # raises for plants without a lane form
     data = scenario.resolved()
     gains = data['controller']['params']
     data['controller']['params'] = {k: v for k, v in gains.items() if isinstance(v, (bool, str))}
@@ -67,9 +75,6 @@ def check_batchable(scenarios: Sequence[Scenario]) -> None:
     if not scenarios:
         raise ConfigError('a batch needs at least one scenario')
     first = scenarios[0]
-    if first.links:
-        raise ConfigError(f'scenario {first.name!r} has link faults, which batch mode does not support')
-    type(first.true_plant(0)).lanes([first.true_plant(0)])  # raises for plants without a lane form
     key = json.loads(batch_key(first))
     for sc in scenarios[1:]:
         other = json.loads(batch_key(sc))

@@ -543,6 +543,7 @@ class RunTask:
         gains, scenario, controller, seed: the row key.
         data: resolved scenario data with controller and seed set.
         bag: bag directory, relative to the output directory (``None``: no bag).
+        batch: its :func:`~hydro_sync_nodes.engine.batch.batch_key` (``None``: it runs alone).
     """
 
     index: int
@@ -552,6 +553,7 @@ class RunTask:
     seed: int
     data: Mapping[str, Any]
     bag: str | None
+    batch: str | None = None
 
 
 def bag_name(scenario: str, controller: str, seed: int, gains: str = SPEC_GAINS) -> str:
@@ -586,10 +588,21 @@ def plan_runs(config: ComparisonConfig, *, bags: bool = True) -> tuple[list[RunT
                     data = dict(copy.deepcopy(dict(entry.data)))
                     data['controller'] = {'name': c, 'params': copy.deepcopy(dict(gs.params.get(c, {})))}
                     data['seed'] = seed
-                    scenario_from_dict(data, f'{entry.source} ({entry.name}, {c}, gains {gs.name})')
+                    sc = scenario_from_dict(data, f'{entry.source} ({entry.name}, {c}, gains {gs.name})')
                     tasks.append(RunTask(len(tasks), gs.name, entry.name, c, seed, data,
-                                         f'bags/{bag_name(entry.name, c, seed, gs.name)}' if bags else None))
+                                         f'bags/{bag_name(entry.name, c, seed, gs.name)}' if bags else None,
+                                         _batch_of(sc)))
     return tasks, skipped
+
+
+def _batch_of(scenario: Scenario) -> str | None:
+    """The scenario's batch key, ``None`` if it cannot run in a batch."""
+    from ..engine.batch import batch_key
+
+    try:
+        return batch_key(scenario)
+    except ConfigError:
+        return None
 
 
 def _finite_or_nan(v: Any) -> float:
@@ -667,22 +680,16 @@ BATCH_MAX_RUNS = 24
 def batches(tasks: Sequence[RunTask], max_runs: int = BATCH_MAX_RUNS) -> list[list[RunTask]]:
     """The tasks in work items: tasks of one batch structure together (at most ``max_runs``, split
     evenly), every other task alone; items in plan order of their first task."""
-    from ..engine.batch import batch_key, check_batchable
-
     groups: dict[str, list[RunTask]] = {}
     items: list[list[RunTask]] = []
     for t in tasks:
-        sc = scenario_from_dict(t.data, f'{t.scenario}/{t.controller}')
-        try:
-            check_batchable([sc])
-        except ConfigError:
+        if t.batch is None:
             items.append([t])
             continue
-        key = batch_key(sc)
-        if key not in groups:
-            groups[key] = []
-            items.append(groups[key])
-        groups[key].append(t)
+        if t.batch not in groups:
+            groups[t.batch] = []
+            items.append(groups[t.batch])
+        groups[t.batch].append(t)
     out = []
     for item in items:
         parts = -(-len(item) // max_runs)
@@ -1161,7 +1168,8 @@ def _tuning_task(entry: ScenarioEntry, controller: str, params: Mapping[str, Any
     data = dict(copy.deepcopy(dict(entry.data)))
     data['controller'] = {'name': controller, 'params': dict(params)}
     data['seed'] = seed
-    return RunTask(index, 'tuning', entry.name, controller, seed, data, None)
+    scenario = scenario_from_dict(data, f'{entry.source} ({entry.name}, {controller}, tuning)')
+    return RunTask(index, 'tuning', entry.name, controller, seed, data, None, _batch_of(scenario))
 
 
 def tune_gains(
