@@ -287,10 +287,7 @@ class FollowerNode(RunNode):
                 if ref is None:  # no reference yet at all: the step is skipped, once, and the next one awaited
                     self.counts['steps_skipped'] += 1
                     del self.js_buf[k]
-                    self.next_k = k + 1
-                    self.progress()
-                    if self.next_k >= self.n_steps:
-                        self._report_done()
+                    self._move_past(k)
                     return
                 self.counts['reference_substituted'] += 1
         nbs: dict[int, AgentState | None] = {}
@@ -339,8 +336,12 @@ class FollowerNode(RunNode):
                 continue
             for s in [s for s in buf if s < keep_from]:
                 del buf[s]
-        self.next_k = k + 1
         self.steps_done += 1
+        self._move_past(k)
+
+    def _move_past(self, k: int) -> None:
+        """Step ``k`` is commanded or skipped: await the next one (or report the run done)."""
+        self.next_k = k + 1
         self.progress()
         if self.next_k >= self.n_steps:
             self._report_done()
