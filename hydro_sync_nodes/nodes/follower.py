@@ -22,8 +22,9 @@ In ``lockstep`` mode step 2 waits as long as needed (the plant waits for every c
 ``realtime`` mode it waits at most ``wait_budget`` control periods, then computes with the
 freshest data it has (the newest older reference; a neighbour's newest older state, or none if
 that neighbour missed its deadline); a step whose successor's ``joint_states`` arrives first is
-skipped, and so is one whose budget runs out before any reference has arrived; a neighbour whose stream missed its QoS deadline is not waited for at all (it counts
-as missing until its next message). The counts of such substitutions are logged and published
+skipped, and so is one whose budget runs out before any reference has arrived; a neighbour
+whose stream missed its QoS deadline is not waited for at all (it counts as missing until its
+next message). The counts of such substitutions are logged and published
 in the node status.
 """
 from __future__ import annotations
