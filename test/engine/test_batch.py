@@ -21,9 +21,18 @@ ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'shared_ac
           'diagnostics', 'true_position', 'true_velocity', 'applied_input', 'internals')
 
 
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal in every bit (``-0.0`` is not ``0.0``), any NaN equal to any NaN."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        return False
+    nan = np.isnan(a)
+    return bool(np.array_equal(nan, np.isnan(b)) and np.array_equal(a.view(np.int64)[~nan], b.view(np.int64)[~nan]))
+
+
 def assert_same_run(batch: RunLog, alone: RunLog) -> None:
     for name in ('t', 'reference_position', 'reference_velocity', 'reference_acceleration'):
-        assert np.array_equal(getattr(batch, name), getattr(alone, name)), name
+        assert same_bits(getattr(batch, name), getattr(alone, name)), name
     assert len(batch.followers) == len(alone.followers)
     for fb, fa in zip(batch.followers, alone.followers):
         for name in ('joint_names', 'input_names', 'diagnostic_names', 'internal_names', 'extra_names'):
@@ -31,7 +40,7 @@ def assert_same_run(batch: RunLog, alone: RunLog) -> None:
         for name in ARRAYS:
             b, a = getattr(fb, name), getattr(fa, name)
             assert b.shape == a.shape, name
-            assert np.array_equal(b, a, equal_nan=True), f'{name}: largest difference {np.nanmax(np.abs(b - a))}'
+            assert same_bits(b, a), f'{name}: largest difference {np.nanmax(np.abs(b - a))}'
     assert batch.metadata == alone.metadata
     assert batch.extra == alone.extra
 

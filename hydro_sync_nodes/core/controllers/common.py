@@ -20,23 +20,11 @@ __all__ = [
     'local_errors',
     'make_switch',
     'per_lane',
-    'sat',
-    'sig',
     'sig_f',
     'stack_params',
 ]
 
 ACCEL_SOURCES = ('leader', 'shared')
-
-
-def sat(s: np.ndarray) -> np.ndarray:
-    """Unit saturation ``clip(s, -1, 1)``."""
-    return np.clip(s, -1.0, 1.0)
-
-
-def sig(s: np.ndarray, p: float) -> np.ndarray:
-    """``|s|^p sign(s)``."""
-    return np.abs(s) ** p * np.sign(s)
 
 
 # --------------------------------------------------------------------------- float-level helpers

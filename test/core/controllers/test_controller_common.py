@@ -14,7 +14,6 @@ from hydro_sync_nodes.core.controllers.common import (
     check_dt,
     local_errors,
     make_switch,
-    sig,
     sig_f,
 )
 from hydro_sync_nodes.core.errors import ConfigError
@@ -153,8 +152,8 @@ def test_switches_are_odd_bounded_and_agree_outside_the_layer(s, phi) -> None:
 
 @settings(max_examples=100, deadline=None)
 @given(s=st.floats(-1e3, 1e3), p=st.floats(0.1, 3.0))
-def test_scalar_sig_matches_the_array_sig(s, p) -> None:
-    assert sig_f(s, p) == pytest.approx(float(sig(np.array([s]), p)[0]), rel=1e-12, abs=1e-300)
+def test_sig_is_the_signed_c_pow(s, p) -> None:
+    assert sig_f(s, p) == (math.copysign(math.pow(abs(s), p), s) if s != 0.0 else 0.0)
 
 
 def test_unknown_switch_is_a_config_error() -> None:
