@@ -15,6 +15,8 @@ from typing import Mapping
 
 import numpy as np
 
+from . import exact
+
 __all__ = ['AgentState', 'ControlInput', 'ControlOutput', 'LeaderSample', 'LocalGraph', 'PositionModel']
 
 
@@ -98,7 +100,7 @@ class LocalGraph:
     @property
     def in_degree(self) -> float:
         """``d_i = sum_j a_ij + b_i``."""
-        return float(sum(self.neighbour_weights.values())) + self.pinning
+        return exact.total(float(w) for w in self.neighbour_weights.values()) + self.pinning
 
     @property
     def pinned(self) -> bool:

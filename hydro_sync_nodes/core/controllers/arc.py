@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import exact
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -231,7 +232,7 @@ class ArcController(Controller):
         k1 = self.params.k1
         qr_dot = r_v - k1 * (q - r_p)
         qr_ddot = r_a - k1 * (v - r_v)
-        torque = mm @ qr_ddot + cc @ qr_dot + gg - t_n
+        torque = exact.matvec(mm, qr_ddot) + exact.matvec(cc, qr_dot) + gg - t_n
         return (torque - self._K2 * (v - qr_dot)) / jac
 
     # ------------------------------------------------------------------ step
@@ -279,9 +280,9 @@ class ArcController(Controller):
         m_o, t_o = self.theta_o[0], self.theta_o[1:]
         e_o1 = q - y
         e_o2 = qd - v
-        cl_v_obs = clv @ qd  # = C_L(q, qd) v
-        rhs = jac * p_load + self._Ko * e_o2 + t_o - cv @ qd - m_o * cl_v_obs - (gc + gl * m_o)
-        a_obs = np.linalg.solve(mc + ml * m_o, rhs)
+        cl_v_obs = exact.matvec(clv, qd)  # = C_L(q, qd) v
+        rhs = jac * p_load + self._Ko * e_o2 + t_o - exact.matvec(cv, qd) - m_o * cl_v_obs - (gc + gl * m_o)
+        a_obs = exact.solve(mc + ml * m_o, rhs)
 
         # step 1 (spec 11.2), observer velocity inside P_Ld
         theta = self.theta
@@ -292,7 +293,7 @@ class ArcController(Controller):
         qr_dot = r_v - k1 * z1
         qr_ddot = r_a - k1 * (v - r_v)
         z2 = qd - qr_dot
-        torque = (mc + ml * m_l) @ qr_ddot + (cv + clv * m_l) @ qr_dot + gc + gl * m_l - t_n
+        torque = exact.matvec(mc + ml * m_l, qr_ddot) + exact.matvec(cv + clv * m_l, qr_dot) + gc + gl * m_l - t_n
         p_ld = (torque - self._K2 * (v - qr_dot)) / jac
         z3 = p_load - p_ld
 
@@ -316,17 +317,17 @@ class ArcController(Controller):
 
         # adaptation (spec 11.1) with discontinuous projection (frozen without a reference), then the observer
         if informed:
-            phi2_m = ml @ qr_ddot + clv @ qr_dot + gl
+            phi2_m = exact.matvec(ml, qr_ddot) + exact.matvec(clv, qr_dot) + gl
             tau = np.empty(5)
-            tau[0] = phi2_m @ z2
+            tau[0] = exact.dot(phi2_m, z2)
             tau[1:4] = -z2
-            tau[4] = p.beta_scale * ((q_ldc / theta3 + dd * jac * qd) @ z3)
+            tau[4] = p.beta_scale * exact.dot(q_ldc / theta3 + dd * jac * qd, z3)
             new = np.clip(theta - dt * self._gamma * tau, self._lo, self._hi)
             self._theta_rate = (new - theta) / dt
             self.theta = new
-        phi_o_m = ml @ a_obs + cl_v_obs + gl
+        phi_o_m = exact.matvec(ml, a_obs) + cl_v_obs + gl
         tau_o = np.empty(4)
-        tau_o[0] = phi_o_m @ e_o2
+        tau_o[0] = exact.dot(phi_o_m, e_o2)
         tau_o[1:] = -e_o2
         self.theta_o = np.clip(self.theta_o - dt * self._gamma_o * tau_o, self._lo[:4], self._hi[:4])
         self._y = y + dt * (v + p.k_o1 * e_o1)

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import lanes
+from .. import exact, lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, LocalGraph
@@ -134,10 +134,10 @@ class BaselineController(Controller):
         mm = self.model.mass_matrix(q)
         if self.feedforward:
             acc = np.array([a_eq[k] - w[k] for k in range(self.n)])
-            tau = mm @ acc + self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
+            tau = exact.matvec(mm, acc) + exact.matvec(self.model.coriolis_matrix(q, qd), qd) + self.model.gravity(q)
         else:
-            tau = mm @ -np.array(w, dtype=float)
-            acc = np.linalg.solve(mm, tau - self.model.coriolis_matrix(q, qd) @ qd - self.model.gravity(q))
+            tau = exact.matvec(mm, -np.array(w, dtype=float))
+            acc = exact.solve(mm, tau - exact.matvec(self.model.coriolis_matrix(q, qd), qd) - self.model.gravity(q))
         if extra is not None:
             tau = tau - np.array(extra, dtype=float)
         return tau, acc

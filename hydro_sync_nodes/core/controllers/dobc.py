@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import lanes
+from .. import exact, lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -79,7 +79,7 @@ class ElDisturbanceObserver:
 
     def estimate(self, q: np.ndarray, qd: np.ndarray, mm: np.ndarray) -> np.ndarray:
         """``d_hat = z + L M(q) qd``; ``mm`` is ``M(q)`` (the first call sets ``d_hat = 0``)."""
-        p = self.L * (mm @ qd)
+        p = self.L * exact.matvec(mm, qd)
         if self._z is None:
             self._z = -p
         self.d_hat = self._z + p
@@ -96,7 +96,7 @@ class ElDisturbanceObserver:
             cc = self.model.coriolis_matrix(q, qd)
         if g is None:
             g = self.model.gravity(q)
-        self._z = self._z + h * (-L * self.d_hat + L * (g - cc.T @ qd - tau))
+        self._z = self._z + h * (-L * self.d_hat + L * (g - exact.matvec(cc.T, qd) - tau))
 
 
 @dataclass(frozen=True)
@@ -189,9 +189,9 @@ class DobcController(BaselineController):
             d_list = d_vec.tolist()
             if self.feedforward:
                 acc = np.array([a_eq[k] - ks * s[k] for k in range(n)])
-                u = mm @ acc + cc @ qd + g - d_vec
+                u = exact.matvec(mm, acc) + exact.matvec(cc, qd) + g - d_vec
             else:
-                u = mm @ np.array([-ks * sk for sk in s]) - d_vec
-                acc = np.linalg.solve(mm, u + d_vec - cc @ qd - g)
+                u = exact.matvec(mm, [-ks * sk for sk in s]) - d_vec
+                acc = exact.solve(mm, u + d_vec - exact.matvec(cc, qd) - g)
             obs.update(q, qd, u, dt, cc, g)
         return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, s + d_list)))

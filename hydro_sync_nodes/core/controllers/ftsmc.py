@@ -36,7 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .. import lanes
+from .. import exact, lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -161,7 +161,8 @@ def reaching_time_bound(
     layer when ``K1`` is read as ``K1 tanh(1)`` resp. ``K1`` outside ``|s| > phi``.
     Returns ``inf`` if ``kappa1 <= 0``.
     """
-    norm = float(np.linalg.norm(np.atleast_1d(np.asarray(s0, dtype=float))))
+    s0 = np.atleast_1d(np.asarray(s0, dtype=float))
+    norm = math.sqrt(exact.dot(s0, s0))
     if stage == 'angle':
         k1, k2 = params.angle_k0, params.angle_k_s
     else:
@@ -277,7 +278,7 @@ class FtsmcController(Controller):
         e_p, e_v, ff, degree = local_errors(inp, self.local, 'consensus', p.accel_source)
         q, qd = inp.own.position, inp.own.velocity
         qd_l = qd.tolist()
-        qn = math.sqrt(sum(w * w for w in qd_l))
+        qn = math.sqrt(exact.dot(qd_l, qd_l))
         phi_r = 1.0 + qn + qn * qn
         theta = self.theta_hat
         if degree > 0.0:
@@ -287,7 +288,7 @@ class FtsmcController(Controller):
             s = [e_v[k] + lam * e_p[k] for k in range(n)]
             inv = 1.0 / degree
             a_cmd = [(ff[k] - lam * e_v[k] - gain * sw(s[k]) - ks * s[k]) * inv for k in range(n)]
-            s_norm = math.sqrt(sum(x * x for x in s))
+            s_norm = math.sqrt(exact.dot(s, s))
             if self.s0 is None:
                 self.s0 = s_norm
         else:
@@ -299,7 +300,7 @@ class FtsmcController(Controller):
         mm = model.mass_matrix(q)
         cc = model.coriolis_matrix(q, qd)
         g = model.gravity(q)
-        tau = mm @ acc + cc @ qd + g
+        tau = exact.matvec(mm, acc) + exact.matvec(cc, qd) + g
         values = s + [theta]
         obs = self.observer
         if obs is not None:

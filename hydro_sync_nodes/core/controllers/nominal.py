@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import exact
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -75,6 +76,7 @@ class NominalController(Controller):
             m = self.model.position_model()
             u = (m.mass * a_cmd + m.damping * qd) / m.gain
         else:
-            u = self.model.mass_matrix(q) @ a_cmd + self.model.coriolis_matrix(q, qd) @ qd + self.model.gravity(q)
+            u = (exact.matvec(self.model.mass_matrix(q), a_cmd) + exact.matvec(self.model.coriolis_matrix(q, qd), qd)
+                 + self.model.gravity(q))
         diag = dict(zip(self.diagnostic_names, e_p_l + e_v_l))
         return ControlOutput(u=np.asarray(u, dtype=float), acceleration=a_cmd, diagnostics=diag)

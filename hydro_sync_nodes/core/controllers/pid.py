@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import lanes
+from .. import exact, lanes
 from ..errors import ConfigError
 from ..plants.base import Plant
 from ..types import ControlInput, ControlOutput, LocalGraph
@@ -126,7 +126,7 @@ class PidController(BaselineController):
                 ff = [(self._m * a_ref[0] + self._c * lanes.rows(inp.own.velocity)[0]) * self._inv_b]
             else:
                 q, qd = inp.own.position, inp.own.velocity
-                ff = (self.model.mass_matrix(q) @ np.asarray(a_ref) + self.model.coriolis_matrix(q, qd) @ qd
+                ff = (exact.matvec(self.model.mass_matrix(q), a_ref) + exact.matvec(self.model.coriolis_matrix(q, qd), qd)
                       + self.model.gravity(q)).tolist()
         else:
             ff = [0.0] * n
@@ -157,6 +157,6 @@ class PidController(BaselineController):
             acc = np.array(((self._b * u[0] - self._c * v) / self._m,))
         else:
             q, qd = inp.own.position, inp.own.velocity
-            acc = np.linalg.solve(self.model.mass_matrix(q),
-                                  u_arr - self.model.coriolis_matrix(q, qd) @ qd - self.model.gravity(q))
+            acc = exact.solve(self.model.mass_matrix(q),
+                              u_arr - exact.matvec(self.model.coriolis_matrix(q, qd), qd) - self.model.gravity(q))
         return ControlOutput(u=u_arr, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, i_used + u_unsat)))

@@ -38,6 +38,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .. import exact
 from ..errors import ConfigError
 from ._common import ConfiguredPlant, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale
 
@@ -121,7 +122,7 @@ class ExcavatorArmParams(PlantParams):
             raise ConfigError(
                 f"parameter 'mount_b' must differ from mount_a (cylinder length > 0), got {self.mount_b.tolist()}"
             )
-        arm = np.sin(self.q_centre + self.mount_phi)
+        arm = exact.sin(self.q_centre + self.mount_phi)
         if np.any(arm <= 0.0):
             raise ConfigError(
                 "parameters 'q_centre'/'mount_phi' must give a positive moment arm at the centre, "
@@ -158,7 +159,7 @@ class ExcavatorArm(ConfiguredPlant):
         self._ell_cos = (2.0 * a * b).tolist()
         self._ab = (a * b).tolist()
         self._phi = phi.tolist()
-        self._ell_c = np.sqrt(a * a + b * b - 2.0 * a * b * np.cos(p.q_centre + phi)).tolist()
+        self._ell_c = np.sqrt(a * a + b * b - 2.0 * a * b * exact.cos(p.q_centre + phi)).tolist()
         self._v1_min = (VOLUME_FLOOR * p.vh1).tolist()
         self._v2_min = (VOLUME_FLOOR * p.vh2).tolist()
         self._axes = tuple(
@@ -264,8 +265,8 @@ class ExcavatorArm(ConfiguredPlant):
     def cylinder_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cylinder displacements ``x`` (3,) [m] and the diagonal of ``J = dx/dq`` (3,) [m/rad]."""
         ang = np.asarray(q, dtype=float) + self.params.mount_phi
-        ell = np.sqrt(np.asarray(self._ell_sq) - np.asarray(self._ell_cos) * np.cos(ang))
-        return ell - np.asarray(self._ell_c), np.asarray(self._ab) * np.sin(ang) / ell
+        ell = np.sqrt(np.asarray(self._ell_sq) - np.asarray(self._ell_cos) * exact.cos(ang))
+        return ell - np.asarray(self._ell_c), np.asarray(self._ab) * exact.sin(ang) / ell
 
     def chamber_volumes(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Chamber volumes ``(V1, V2)``, each (3,) [m^3], at cylinder displacements ``x`` (3,) [m].
@@ -305,7 +306,7 @@ class ExcavatorArm(ConfiguredPlant):
         """Joint friction torque ``D qd + F_c tanh(qd / w_c)``, (3,) [N m]."""
         p = self.params
         qd = np.asarray(qd, dtype=float)
-        return p.damping * qd + p.coulomb * np.tanh(qd / p.coulomb_velocity)
+        return p.damping * qd + p.coulomb * exact.tanh(qd / p.coulomb_velocity)
 
     # -- Plant ---------------------------------------------------------------------------
 
@@ -437,7 +438,7 @@ class ExcavatorArm(ConfiguredPlant):
         _, jac = self.cylinder_kinematics(q)
         if np.any(np.abs(jac) < 1e-9):
             raise ConfigError(f'initial pose {q.tolist()} rad puts a cylinder at a dead centre (J = 0)')
-        load = (cor @ qd + grav + self.friction(qd)) / jac
+        load = (exact.matvec(cor, qd) + grav + self.friction(qd)) / jac
         p1, p2 = self.balanced_pressures(load, jac * qd)
         return np.concatenate((q, qd, p1, p2))
 

@@ -24,6 +24,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .. import exact
 from ..errors import ConfigError
 from ._common import ConfiguredPlant, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale
 
@@ -126,7 +127,7 @@ class TwoLinkArm(ConfiguredPlant):
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """``0.5 qd^T M(q) qd`` [J]."""
         qd = np.asarray(qd, dtype=float)
-        return 0.5 * float(qd @ self.mass_matrix(q) @ qd)
+        return 0.5 * exact.dot(qd, exact.matvec(self.mass_matrix(q), qd))
 
     # -- Plant ---------------------------------------------------------------------------
 
