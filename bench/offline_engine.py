@@ -93,6 +93,55 @@ def batch_throughput(sizes: tuple[int, ...] = (1, 10, 100, 300), duration: float
             'by_batch_size': rows}
 
 
+def _numpy_power(x, p):
+    """``lanes.power`` as it was before results were made CPU-independent: numpy's array power (a SIMD
+    kernel on AVX-512 CPUs, so lanes could differ from runs alone there); kept here only to measure
+    what the per-element ``math.pow`` costs."""
+    import numpy as np
+    if isinstance(p, np.ndarray):
+        return np.power(x, p)
+    if isinstance(x, np.ndarray) and p in (0.5, 2.0, -1.0, 0.0, 1.0):
+        return np.power(x, np.full(x.shape, p))
+    return x ** p
+
+
+def power_kernel_cost(sizes: tuple[int, ...] = (10, 100), duration: float = 2.0, rounds: int = 3) -> dict[str, Any]:
+    """CPU seconds of S3 batches (FTSMC, fixed-time SMC: the laws with fractional powers) with the
+    per-element ``math.pow`` of ``core/lanes.py`` and with numpy's array power, alternated in one run
+    (minimum of ``rounds``)."""
+    from hydro_sync_nodes.core import lanes
+    from hydro_sync_nodes.engine.batch import simulate_batch
+    from hydro_sync_nodes.engine.scenario import scenario_from_dict
+    from hydro_sync_nodes.evaluation.compare import load_comparison, plan_runs
+
+    current = lanes.power
+    out: dict[str, Any] = {}
+    config = load_comparison([REPO / 'config' / 'scenarios' / 's3_nonideal.yaml'],
+                             controllers='ftsmc,fixed_time_smc', gains=['spec'], seeds=max(sizes), duration=duration)
+    tasks, _ = plan_runs(config, bags=False)
+    try:
+        for controller in ('ftsmc', 'fixed_time_smc'):
+            scenarios = [scenario_from_dict(t.data, t.scenario) for t in tasks
+                         if t.controller == controller]
+            for B in sizes:
+                best = {'math_pow': float('inf'), 'numpy_power': float('inf')}
+                for _ in range(rounds):
+                    for name, fn in (('math_pow', current), ('numpy_power', _numpy_power)):
+                        lanes.power = fn
+                        t0 = time.process_time()
+                        simulate_batch(scenarios[:B])
+                        best[name] = min(best[name], time.process_time() - t0)
+                lanes.power = current
+                row = {k: round(v, 3) for k, v in best.items()}
+                row['cost_ratio'] = round(best['math_pow'] / best['numpy_power'], 3)
+                out[f'{controller}_B{B}'] = {'controller': controller, 'runs': B, **row}
+                print(f'lanes.power, {controller} B = {B:>3}: math.pow {best["math_pow"]:.2f} s, numpy power '
+                      f'{best["numpy_power"]:.2f} s CPU ({row["cost_ratio"]:.3f}x)', flush=True)
+    finally:
+        lanes.power = current
+    return {'scenario': 'S3', 'duration_s': duration, 'by_case': out}
+
+
 def target_comparison(duration: float = 20.0, seeds: int = 10, jobs: int | None = None) -> dict[str, Any]:
     """The comparison of the target (7 controllers x S0-S3, S3 with ``seeds`` seeds; no bags), batched,
     and two of its runs alone (FTSMC on S0 and on S3) for the per-step estimate."""
@@ -173,6 +222,7 @@ def run(controllers: tuple[str, ...] = ('ftsmc', 'pid', 'dobc'), duration: float
         print(f'full comparison ({comparison["n_runs"]} runs, {comparison["jobs"]} jobs) took '
               f'{comparison["wall_time_s"]:.0f} s; target {TARGET_COMPARISON_S:g} s: {comparison["gap_factor"]}x over')
     batch = batch_throughput(batch_sizes, 2.0 if duration >= 2.0 else duration)
+    batch['power_kernel'] = power_kernel_cost(duration=2.0 if duration >= 2.0 else duration)
     target_run = target_comparison(duration, 10 if duration >= 20.0 else 2) if target else None
     return {'scenario': 'S0', 'duration_s': duration, 'dt_s': 0.001, 'n_followers': 3, 'repeat': repeat,
             'by_controller': rows, 'comparison': comparison, 'batch': batch, 'target_comparison': target_run}

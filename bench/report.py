@@ -178,6 +178,10 @@ def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             best = max(batch.values(), key=lambda r: r['run_sim_s_per_cpu_s'])
             rows.append((f'Batch mode, runs x sim s per CPU s (S3, B = {best["runs"]})', fmt(best['run_sim_s_per_cpu_s'], 0),
                          'measured', f'{fmt(best["vs_alone"], 1)}x runs alone'))
+        for case in (((eng.get('batch') or {}).get('power_kernel') or {}).get('by_case') or {}).values():
+            rows.append((f'Batch mode, CPU time with per-element math.pow (CPU-independent) / with numpy\'s array '
+                         f'power, S3 {case["controller"]}, B = {case["runs"]}', fmt(case['cost_ratio'], 2), 'measured',
+                         f'{fmt(case["math_pow"], 2)} s vs {fmt(case["numpy_power"], 2)} s'))
     return rows
 
 

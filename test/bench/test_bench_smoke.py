@@ -127,7 +127,10 @@ def _fake_bench() -> dict:
                 'batch': {'scenario': 'S3', 'controller': 'ftsmc', 'duration_s': 2.0, 'alone_run_sim_s_per_cpu_s': 3.4,
                           'by_batch_size': {'1': {'runs': 1, 'cpu_s': 0.4, 'run_sim_s_per_cpu_s': 5.0, 'vs_alone': 1.5},
                                             '100': {'runs': 100, 'cpu_s': 1.8, 'run_sim_s_per_cpu_s': 113.0,
-                                                    'vs_alone': 33.2}}},
+                                                    'vs_alone': 33.2}},
+                          'power_kernel': {'scenario': 'S3', 'duration_s': 2.0, 'by_case': {'ftsmc_B100': {
+                              'controller': 'ftsmc', 'runs': 100, 'math_pow': 1.19, 'numpy_power': 1.08,
+                              'cost_ratio': 1.10}}}},
                 'target_comparison': {'n_runs': 105, 'duration_s': 20.0, 'seeds': 10, 'jobs': 2, 'batches': [5, 10],
                                       'wall_s': 30.5, 'alone_sample_s': [5.1, 6.3], 'alone_estimate_s': 300.0,
                                       'speedup': 9.8}}},
@@ -158,6 +161,8 @@ def test_report_renders_every_section_with_targets():
     assert rows['Lockstep N = 10, chain, plant + leader + followers in one process: real-time factor'] == 'met'
     assert rows['Recorder: messages dropped in a lockstep run'] == 'met'
     assert rows['Several follower nodes in one process (figures in section 4)'] == 'met'
+    power = [r for r in report.headline(data) if r[0].startswith('Batch mode, CPU time with per-element math.pow')]
+    assert power and power[0][1] == '1.10' and 'B = 100' in power[0][0]
     assert 'ms of CPU per step' in md  # the layout point of "where the time goes"
     assert 'the benchmark failed (RuntimeError: boom)' in md
     assert 'Not measured in this run: not selected (--only).' in md
