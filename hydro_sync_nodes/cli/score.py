@@ -315,8 +315,8 @@ def format_cross(cross: CrossBagTable) -> str:
 
 def write_plots(out_dir: Path, scored: Sequence[tuple[Path, RunTrace, RunScore]]) -> list[Path]:
     """Figures of every bag and, with several bags, the overlay of the follower-1 errors."""
-    from ..evaluation.plots import PLANT_UNITS, plot_error_overlay, plot_run
-    from ..evaluation.score import scenario_config
+    from ..evaluation.plots import plot_error_overlay, plot_run
+    from ..evaluation.score import plant_units, scenario_config
 
     paths: list[Path] = []
     stems: dict[str, int] = {}
@@ -336,7 +336,7 @@ def write_plots(out_dir: Path, scored: Sequence[tuple[Path, RunTrace, RunScore]]
                 label = f'{label} ({bag})'
             series[label] = (trace.t, trace.followers[0].position - trace.reference)
         injections = {tuple(t for t in tr.injection_times if t >= 0) for _, tr, _ in scored}
-        unit = PLANT_UNITS.get(kinds[0], ('', ''))[0] if len(set(kinds)) == 1 else ''
+        unit = plant_units(kinds[0])[0] if len(set(kinds)) == 1 else ''
         paths.append(plot_error_overlay(out_dir / 'overlay_errors.png', series, eps=scored[0][2].settings.eps,
                                         injections=injections.pop() if len(injections) == 1 else (), unit=unit))
     return paths

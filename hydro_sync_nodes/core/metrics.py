@@ -1147,18 +1147,11 @@ def peak_per_injection(t: Any, e: Any, injection_times: Iterable[float]) -> tupl
     return tuple(out)
 
 
-def chamber_pressure_columns(names: Sequence[str]) -> tuple[int, ...]:
-    """Indices of the chamber-pressure columns among plant internal names.
-
-    A column is a chamber pressure when a ``/``-separated part of its name is ``p1`` or ``p2``
-    (any case) or its name contains ``pressure`` (e.g. ``p1``, ``p2/boom``, ``pressure_a``).
-    """
-    out = []
-    for k, name in enumerate(names):
-        parts = [p.lower() for p in str(name).split('/')]
-        if any(p in ('p1', 'p2') for p in parts) or 'pressure' in str(name).lower():
-            out.append(k)
-    return tuple(out)
+def chamber_pressure_columns(names: Sequence[str], pressure_names: Sequence[str]) -> tuple[int, ...]:
+    """Indices of the chamber-pressure columns among recorded internal ``names``, in recorded order:
+    those the plant declares as pressures (``pressure_names``, a plant's ``pressure_internals``)."""
+    declared = set(pressure_names)
+    return tuple(k for k, name in enumerate(names) if name in declared)
 
 
 def pressure_stats(

@@ -42,6 +42,7 @@ import numpy as np
 from ..core import metrics
 from ..core.controllers import CONTROLLERS, make_params
 from ..core.errors import ConfigError
+from ..core.plants import plant_class
 from ..engine.scenario import Scenario, load_scenario, merge_config, scenario_from_dict
 from ..engine.yamlio import dump_yaml, load_yaml_file
 
@@ -749,8 +750,7 @@ def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
 def estimated_cost(task: RunTask) -> float:
     """Relative cost of a run for scheduling: plant integration steps, physical plants weighted up."""
     sc = scenario_from_dict(task.data, f'{task.scenario}/{task.controller}')
-    weight = {'excavator_arm': 4.0, 'single_rod_cylinder': 2.0, 'two_link_arm': 1.5}.get(sc.plant.kind, 1.0)
-    return sc.n_steps * sc.n_followers * sc.integrator.substeps * weight
+    return sc.n_steps * sc.n_followers * sc.integrator.substeps * plant_class(sc.plant.kind).run_cost
 
 
 # --------------------------------------------------------------------------------------------

@@ -16,16 +16,9 @@ if TYPE_CHECKING:
     from .score import RunScore
     from .trace import RunTrace
 
-__all__ = ['PLANT_UNITS', 'plot_arc', 'plot_diagnostics', 'plot_error_overlay', 'plot_errors', 'plot_inputs',
+__all__ = ['plot_arc', 'plot_diagnostics', 'plot_error_overlay', 'plot_errors', 'plot_inputs',
            'plot_positions', 'plot_pressures', 'plot_recovery', 'plot_run']
 
-#: Plant kind -> (position unit, input label) for axis labels.
-PLANT_UNITS: dict[str, tuple[str, str]] = {
-    'normalized_cylinder': ('m, normalized', 'valve command [-]'),
-    'single_rod_cylinder': ('m', 'valve command [V]'),
-    'two_link_arm': ('rad', 'joint torque [N m]'),
-    'excavator_arm': ('rad', 'valve command [V]'),
-}
 _COLORS = ('tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown', 'tab:pink', 'tab:olive')
 _STYLES = ('-', '--', '-.', ':')
 
@@ -464,10 +457,11 @@ def plot_run(out_dir: str | Path, stem: str, trace: RunTrace, score: RunScore,
     """Every figure of one scored run: ``<stem>_positions``, ``_errors``, ``_inputs``, ``_diagnostics``
     (if the controller has diagnostics) and ``_pressures`` (if the plant records chamber pressures)."""
     from ..core.metrics import chamber_pressure_columns
+    from .score import plant_pressures, plant_units
 
     out = Path(out_dir)
     stem = _stem(stem)
-    unit, input_label = PLANT_UNITS.get(plant_kind or '', ('', 'input'))
+    unit, input_label = plant_units(plant_kind)
     fs = trace.followers
     joints = fs[0].joint_names
     title = f'{score.scenario} / {score.controller}, seed {score.seed}'
@@ -499,7 +493,8 @@ def plot_run(out_dir: str | Path, stem: str, trace: RunTrace, score: RunScore,
                             [f.diagnostics for f in fs], joints, title=f'{title}: controller diagnostics')
     if diag is not None:
         paths.append(diag)
-    cols = [chamber_pressure_columns(f.internal_names) if f.internals.size else () for f in fs]
+    pressures = plant_pressures(plant_kind)
+    cols = [chamber_pressure_columns(f.internal_names, pressures) if f.internals.size else () for f in fs]
     if any(cols):
         have = [i for i, c in enumerate(cols) if c]
         stats = next((d.pressure for d in score.details.values() if d.pressure is not None), None)

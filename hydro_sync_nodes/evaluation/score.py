@@ -15,6 +15,7 @@ import yaml
 
 from ..core import metrics
 from ..core.errors import ConfigError
+from ..core.plants import plant_class
 from ..engine.yamlio import load_yaml_text
 from .trace import FollowerTrace, RunTrace
 
@@ -164,6 +165,23 @@ def scenario_config(trace: RunTrace) -> dict[str, Any] | None:
     return value if isinstance(value, dict) else None
 
 
+def plant_pressures(kind: Any) -> tuple[str, ...]:
+    """The internal names plant ``kind`` declares as chamber pressures (none for an unknown kind)."""
+    try:
+        return plant_class(kind).pressure_internals
+    except ConfigError:
+        return ()
+
+
+def plant_units(kind: Any) -> tuple[str, str]:
+    """``(position unit, input label)`` plant ``kind`` declares (``('', 'input')`` for an unknown kind)."""
+    try:
+        cls = plant_class(kind)
+    except ConfigError:
+        return '', 'input'
+    return cls.position_unit, cls.input_label
+
+
 def _section(cfg: dict[str, Any] | None, *path: str) -> dict[str, Any]:
     node: Any = cfg or {}
     for key in path:
@@ -194,7 +212,8 @@ def _saturation(cfg: dict[str, Any] | None) -> tuple[float | None, str | None]:
 def _pressures(
     f: FollowerTrace, dt: float, cfg: dict[str, Any] | None
 ) -> tuple[metrics.PressureStats | None, str | None]:
-    cols = metrics.chamber_pressure_columns(f.internal_names) if f.internals.size else ()
+    cols = metrics.chamber_pressure_columns(f.internal_names, plant_pressures(_section(cfg, 'plant').get('kind'))) \
+        if f.internals.size else ()
     if not cols:
         return None, None
     params = _section(cfg, 'plant', 'params')

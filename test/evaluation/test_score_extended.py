@@ -118,12 +118,12 @@ def test_chamber_pressure_columns_on_the_real_plant_names():
     from hydro_sync_nodes.core.plants.single_rod_cylinder import SingleRodCylinder
 
     arm = ('disturbance/swing', 'disturbance/boom', 'disturbance/stick', *ExcavatorArm().internal_names)
-    cols = metrics.chamber_pressure_columns(arm)
+    cols = metrics.chamber_pressure_columns(arm, ExcavatorArm.pressure_internals)
     assert [arm[c] for c in cols] == ['p1/swing', 'p1/boom', 'p1/stick', 'p2/swing', 'p2/boom', 'p2/stick']
     cyl = SingleRodCylinder().internal_names
-    assert [cyl[c] for c in metrics.chamber_pressure_columns(cyl)] == ['p1', 'p2']
-    assert metrics.chamber_pressure_columns(('disturbance/cylinder', 'q1', 'x/boom')) == ()
-    assert metrics.chamber_pressure_columns(('supply_pressure',)) == (0,)
+    assert [cyl[c] for c in metrics.chamber_pressure_columns(cyl, SingleRodCylinder.pressure_internals)] == ['p1', 'p2']
+    assert metrics.chamber_pressure_columns(('disturbance/cylinder', 'q1', 'x/boom'), ('p1', 'p2')) == ()
+    assert metrics.chamber_pressure_columns(('p1_supply', 'p1'), ('p1',)) == (1,)  # declared names, not a guess
 
 
 def test_pressure_stats_peak_and_time_at_limits_by_hand():
@@ -173,8 +173,8 @@ def _synthetic_trace(config_yaml: str, injections: str = '[0.2, 0.5]') -> RunTra
     return RunTrace(t=t, reference=ref, followers=followers, metadata=meta)
 
 
-CFG_SAT = 'nonideal: {saturation: 1.5, rate_limit: .inf}\nplant:\n  kind: x\n  params: {p_s: 7.0e+6, p_r: 0.0}\n'
-CFG_NONE = 'nonideal: {saturation: .inf}\nplant: {kind: x, params: {}}\n'
+CFG_SAT = 'nonideal: {saturation: 1.5, rate_limit: .inf}\nplant:\n  kind: single_rod_cylinder\n  params: {p_s: 7.0e+6, p_r: 0.0}\n'
+CFG_NONE = 'nonideal: {saturation: .inf}\nplant: {kind: single_rod_cylinder, params: {}}\n'
 
 
 def test_score_trace_details_equal_the_core_metrics_on_the_followers_signals():

@@ -47,7 +47,7 @@ import numpy as np
 
 from .. import exact
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ArmStageModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import check_dt
@@ -139,7 +139,7 @@ class ArcParams:
             raise ConfigError(f'theta_min[4] (bulk modulus) must be > 0, got {lo[4]}')
 
 
-def load_flow(model: Plant, p1: np.ndarray, p2: np.ndarray, v1: np.ndarray, v2: np.ndarray,
+def load_flow(model: ArmStageModel, p1: np.ndarray, p2: np.ndarray, v1: np.ndarray, v2: np.ndarray,
               u: np.ndarray) -> np.ndarray:
     """Load flow ``Q_L = A1 V1^-1 Q1 + A2 V2^-1 Q2`` [m^2/s] of the plant's (unsaturated) orifice flows."""
     p = model.params
@@ -147,7 +147,7 @@ def load_flow(model: Plant, p1: np.ndarray, p2: np.ndarray, v1: np.ndarray, v2: 
     return p.a1 / v1 * q1 + p.a2 / v2 * q2
 
 
-def valve_inversion(model: Plant, p1: np.ndarray, p2: np.ndarray, v1: np.ndarray, v2: np.ndarray,
+def valve_inversion(model: ArmStageModel, p1: np.ndarray, p2: np.ndarray, v1: np.ndarray, v2: np.ndarray,
                     q_ld: np.ndarray, u_limit: float = 10.0, guard: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """Valve commands that make the load flow equal ``q_ld`` (spec 11.4), ``(u, u_unsat)`` [V].
 
@@ -174,13 +174,8 @@ class ArcController(Controller):
     Params = ArcParams
     needs_leader = True
 
-    def __init__(self, params: ArcParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: ArcParams, local: LocalGraph, model: ArmStageModel) -> None:
         super().__init__(params, local, model)
-        stage = getattr(model, 'stage', None)
-        if stage not in self.stages:
-            raise ConfigError(f"controller 'arc' does not apply to plant stage {stage!r}")
-        if not local.pinned:
-            raise ConfigError(f"controller 'arc' needs leader data but follower {local.index + 1} is not pinned")
         mp = model.params
         self.joints = tuple(model.joint_names)
         if len(self.joints) != 3:

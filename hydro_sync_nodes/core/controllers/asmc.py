@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import lanes
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import SWITCHES, check_dt, make_switch
@@ -79,7 +79,7 @@ class AsmcController(BaselineController):
     name = 'asmc'
     Params = AsmcParams
 
-    def __init__(self, params: AsmcParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: AsmcParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
         self._sw = make_switch(params.switch, params.phi)
         self._k_max = lanes.where(params.K_max > 0.0, params.K_max, float('inf'))

@@ -12,7 +12,8 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
-from ..plants.base import Plant
+from ..errors import ConfigError
+from ..models import ControlModel, model_stage
 from ..types import ControlInput, ControlOutput, LocalGraph
 
 __all__ = ['Controller']
@@ -27,20 +28,33 @@ class Controller(ABC):
         Params: frozen dataclass of gains with defaults and a ``validate()`` method.
         needs_leader: True if every follower running it must be pinned (``b_i > 0``).
 
-    Instance attribute ``diagnostic_names`` lists, in order, the keys of
-    ``ControlOutput.diagnostics``; it is fixed after construction.
+    The model is the follower's nominal plant; what a law may read of it is the protocol of its
+    stage (:mod:`hydro_sync_nodes.core.models`), checked here with the pinning the law needs.
+    Instance attributes: ``stage``, and ``diagnostic_names`` listing, in order, the keys of
+    ``ControlOutput.diagnostics`` (fixed after construction).
     """
 
     name: ClassVar[str]
     stages: ClassVar[tuple[str, ...]]
     Params: ClassVar[type]
     needs_leader: ClassVar[bool] = False
+    pinning_hint: ClassVar[str] = ''
+    """Appended to the error for a follower that must be pinned but is not."""
 
-    def __init__(self, params: Any, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: Any, local: LocalGraph, model: ControlModel) -> None:
+        self.stage: str = model_stage(model, self.name, self.stages)
+        if self.leader_required(params, self.stage) and not local.pinned:
+            raise ConfigError(f'controller {self.name!r} needs leader data but follower {local.index + 1} is not '
+                              f'pinned in the topology{self.pinning_hint}')
         self.params = params
         self.local = local
         self.model = model
         self.diagnostic_names: tuple[str, ...] = ()
+
+    @classmethod
+    def leader_required(cls, params: Any, stage: str) -> bool:
+        """True if a follower running these parameters on ``stage`` must be pinned."""
+        return cls.needs_leader
 
     @abstractmethod
     def reset(self) -> None:

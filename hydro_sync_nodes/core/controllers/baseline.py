@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import exact, lanes
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, ERROR_MODES, local_errors
@@ -62,6 +62,7 @@ class BaselineController(Controller):
 
     stages = ('position', 'angle')
     needs_leader = True
+    pinning_hint = ' (with tracking errors; use error: consensus)'
 
     @classmethod
     def error_mode(cls, params: Any, stage: str | None) -> str:
@@ -69,23 +70,14 @@ class BaselineController(Controller):
         return params.error
 
     @classmethod
-    def leader_required(cls, params: Any, stage: str | None) -> bool:
-        """True if a follower running these parameters on ``stage`` must be pinned."""
+    def leader_required(cls, params: Any, stage: str) -> bool:
         return cls.error_mode(params, stage) == 'tracking'
 
-    def __init__(self, params: Any, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: Any, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
-        stage = getattr(model, 'stage', None)
-        if stage not in self.stages:
-            raise ConfigError(f'controller {self.name!r} does not apply to plant stage {stage!r}')
-        self.stage: str = stage
+        stage = self.stage
         self.mode: str = self.error_mode(params, stage)
         self.needs_leader = self.mode == 'tracking'
-        if self.needs_leader and not local.pinned:
-            raise ConfigError(
-                f"controller {self.name!r} with tracking errors needs leader data but follower "
-                f'{local.index + 1} is not pinned (use error: consensus)'
-            )
         self.joints: tuple[str, ...] = tuple(model.joint_names)
         self.n: int = len(self.joints)
         self.feedforward: bool = bool(getattr(params, 'feedforward', True))

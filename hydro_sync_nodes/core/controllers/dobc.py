@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import exact, lanes
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import AngleStageModel, ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import ERROR_MODES, check_dt
@@ -68,7 +68,7 @@ class ScalarDisturbanceObserver:
 class ElDisturbanceObserver:
     """Acceleration-free observer of ``d`` in ``M qdd + C qd + G = tau + d`` (needs ``dM/dt = C + C^T``)."""
 
-    def __init__(self, gain: float, model: Plant) -> None:
+    def __init__(self, gain: float, model: AngleStageModel) -> None:
         self.L = float(gain)
         self.model = model
         self.reset()
@@ -149,7 +149,7 @@ class DobcController(BaselineController):
     def error_mode(cls, params: DobcParams, stage: str | None) -> str:
         return params.angle_error if stage == 'angle' else params.error
 
-    def __init__(self, params: DobcParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: DobcParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
         if self.stage == 'position':
             self._lam, self._ks = params.lam, params.k_s

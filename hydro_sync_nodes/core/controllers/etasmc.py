@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import lanes
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .asmc import AsmcController, AsmcParams
 from .common import check_dt
@@ -63,7 +63,7 @@ class EtasmcController(AsmcController):
     name = 'etasmc'
     Params = EtasmcParams
 
-    def __init__(self, params: EtasmcParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: EtasmcParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
         self.diagnostic_names = self.diagnostic_names + ('event', 'events')
 

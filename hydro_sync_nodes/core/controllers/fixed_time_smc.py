@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import check_dt, sig_f
@@ -77,7 +77,7 @@ class FixedTimeSmcController(BaselineController):
     name = 'fixed_time_smc'
     Params = FixedTimeSmcParams
 
-    def __init__(self, params: FixedTimeSmcParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: FixedTimeSmcParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
         self.diagnostic_names = tuple(f's/{j}' for j in self.joints)
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import exact, lanes
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, SWITCHES, check_dt, local_errors, make_switch
@@ -186,12 +186,9 @@ class FtsmcController(Controller):
     Params = FtsmcParams
     needs_leader = False
 
-    def __init__(self, params: FtsmcParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: FtsmcParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
-        stage = getattr(model, 'stage', None)
-        if stage not in self.stages:
-            raise ConfigError(f"controller 'ftsmc' does not apply to plant stage {stage!r}")
-        self.stage: str = stage
+        stage = self.stage
         self.joints = tuple(model.joint_names)
         self.n = len(self.joints)
         names = [f's/{j}' for j in self.joints]

@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import exact
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, check_dt, local_errors
@@ -50,11 +50,8 @@ class NominalController(Controller):
     stages = ('position', 'angle')
     Params = NominalParams
 
-    def __init__(self, params: NominalParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: NominalParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
-        self.stage = getattr(model, 'stage', None)
-        if self.stage not in self.stages:
-            raise ConfigError(f"controller 'nominal' does not apply to plant stage {self.stage!r}")
         self.diagnostic_names = tuple(f'e_p/{j}' for j in model.joint_names) + tuple(
             f'e_v/{j}' for j in model.joint_names
         )

@@ -32,7 +32,7 @@ import numpy as np
 
 from .. import exact, lanes
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import check_dt, per_lane
@@ -99,7 +99,7 @@ class PidController(BaselineController):
     name = 'pid'
     Params = PidParams
 
-    def __init__(self, params: PidParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: PidParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
         self._u_lim = lanes.where(params.u_limit > 0.0, params.u_limit, math.inf)
         self._i_lim = lanes.where(params.i_clamp > 0.0, params.i_clamp, math.inf)

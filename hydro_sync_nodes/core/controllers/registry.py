@@ -5,7 +5,7 @@ import dataclasses
 from typing import Any, Mapping
 
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import LocalGraph
 from .arc import ArcController
 from .asmc import AsmcController
@@ -92,24 +92,14 @@ def leader_required(cls: type[Controller], params: Any, stage: str | None) -> bo
     Controllers whose need depends on their parameters (``error: tracking | consensus``) answer
     through a ``leader_required(params, stage)`` classmethod; the others through ``needs_leader``.
     """
-    check = getattr(cls, 'leader_required', None)
-    if callable(check):
-        return bool(check(params, stage))
-    return bool(cls.needs_leader)
+    return bool(cls.leader_required(params, stage))
 
 
-def make_controller(name: str, params: Any, local: LocalGraph, model: Plant) -> Controller:
+def make_controller(name: str, params: Any, local: LocalGraph, model: ControlModel) -> Controller:
     """Build controller ``name`` for one follower. ``params`` is a mapping or a ready Params instance."""
     if name not in CONTROLLERS:
         raise ConfigError(f'unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}')
     cls = CONTROLLERS[name]
     if params is None or isinstance(params, Mapping):
         params = make_params(name, params)
-    stage = getattr(model, 'stage', None)
-    if stage not in cls.stages:
-        raise ConfigError(f'controller {name!r} does not apply to plant stage {stage!r}; it supports {cls.stages}')
-    if leader_required(cls, params, stage) and not local.pinned:
-        raise ConfigError(
-            f'controller {name!r} needs leader data but follower {local.index + 1} is not pinned in the topology'
-        )
     return cls(params, local, model)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ConfigError
-from ..plants.base import Plant
+from ..models import ControlModel
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import SWITCHES, check_dt, make_switch
@@ -59,7 +59,7 @@ class SmcController(BaselineController):
     name = 'smc'
     Params = SmcParams
 
-    def __init__(self, params: SmcParams, local: LocalGraph, model: Plant) -> None:
+    def __init__(self, params: SmcParams, local: LocalGraph, model: ControlModel) -> None:
         super().__init__(params, local, model)
         self.feedforward = params.feedforward and not params.pure_switching
         self._sw = make_switch(params.switch, params.phi)

@@ -37,6 +37,7 @@ __all__ = [
     'TwoLinkArmParams',
     'make_params',
     'make_plant',
+    'plant_class',
 ]
 
 PLANTS: dict[str, type[ConfiguredPlant]] = {
@@ -45,7 +46,8 @@ PLANTS: dict[str, type[ConfiguredPlant]] = {
 """Registry: config name -> plant class."""
 
 
-def _plant_class(kind: Any) -> type[ConfiguredPlant]:
+def plant_class(kind: Any) -> type[ConfiguredPlant]:
+    """The plant class registered as ``kind`` (its class attributes are the plant's declared facts)."""
     if not isinstance(kind, str):
         raise ConfigError(f'plant kind must be a string, got {kind!r}')
     try:
@@ -63,7 +65,7 @@ def make_params(kind: str, params: Mapping[str, Any] | None = None) -> PlantPara
     Raises:
         ConfigError: one line naming the unknown kind, an unknown key, or a bad value.
     """
-    cls = _plant_class(kind)
+    cls = plant_class(kind)
     if params is None:
         params = {}
     if not isinstance(params, Mapping):

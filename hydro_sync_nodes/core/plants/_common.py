@@ -122,14 +122,23 @@ class ConfiguredPlant(Plant):
     Class attributes:
         kind: registry key used in scenario configs.
         stage: plant family (``'position'``, ``'angle'`` or ``'arm3'``); controllers declare
-            the stages they apply to.
+            the stages they apply to, and the plant provides the methods of that stage's
+            protocol (:data:`hydro_sync_nodes.core.models.STAGE_MODELS`).
         Params: the frozen parameter dataclass (a :class:`PlantParams` subclass).
+        position_unit: unit of the joint positions, for axis labels (``'rad'``, ``'m'``).
+        input_label: what the input is, with its unit (``'valve command [V]'``).
+        pressure_internals: the names among ``internal_names`` that are chamber pressures [Pa].
+        run_cost: CPU cost of one integration step relative to the normalized cylinder.
 
     Instance attribute ``params`` holds the resolved parameters.
     """
 
     stage: ClassVar[str]
     Params: ClassVar[type[PlantParams]]
+    position_unit: ClassVar[str]
+    input_label: ClassVar[str]
+    pressure_internals: ClassVar[tuple[str, ...]] = ()
+    run_cost: ClassVar[float] = 1.0
     params: PlantParams
 
     def _init_params(self, params: PlantParams | None) -> None:

@@ -139,6 +139,10 @@ class ExcavatorArm(ConfiguredPlant):
 
     kind: ClassVar[str] = 'excavator_arm'
     stage: ClassVar[str] = 'arm3'
+    position_unit: ClassVar[str] = 'rad'
+    input_label: ClassVar[str] = 'valve command [V]'
+    pressure_internals: ClassVar[tuple[str, ...]] = tuple(f'{k}/{j}' for k in ('p1', 'p2') for j in JOINTS)
+    run_cost: ClassVar[float] = 4.0
     Params: ClassVar[type[ExcavatorArmParams]] = ExcavatorArmParams
     params: ExcavatorArmParams
 

@@ -67,6 +67,8 @@ class NormalizedCylinder(ConfiguredPlant):
 
     kind: ClassVar[str] = 'normalized_cylinder'
     stage: ClassVar[str] = 'position'
+    position_unit: ClassVar[str] = 'm, normalized'
+    input_label: ClassVar[str] = 'valve command [-]'
     Params: ClassVar[type[NormalizedCylinderParams]] = NormalizedCylinderParams
     params: NormalizedCylinderParams
 

@@ -170,6 +170,10 @@ class SingleRodCylinder(ConfiguredPlant):
 
     kind: ClassVar[str] = 'single_rod_cylinder'
     stage: ClassVar[str] = 'position'
+    position_unit: ClassVar[str] = 'm'
+    input_label: ClassVar[str] = 'valve command [V]'
+    pressure_internals: ClassVar[tuple[str, ...]] = ('p1', 'p2')
+    run_cost: ClassVar[float] = 2.0
     Params: ClassVar[type[SingleRodCylinderParams]] = SingleRodCylinderParams
     params: SingleRodCylinderParams
 

@@ -83,6 +83,9 @@ class TwoLinkArm(ConfiguredPlant):
 
     kind: ClassVar[str] = 'two_link_arm'
     stage: ClassVar[str] = 'angle'
+    position_unit: ClassVar[str] = 'rad'
+    input_label: ClassVar[str] = 'joint torque [N m]'
+    run_cost: ClassVar[float] = 1.5
     Params: ClassVar[type[TwoLinkArmParams]] = TwoLinkArmParams
     params: TwoLinkArmParams
 

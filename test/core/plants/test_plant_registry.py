@@ -156,3 +156,32 @@ def test_initial_state_rejects_wrong_lengths_naming_the_argument() -> None:
         make_plant('two_link_arm').initial_state([0.0, 0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ConfigError, match='velocities must have 3 element'):
         make_plant('excavator_arm').initial_state([0.9, 0.5, -0.6], [0.0])
+
+
+@pytest.mark.parametrize('kind', sorted(PLANTS))
+def test_every_plant_declares_its_facts_and_provides_its_stage_protocol(kind):
+    from hydro_sync_nodes.core.models import STAGE_MODELS, model_stage
+
+    plant = make_plant(kind)
+    cls = type(plant)
+    assert isinstance(plant, STAGE_MODELS[cls.stage]), f'{kind} lacks part of the {cls.stage} protocol'
+    assert model_stage(plant, 'test', (cls.stage,)) == cls.stage
+    assert cls.position_unit and cls.input_label.endswith(']')
+    assert set(cls.pressure_internals) <= set(plant.internal_names)
+    assert cls.run_cost >= 1.0
+
+
+def test_a_model_without_its_stage_protocol_is_refused_with_what_it_lacks():
+    from hydro_sync_nodes.core.models import model_stage
+
+    class Half:
+        stage = 'angle'
+        joint_names = ('a', 'b')
+
+        def mass_matrix(self, q):
+            return np.eye(2)
+
+    with pytest.raises(ConfigError, match="declares stage 'angle' but lacks coriolis_matrix, gravity"):
+        model_stage(Half(), 'pid', ('position', 'angle'))
+    with pytest.raises(ConfigError, match="controller 'arc' does not apply to plant stage 'angle'"):
+        model_stage(Half(), 'arc', ('arm3',))
