@@ -6,7 +6,6 @@ reproduce the offline bag exactly.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -20,8 +19,9 @@ from ..core.plants.base import Plant
 from ..core.references import Reference
 from ..core.types import AgentState, ControlInput, ControlOutput, LeaderSample
 from .scenario import Scenario
+from .step import CommandGate, command_row, rejection_lines, step_time
 
-__all__ = ['FollowerAgent', 'Leader', 'Measurement', 'PlantSimulator', 'PlantStep', 'rejection_lines']
+__all__ = ['FollowerAgent', 'Leader', 'Measurement', 'PlantSimulator', 'PlantStep', 'plant_step']
 
 
 class Leader:
@@ -33,7 +33,7 @@ class Leader:
         self.joint_names = self.reference.joint_names
 
     def time(self, k: int) -> float:
-        return int(k * self.dt_ns) / 1e9
+        return step_time(k, self.dt_ns)
 
     def sample(self, k: int) -> LeaderSample:
         return self.reference(self.time(k))
@@ -59,6 +59,16 @@ class PlantStep:
     internals: np.ndarray
 
 
+def plant_step(plant: Plant, gate: CommandGate, actuator: Actuator, x: np.ndarray, command: np.ndarray,
+               d: np.ndarray, t: float, dt: float, method: str, substeps: int) -> tuple[PlantStep, np.ndarray]:
+    """One step of one plant, or of every lane of a lane plant: the command through the gate and the
+    actuator, what the plant did over the step, and the state at the next step."""
+    u = gate.within_range(actuator.apply(gate.screen(command), dt), actuator)
+    # views of x are safe to hand out: integration returns a new state array
+    step = PlantStep(plant.positions(x), plant.velocities(x), u, d, np.asarray(plant.internals(x, u), dtype=float))
+    return step, integrate(plant, t, x, u, d, dt, method, substeps)
+
+
 class PlantSimulator:
     """All follower plants with their sensors, actuators and disturbances (the plant node's core).
 
@@ -82,14 +92,16 @@ class PlantSimulator:
             for i, p in enumerate(self.plants)
         ]
         self.k = 0
-        self.rejected = [0] * self.n
+        self.gates = [CommandGate(p.n_inputs, p.input_range) for p in self.plants]
+
+    @property
+    def rejected(self) -> list[int]:
         """Commands per follower that were not finite, of the wrong length, or outside the input range."""
-        self._accepted = [np.zeros(p.n_inputs) for p in self.plants]
-        self._applied = [np.zeros(p.n_inputs) for p in self.plants]
+        return [g.rejected for g in self.gates]
 
     @property
     def t(self) -> float:
-        return int(self.k * self.dt_ns) / 1e9
+        return step_time(self.k, self.dt_ns)
 
     def internal_names(self, i: int) -> tuple[str, ...]:
         p = self.plants[i]
@@ -103,30 +115,6 @@ class PlantSimulator:
             out.append(Measurement(pos, vel, extra))
         return out
 
-    def screen(self, i: int, command: np.ndarray) -> np.ndarray:
-        """The command that goes on to follower ``i``'s actuator: ``command`` if it has the plant's
-        input length and is finite everywhere, else the last accepted one (zero before any),
-        counted in :attr:`rejected`."""
-        u = np.asarray(command, dtype=float)
-        if u.shape != (self.plants[i].n_inputs,) or not np.isfinite(u).all():
-            self.rejected[i] += 1
-            return self._accepted[i]
-        self._accepted[i] = u
-        return u
-
-    def _within_range(self, i: int, applied: np.ndarray) -> np.ndarray:
-        """``applied`` (after saturation and rate limit) if it lies inside the valve's command range,
-        else the previous applied input (held, counted in :attr:`rejected`)."""
-        limit = self.plants[i].input_range
-        if limit != math.inf and np.abs(applied).max() > limit:
-            self.rejected[i] += 1
-            held = self._applied[i]
-            self.actuators[i].hold(held)
-            self._accepted[i] = held  # what a later invalid command falls back to
-            return held.copy()
-        self._applied[i] = applied
-        return applied
-
     def rejection_faults(self) -> list[str]:
         """One line per follower with rejected commands (the run's ``faults``), empty if none."""
         return rejection_lines(self.rejected)
@@ -135,8 +123,8 @@ class PlantSimulator:
                 repeats: Sequence[bool] | None = None) -> tuple[list[PlantStep], int | None]:
         """Apply the commands of the current step and integrate to the next step.
 
-        A command that is not finite or has the wrong length never reaches the actuator
-        (:meth:`screen`); one whose value after the actuator (saturation, rate limit) lies outside
+        A command that is not finite or has the wrong length never reaches the actuator (each
+        follower's :class:`~hydro_sync_nodes.engine.step.CommandGate`); one whose value after the actuator (saturation, rate limit) lies outside
         the plant's ``input_range`` never reaches the plant: the previous one is held.
         ``repeats[i]`` marks a command given again for a step whose own command did not arrive
         (realtime): its rejection is not counted a second time.
@@ -149,29 +137,18 @@ class PlantSimulator:
         steps = []
         diverged = None
         dt, method, substeps = self.dt, self.method, self.substeps
-        for i, (plant, act, dist) in enumerate(zip(self.plants, self.actuators, self.disturbances)):
-            x = self.states[i]
-            counted = self.rejected[i]
-            u = self._within_range(i, act.apply(self.screen(i, commands[i]), dt))
+        for i, (plant, act, dist, gate) in enumerate(zip(self.plants, self.actuators, self.disturbances, self.gates)):
+            counted = gate.rejected
+            command = command_row(np.asarray(commands[i], dtype=float), plant.n_inputs)
+            step, x_new = plant_step(plant, gate, act, self.states[i], command, dist(t), t, dt, method, substeps)
             if repeats is not None and repeats[i]:
-                self.rejected[i] = counted
-            d = dist(t)
-            # views of x are safe to hand out: integration returns a new state array
-            steps.append(PlantStep(plant.positions(x), plant.velocities(x), u, d,
-                                   np.asarray(plant.internals(x, u), dtype=float)))
-            x_new = integrate(plant, t, x, u, d, dt, method, substeps)
+                gate.rejected = counted
+            steps.append(step)
             if diverged is None and not np.isfinite(x_new).all():
                 diverged = i
             self.states[i] = x_new
         self.k += 1
         return steps, diverged
-
-
-def rejection_lines(rejected: Sequence[int]) -> list[str]:
-    """The ``faults`` lines of per-follower rejected-command counts, one per follower with any."""
-    return [f'follower {i + 1}: {n} command{"s" if n != 1 else ""} rejected (not finite, wrong length or '
-            f'outside the input range; the previous command was held)'
-            for i, n in enumerate(rejected) if n]
 
 
 class FollowerAgent:
@@ -192,11 +169,12 @@ class FollowerAgent:
         self.dt = scenario.dt
         self.neighbours = tuple(sorted(self.local.neighbour_weights))
         self.pinned = self.local.pinned
-        self._last_acc = np.full(self.model.n_joints, np.nan)
+        self.last_acceleration = np.full(self.model.n_joints, np.nan)
+        """The acceleration commanded in the last control step (NaN before the first)."""
 
     def share(self, m: Measurement) -> AgentState:
         """The state published on ``/arm_<i>/shared_state`` at this step."""
-        return AgentState(m.position, m.velocity, self._last_acc)
+        return AgentState(m.position, m.velocity, self.last_acceleration)
 
     def control(
         self,
@@ -210,10 +188,10 @@ class FollowerAgent:
         inp = ControlInput(t=t, dt=self.dt, own=own, neighbours=neighbours,
                            leader=leader if self.pinned else None, extra=extra)
         out = self.controller.step(inp)
-        self._last_acc = np.array(out.acceleration, dtype=float)  # a copy: the controller may reuse its array
+        self.last_acceleration = np.array(out.acceleration, dtype=float)  # a copy: the controller may reuse its array
         return out
 
     def reset(self) -> None:
         """Fresh controller state (a restarted follower)."""
         self.controller.reset()
-        self._last_acc = np.full(self.model.n_joints, np.nan)
+        self.last_acceleration = np.full(self.model.n_joints, np.nan)

@@ -32,13 +32,13 @@ import numpy as np
 from ..core.controllers import make_controller
 from ..core.controllers.common import lane_params, stack_params
 from ..core.errors import ConfigError
-from ..core.integrators import integrate
 from ..core.nonideal import Actuator, LaneActuator, LaneSensor
 from ..core.types import AgentState, LeaderSample, LocalGraph
-from .agents import FollowerAgent, Leader, PlantStep, rejection_lines
+from .agents import FollowerAgent, Leader, PlantStep, plant_step
 from .runlog import FollowerLog, RunLog
 from .scenario import ControllerSpec, Scenario
 from .simulate import ProgressFn, run_metadata
+from .step import CommandGate, command_row, diverged_status, final_status, rejection_lines, step_time, step_times
 
 __all__ = ['BATCH_VARYING', 'batch_key', 'check_batchable', 'simulate_batch']
 
@@ -87,8 +87,9 @@ class LanePlantSimulator:
     """The plant side of a batch: every follower plant of every run as one lane set.
 
     Lane ``i * B + b`` is follower ``i`` of run ``b``. Per step the same work as
-    :class:`~hydro_sync_nodes.engine.agents.PlantSimulator` does (sensor, screening, actuator,
-    input range, disturbance, integration), once for all lanes.
+    :class:`~hydro_sync_nodes.engine.agents.PlantSimulator` does (sensor, the same
+    :class:`~hydro_sync_nodes.engine.step.CommandGate`, actuator, disturbance, integration), once
+    for all lanes.
     """
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
@@ -108,13 +109,10 @@ class LanePlantSimulator:
         self.state = np.stack([p.initial_state(sc.plant.initial_positions[i], sc.plant.initial_velocities[i])
                                for p, (i, sc) in zip(plants, lanes)], axis=-1)
         self.k = 0
-        n_in = self.plant.n_inputs
-        self.rejected = np.zeros(self.lanes, dtype=np.int64)
-        self._accepted = np.zeros((n_in, self.lanes))
-        self._applied = np.zeros((n_in, self.lanes))
+        self.gate = CommandGate(self.plant.n_inputs, self.plant.input_range, self.lanes)
 
     def time(self, k: int) -> float:
-        return int(k * self.dt_ns) / 1e9
+        return step_time(k, self.dt_ns)
 
     @property
     def t(self) -> float:
@@ -129,40 +127,15 @@ class LanePlantSimulator:
         p, x = self.plant, self.state
         return self.sensor.measure(p.positions(x), p.velocities(x), p.extra_states(x))
 
-    def screen(self, u: np.ndarray) -> np.ndarray:
-        """Per lane as :meth:`PlantSimulator.screen <hydro_sync_nodes.engine.agents.PlantSimulator.screen>`."""
-        ok = np.isfinite(u).all(axis=0)
-        if not ok.all():
-            self.rejected += ~ok
-            u = np.where(ok, u, self._accepted)
-        self._accepted = u
-        return u
-
-    def _within_range(self, applied: np.ndarray) -> np.ndarray:
-        limit = self.plant.input_range
-        if limit == np.inf:
-            return applied
-        bad = np.abs(applied).max(axis=0) > limit
-        if bad.any():
-            self.rejected += bad
-            applied = np.where(bad, self._applied, applied)
-            self.actuator.hold(applied)
-            self._accepted = np.where(bad, applied, self._accepted)
-        self._applied = applied
-        return applied.copy()
-
     def lane_faults(self, b: int) -> list[str]:
         """The rejected-command ``faults`` lines of run ``b``."""
-        return rejection_lines([int(self.rejected[i * self.runs + b]) for i in range(self.n_followers)])
+        return rejection_lines([int(self.gate.rejected[i * self.runs + b]) for i in range(self.n_followers)])
 
     def advance(self, commands: np.ndarray) -> tuple[PlantStep, np.ndarray]:
         """Apply the commands (n_inputs, lanes) and integrate one step; returns what the plants did
         and, per run, the first follower whose state became non-finite (-1 where none did)."""
-        plant, x = self.plant, self.state
-        u = self._within_range(self.actuator.apply(self.screen(commands), self.dt))
-        d = self.disturbance[self.k]
-        step = PlantStep(plant.positions(x), plant.velocities(x), u, d, np.asarray(plant.internals(x, u)))
-        x_new = integrate(plant, self.t, x, u, d, self.dt, self.method, self.substeps)
+        step, x_new = plant_step(self.plant, self.gate, self.actuator, self.state, commands, self.disturbance[self.k],
+                                 self.t, self.dt, self.method, self.substeps)
         diverged = np.full(self.runs, -1)
         if not np.isfinite(x_new).all():
             bad = ~np.isfinite(x_new).all(axis=0).reshape(self.n_followers, self.runs)
@@ -256,7 +229,7 @@ class _StackedAgent(FollowerAgent):
         self.dt = scenario.dt
         self.neighbours = tuple(sorted(slot_graph.neighbour_weights))
         self.pinned = slot_graph.pinned
-        self._last_acc = np.full(self.model.n_joints, np.nan)
+        self.last_acceleration = np.full(self.model.n_joints, np.nan)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None = None) -> list[RunLog]:
@@ -297,7 +270,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
             pos, vel, extra = plant.measure()
             acc = sa[k]
             for g in groups:
-                acc[:, g.lanes] = g.agent._last_acc
+                acc[:, g.lanes] = g.agent.last_acceleration
             shared = np.concatenate((pos, vel, acc))  # (3 n_joints, lanes): one gather per neighbour
             source = shared if lag == 0 else previous
             for g in groups:
@@ -305,13 +278,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
                 own = AgentState(pos[:, lanes], vel[:, lanes], acc[:, lanes])
                 nbs = {j: (_state_of(source[:, src], nj) if source is not None else None) for j, src in g.sources.items()}
                 out = a.control(tk, own, extra[:, lanes], nbs, ref)
-                u = out.u
-                if np.shape(u)[:1] == (n_in,):
-                    commands[:, lanes] = u
-                    cmd[k, :, lanes] = u
-                else:  # the plant rejects a command of the wrong length: NaN in the log, the last one held
-                    commands[:, lanes] = np.nan
-                    cmd[k, :, lanes] = np.nan
+                u = command_row(out.u, n_in, lanes=True)  # NaN is rejected by the plant, as alone
+                commands[:, lanes] = u
+                cmd[k, :, lanes] = u
                 for col, name in enumerate(diag_names):
                     diag[k, col, lanes] = out.diagnostics[name]
             mp[k] = pos
@@ -328,12 +297,12 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
             previous = shared
             for b in np.flatnonzero((diverged >= 0) & (done == K)):
                 done[b] = k + 1
-                status[b] = f'diverged: follower {diverged[b] + 1} state became non-finite after t = {tk:.6g} s'
+                status[b] = diverged_status(int(diverged[b]), tk)
                 cut_faults[b] = plant.lane_faults(b)
             if progress is not None and (k % report_every == 0 or k == K - 1):
                 progress(k + 1, K)
 
-    t = np.arange(K, dtype=np.int64) * first.dt_ns / 1e9
+    t = step_times(K, first.dt_ns)
     names = dict(joint_names=tuple(p0.joint_names), input_names=tuple(p0.input_names), diagnostic_names=diag_names,
                  internal_names=plant.internal_names(), extra_names=tuple(p0.extra_names))
     bounds = [getattr(g.agent.controller, 'reaching_time_bound', None) for g in groups]
@@ -344,10 +313,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
                      for i in range(n)]
         metadata = run_metadata(sc, 'offline')
         faults = cut_faults[b] if b in cut_faults else plant.lane_faults(b)
-        run_status = status[b]
-        if faults and run_status == 'completed':
-            run_status = 'degraded: ' + '; '.join(faults)
-        metadata['status'] = run_status
+        metadata['status'] = final_status(faults, status[b])
         if faults:
             metadata['faults'] = json.dumps(faults)
         extra: dict[str, Any] = {}

@@ -13,8 +13,9 @@ Per control step ``k`` (``t_k = k * dt``, stamps ``k * dt_ns`` nanoseconds):
 5. the actuator applies saturation and rate limit; the disturbance ``d_i(t_k)`` is sampled;
 6. every plant integrates ``[t_k, t_{k+1})`` with input and disturbance held.
 
-The follower nodes and the plant node follow the same rule with the same core objects, so a
-lockstep distributed run reproduces this engine's bag.
+The rules of a step (which neighbour data step k uses, the command row, the run status, the
+step time) are :mod:`hydro_sync_nodes.engine.step`'s; the follower nodes and the plant node
+follow them with the same objects, so a lockstep distributed run reproduces this engine's bag.
 """
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ from ..core.types import AgentState
 from .agents import FollowerAgent, Leader, PlantSimulator
 from .runlog import FollowerLog, RunLog
 from .scenario import Scenario
+from .step import NeighbourInbox, command_row, diverged_status, final_status, step_times
 
 __all__ = ['run_metadata', 'simulate']
 
@@ -84,14 +86,11 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
     agents = [FollowerAgent(scenario, i) for i in range(scenario.n_followers)]
 
     nj = plant.plants[0].n_joints
-    t = np.arange(K, dtype=np.int64) * scenario.dt_ns / 1e9
+    t = step_times(K, scenario.dt_ns)
     ref_p, ref_v, ref_a = np.empty((K, nj)), np.empty((K, nj)), np.empty((K, nj))
     logs = [_empty_log(p, a.controller, plant.internal_names(i), K) for i, (p, a) in enumerate(zip(plant.plants, agents))]
 
-    # link schedules: which sent step of neighbour j follower i uses at step k (perfect links: k - lag)
-    schedules = [{j: scenario.link_schedule(a.index, j) for j in a.neighbours} for a in agents]
-    listeners = [[(a.index, j) for a in agents if j in schedules[a.index]] for j in range(len(agents))]
-    history: list[dict[int, AgentState]] = [{} for _ in agents]  # shared states a later step may still use
+    inboxes = [NeighbourInbox({j: scenario.link_schedule(a.index, j) for j in a.neighbours}) for a in agents]
     status = 'completed'
     done = K
     report_every = max(1, K // 100)
@@ -102,30 +101,24 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         ref_p[k], ref_v[k], ref_a[k] = ref.position, ref.velocity, ref.acceleration
         measured = plant.measure()
         shared_now = [a.share(m) for a, m in zip(agents, measured)]
-        for h, st in zip(history, shared_now):
-            h[k] = st
+        for inbox in inboxes:
+            for j in inbox.schedules:
+                inbox.put(j, k, shared_now[j])
         commands = []
-        for a, m, c in zip(agents, measured, cols):
+        for a, m, c, inbox in zip(agents, measured, cols, inboxes):
             own = shared_now[a.index]
-            nbs = {}
-            for j, sched in schedules[a.index].items():
-                src = sched.source(k)
-                nbs[j] = history[j][src] if src is not None else None
+            nbs, _ = inbox.ready(k)
+            assert nbs is not None  # every state up to step k exists here
             out = a.control(tk, own, m.extra, nbs, ref)
             commands.append(out.u)
             c.controller_side(own, m.extra, out, a.controller.diagnostic_names)
+            inbox.prune(k)
         steps, diverged = plant.advance(commands)
         for c, st in zip(cols, steps):
             c.plant_side(st)
-        for j, h in enumerate(history):  # forget what no later step can use (schedules never go back)
-            needed = [schedules[i][jj].source(k + 1) for i, jj in listeners[j]]
-            oldest = min((m for m in needed if m is not None), default=None) if needed else k + 1
-            if oldest is not None and None not in needed:
-                for m in [m for m in h if m < oldest]:
-                    del h[m]
         if diverged is not None:
             done = k + 1
-            status = f'diverged: follower {diverged + 1} state became non-finite after t = {tk:.6g} s'
+            status = diverged_status(diverged, tk)
             break
         if (k + 1) % _FLUSH_STEPS == 0:
             for c in cols:
@@ -143,9 +136,7 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
                 setattr(log, name, getattr(log, name)[:done])
     metadata = run_metadata(scenario, 'offline')
     faults = plant.rejection_faults()
-    if faults and status == 'completed':
-        status = 'degraded: ' + '; '.join(faults)
-    metadata['status'] = status
+    metadata['status'] = final_status(faults, status)
     if faults:
         metadata['faults'] = json.dumps(faults)
     extra = {}
@@ -201,7 +192,6 @@ class _FollowerColumns:
         self.mx, self.sa = _Column(log.measured_extra), _Column(log.shared_acceleration)
         self.cmd, self.diag = _Column(log.command), _Column(log.diagnostics)
         self.n_inputs = log.command.shape[1]
-        self.nan_command = np.full(self.n_inputs, np.nan)
         self.tp, self.tv = _Column(log.true_position), _Column(log.true_velocity)
         self.ui = _Column(log.applied_input)
         self.dist, self.internal = _Column(log.internals[:, :nj]), _Column(log.internals[:, nj:])
@@ -213,9 +203,7 @@ class _FollowerColumns:
         self.mv.rows.append(own.velocity)
         self.mx.rows.append(extra)
         self.sa.rows.append(own.acceleration)
-        u = out.u
-        # a command of the wrong length is rejected by the plant; its row says NaN
-        self.cmd.rows.append(u if u.shape == (self.n_inputs,) else self.nan_command)
+        self.cmd.rows.append(command_row(out.u, self.n_inputs))
         d = out.diagnostics
         self.diag.rows.extend([d[name] for name in names])
 

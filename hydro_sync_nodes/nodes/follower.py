@@ -14,7 +14,8 @@ Per step k (stamp ``k * dt_ns``), as in :func:`hydro_sync_nodes.engine.simulate.
 2. the control step waits until it has what step k needs: the reference of step k if pinned,
    and each neighbour's ``shared_state`` of step k-1 (``neighbour_data: previous_step``; none
    at k = 0) or of step k (``same_step``). Messages are buffered by stamp, since DDS does not
-   order messages across topics;
+   order messages across topics (:class:`~hydro_sync_nodes.engine.step.NeighbourInbox`,
+   :class:`~hydro_sync_nodes.engine.step.ReferenceInbox`: the offline engine's rule);
 3. ``FollowerAgent.control`` computes; ``command`` k and ``controller_state`` k are
    published, stamped t_k.
 
@@ -37,6 +38,7 @@ from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_joint_name
 from ..core.errors import ConfigError
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
+from ..engine.step import NeighbourInbox, ReferenceInbox, command_row, step_time
 from .base import RunNode, main_for
 from .wire import joint_state_wire, stamp_ns, trajectory_wire
 
@@ -60,7 +62,8 @@ class FollowerNode(RunNode):
         self.same_step = sc.neighbour_data == 'same_step'
         self.pinned = self.agent.pinned
         self.neighbours = self.agent.neighbours
-        self.links = {j: sc.link_schedule(i, j) for j in self.neighbours}
+        self.inbox = NeighbourInbox({j: sc.link_schedule(i, j) for j in self.neighbours})
+        self.references = ReferenceInbox()
         ctrl = self.agent.controller
         self.diag_names = tuple(ctrl.diagnostic_names)
 
@@ -77,9 +80,7 @@ class FollowerNode(RunNode):
         self._diag = self.diag_out.fields['position']
 
         self.js_buf: dict[int, tuple[Measurement, AgentState]] = {}
-        self.ref_buf: dict[int, LeaderSample] = {}
-        self.nb_buf: dict[int, dict[int, AgentState]] = {j: {} for j in self.neighbours}
-        self.nb_stale: dict[int, bool] = {j: False for j in self.neighbours}
+        self.nb_stale: set[int] = set()  # realtime: neighbours past their QoS deadline
         self.next_k = 0
         self.steps_done = 0
         self.counts = {'reference_substituted': 0, 'neighbour_substituted': 0, 'steps_skipped': 0,
@@ -89,7 +90,6 @@ class FollowerNode(RunNode):
         if not self.leader_timeout >= 0.0:
             raise ConfigError(f'follower: parameter leader_timeout must be >= 0 s, got {self.leader_timeout}')
         self.leader_lost_at: float | None = None  # steady time the leader's liveliness was lost
-        self.last_ref: LeaderSample | None = None
         self._waiting: int | None = None
         self._shared_pending: bytes | None = None
         self.n_shared = 0
@@ -171,9 +171,9 @@ class FollowerNode(RunNode):
         if k < 0 or not w.matches(data):
             self._bad(f'shared_state of follower {j + 1}')
             return
-        self.nb_stale[j] = False
-        self.nb_buf[j][k] = AgentState(w.read(data, 'positions'), w.read(data, 'velocities'),
-                                       w.read(data, 'accelerations'))
+        self.nb_stale.discard(j)
+        self.inbox.put(j, k, AgentState(w.read(data, 'positions'), w.read(data, 'velocities'),
+                                        w.read(data, 'accelerations')))
         if self.next_k in self.js_buf:
             self._try_step()
 
@@ -183,14 +183,14 @@ class FollowerNode(RunNode):
         if k < 0 or not w.matches(data):
             self._bad('reference')
             return
-        self.ref_buf[k] = LeaderSample(w.read(data, 'positions'), w.read(data, 'velocities'),
-                                       w.read(data, 'accelerations'))
+        self.references.put(k, LeaderSample(w.read(data, 'positions'), w.read(data, 'velocities'),
+                                            w.read(data, 'accelerations')))
         if self.next_k in self.js_buf:
             self._try_step()
 
     def _on_nb_deadline(self, j: int, ev: Any) -> None:
         if self.mode == 'realtime' and self.plant_state == 'running' and self.steps_done < self.n_steps:
-            self.nb_stale[j] = True
+            self.nb_stale.add(j)
             self.counts['deadline_missed'] += 1
 
     def _on_leader_liveliness(self, ev: Any) -> None:
@@ -209,11 +209,6 @@ class FollowerNode(RunNode):
                 self.agent.reset()
             self.get_logger().info(f'the leader is back at step {self.next_k}'
                                    + ('; controller state reset' if safe else ''))
-
-    def _held_reference(self, k: int) -> LeaderSample | None:
-        """The newest reference received up to step k, or the last one used (held)."""
-        older = [s for s in self.ref_buf if s <= k]
-        return self.ref_buf[max(older)] if older else self.last_ref
 
     def _on_plant_liveliness(self, ev: Any) -> None:
         change = self.plant_liveliness(ev, f'at step {self.next_k}: no states, so no commands')
@@ -237,28 +232,18 @@ class FollowerNode(RunNode):
             ref = None
             held = False
             if self.pinned:
-                ref = self.ref_buf.get(k)
+                ref = self.references.get(k)
                 if ref is None and self.leader_lost_at is not None:
-                    ref = self._held_reference(k)  # a lost leader is not waited for
+                    ref = self.references.held(k)  # a lost leader is not waited for
                     held = ref is not None
                 if ref is None:
                     self._start_budget(k)
                     return
-            nbs: dict[int, AgentState | None] = {}
-            for j in self.neighbours:
-                src = self.links[j].source(k)  # k - lag on a perfect link; link faults: see core/links.py
-                if src is None:
-                    nbs[j] = None
-                    continue
-                s = self.nb_buf[j].get(src)
-                if s is None:
-                    if self.nb_stale[j]:  # realtime: a neighbour past its deadline is not waited for
-                        self.counts['neighbour_substituted'] += 1
-                        nbs[j] = None
-                        continue
-                    self._start_budget(k)
-                    return
-                nbs[j] = s
+            nbs, substituted = self.inbox.ready(k, self.nb_stale)  # a neighbour past its deadline is not waited for
+            self.counts['neighbour_substituted'] += substituted
+            if nbs is None:
+                self._start_budget(k)
+                return
             if held:
                 self.counts['reference_held'] += 1
             self._compute(k, entry, nbs, ref)
@@ -282,42 +267,29 @@ class FollowerNode(RunNode):
         self.counts['budget_expired'] += 1
         ref = None
         if self.pinned:
-            ref = self.ref_buf.get(k)
+            ref = self.references.get(k)
             if ref is None:
-                ref = self._held_reference(k)
+                ref = self.references.held(k)
                 if ref is None:  # no reference yet at all: the step is skipped, once, and the next one awaited
                     self.counts['steps_skipped'] += 1
                     del self.js_buf[k]
                     self._move_past(k)
                     return
                 self.counts['reference_substituted'] += 1
-        nbs: dict[int, AgentState | None] = {}
-        for j in self.neighbours:
-            buf = self.nb_buf[j]
-            src = self.links[j].source(k)
-            s = buf.get(src) if src is not None else None
-            if s is None and src is not None:
-                older = [x for x in buf if x <= src]
-                s = None if (self.nb_stale[j] or not older) else buf[max(older)]
-                self.counts['neighbour_substituted'] += 1
-            nbs[j] = s
+        nbs, substituted = self.inbox.freshest(k, self.nb_stale)
+        self.counts['neighbour_substituted'] += substituted
         self._compute(k, self.js_buf[k], nbs, ref)
 
     def _compute(self, k: int, entry: tuple[Measurement, AgentState], nbs: dict[int, AgentState | None],
                  ref: LeaderSample | None) -> None:
         m, own = entry
-        t = int(k * self.dt_ns) / 1e9
-        out = self.agent.control(t, own, m.extra, nbs, ref)
-        if ref is not None:
-            self.last_ref = ref
+        out = self.agent.control(step_time(k, self.dt_ns), own, m.extra, nbs, ref)
         stamp = k * self.dt_ns
         if self.leader_lost_at is not None and time.monotonic() - self.leader_lost_at > self.leader_timeout:
             self._effort[:] = 0.0  # safe state: the valve centred holds the arm (no flow)
             self.counts['safe_state_steps'] += 1
-        elif out.u.shape == self._effort.shape:
-            self._effort[:] = out.u
-        else:  # a command of the wrong length: NaN, which the plant rejects (as the offline engine does)
-            self._effort[:] = float('nan')
+        else:
+            self._effort[:] = command_row(out.u, self._effort.shape[0])
         self.cmd_out.set_stamp(stamp)
         self.pub_cmd.publish(self.cmd_out.pack())  # first: the plant waits for it
         self._flush_shared()
@@ -327,16 +299,9 @@ class FollowerNode(RunNode):
         self.pub_diag.publish(self.diag_out.pack())
         if self._waiting is not None:
             self._stop_budget()
-        # forget what no later step needs
-        del self.js_buf[k]
-        for s in [s for s in self.ref_buf if s <= k]:
-            del self.ref_buf[s]
-        for j, buf in self.nb_buf.items():
-            keep_from = self.links[j].source(k + 1)  # the oldest state a later step can still use
-            if keep_from is None:
-                continue
-            for s in [s for s in buf if s < keep_from]:
-                del buf[s]
+        del self.js_buf[k]  # forget what no later step needs
+        self.references.used(k, ref)
+        self.inbox.prune(k)
         self.steps_done += 1
         self._move_past(k)
 

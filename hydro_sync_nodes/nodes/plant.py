@@ -43,6 +43,7 @@ import numpy as np
 from ..contract import TOPIC_CLOCK, arm_topic, joint_name
 from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
+from ..engine.step import diverged_status, final_status, step_time
 from .base import EXIT_FAILURE, EXIT_OK, RUN_TERMINAL, RunNode, main_for
 from .qos import LIVELINESS_LEASE
 from .wire import clock_bytes, joint_state_wire, stamp_ns
@@ -213,10 +214,9 @@ class PlantNode(RunNode):
         if (diverged is not None or self.k >= self.n_steps) and not any('rejected' in f for f in self.faults):
             self.faults.extend(self.sim.rejection_faults())  # listed as the offline engine lists them
         if diverged is not None:
-            t = int(k * self.dt_ns) / 1e9
-            self._end_run('failed', f'diverged: follower {diverged + 1} state became non-finite after t = {t:.6g} s')
+            self._end_run('failed', diverged_status(diverged, step_time(k, self.dt_ns)))
         elif self.k >= self.n_steps:
-            self._end_run('completed', 'completed' if not self.faults else 'degraded: ' + '; '.join(self.faults))
+            self._end_run('completed', final_status(self.faults))
         else:
             self._status()
 
@@ -310,7 +310,7 @@ class PlantNode(RunNode):
     # ------------------------------------------------------------------ QoS events
 
     def _t_now(self) -> float:
-        return int(self.k * self.dt_ns) / 1e9
+        return step_time(self.k, self.dt_ns)
 
     def _on_deadline(self, i: int, ev: Any) -> None:
         if self.state != 'running' or self.mode != 'realtime':
