@@ -54,11 +54,10 @@ class FollowerNode(RunNode):
         i = self.index
         assert i is not None
         self.agent = FollowerAgent(sc, i)
-        model = self.agent.model
-        plant = sc.true_plant(i)
+        model = self.agent.model  # the nominal plant: the same names as the true one (every follower's plant has one kind)
         self.nj = nj = model.n_joints
-        joints = [joint_name(i, j) for j in plant.joint_names]
-        measured = joints + [joint_name(i, e) for e in plant.extra_names]
+        joints = [joint_name(i, j) for j in model.joint_names]
+        measured = joints + [joint_name(i, e) for e in model.extra_names]
         self.same_step = sc.neighbour_data == 'same_step'
         self.pinned = self.agent.pinned
         self.neighbours = self.agent.neighbours
@@ -69,9 +68,9 @@ class FollowerNode(RunNode):
 
         self.js_in = joint_state_wire(measured, len(measured), len(measured), 0)
         self.shared_out = trajectory_wire(joints, nj, nj, nj)
-        self.cmd_out = joint_state_wire([joint_name(i, u) for u in plant.input_names], 0, 0, plant.n_inputs)
+        self.cmd_out = joint_state_wire([joint_name(i, u) for u in model.input_names], 0, 0, model.n_inputs)
         self.diag_out = joint_state_wire(list(self.diag_names), len(self.diag_names), 0, 0)
-        self.nb_in = {j: trajectory_wire([joint_name(j, n) for n in sc.true_plant(j).joint_names], nj, nj, nj)
+        self.nb_in = {j: trajectory_wire([joint_name(j, n) for n in model.joint_names], nj, nj, nj)
                       for j in self.neighbours}
         ref_joints = [leader_joint_name(j) for j in sc.build_reference().joint_names]
         self.ref_in = trajectory_wire(ref_joints, nj, nj, nj)
