@@ -14,6 +14,7 @@ __all__ = [
     'TOPIC_REFERENCE',
     'arm_topic',
     'follower_topics',
+    'parse_arm_topic',
     'run_topics',
 ]
 
@@ -44,6 +45,20 @@ def arm_topic(index: int, leaf: str) -> str:
     if leaf not in FOLLOWER_LEAVES:
         raise KeyError(f'unknown follower topic leaf {leaf!r}')
     return f'/arm_{index + 1}/{leaf}'
+
+
+def parse_arm_topic(topic: str) -> tuple[int, str] | None:
+    """``(index, leaf)`` of a topic ``/arm_<index + 1>/<leaf>`` (0-based index), else ``None``.
+
+    The inverse of :func:`arm_topic`: ``parse_arm_topic('/arm_1/command') == (0, 'command')``.
+    Any leaf without ``/`` is returned, so callers check it against ``FOLLOWER_LEAVES``.
+    """
+    if not topic.startswith('/arm_'):
+        return None
+    number, slash, leaf = topic[len('/arm_'):].partition('/')
+    if not slash or not number.isdecimal() or not leaf or '/' in leaf:
+        return None
+    return int(number) - 1, leaf
 
 
 def follower_topics(index: int) -> dict[str, str]:

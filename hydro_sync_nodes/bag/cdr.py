@@ -7,7 +7,8 @@ the 4-byte encapsulation header ``00 01 00 00`` followed by the body, every prim
 its size counted from the start of the body, and no alignment before an empty ``float64[]``).
 Decoding gives the same values as ``typestore.deserialize_cdr``; both byte orders are read.
 
-Each message shape (frame id, names and array lengths) is compiled once into a :class:`_Plan`:
+Each message shape (frame id, names and array lengths) is compiled once into a :class:`Plan`
+(:func:`joint_state_plan`, :func:`trajectory_plan`; the nodes' wire messages use the same plans):
 constant byte runs (encapsulation header, strings, counts, padding) alternating with variable
 slots (the stamp, each ``float64`` array, ``time_from_start``). The batch functions fill a
 ``(K, size)`` byte matrix column-wise from ``(K, n)`` value arrays, so encoding a whole run costs
@@ -38,6 +39,7 @@ __all__ = [
     'JointStateMsg',
     'JointTrajectoryBatch',
     'JointTrajectoryMsg',
+    'Plan',
     'TrajectoryPoint',
     'decode_joint_state',
     'decode_joint_state_batch',
@@ -47,6 +49,8 @@ __all__ = [
     'encode_joint_state_batch',
     'encode_joint_trajectory',
     'encode_joint_trajectory_batch',
+    'joint_state_plan',
+    'trajectory_plan',
 ]
 
 _ENCAP_LE = b'\x00\x01\x00\x00'
@@ -150,7 +154,7 @@ class EncodedBatch:
 # --------------------------------------------------------------------------- layout plans
 
 
-class _Plan:
+class Plan:
     """Layout of one message shape: ``consts[0] slot[0] consts[1] ... slot[n-1] consts[n]``.
 
     Attributes:
@@ -178,6 +182,14 @@ class _Plan:
         self.const_offsets = tuple(const_offsets)
         self.slot_offsets = tuple(slot_offsets)
         self.size = pos
+
+    def template(self) -> bytearray:
+        """A message of this shape with every slot zero (``size`` bytes)."""
+        out = bytearray(self.consts[0])
+        for (_, count), const in zip(self.slots, self.consts[1:], strict=True):
+            out += bytes(8 * count)
+            out += const
+        return out
 
 
 class _PlanBuilder:
@@ -227,12 +239,13 @@ class _PlanBuilder:
             self._align(8)
         self._slot('d', count)
 
-    def build(self) -> _Plan:
-        return _Plan([*self._consts, bytes(self._run)], self._slots)
+    def build(self) -> Plan:
+        return Plan([*self._consts, bytes(self._run)], self._slots)
 
 
 @lru_cache(maxsize=512)
-def _joint_state_plan(frame_id: str, names: tuple[str, ...], n_pos: int, n_vel: int, n_eff: int) -> _Plan:
+def joint_state_plan(frame_id: str, names: tuple[str, ...], n_pos: int, n_vel: int, n_eff: int) -> Plan:
+    """``sensor_msgs/msg/JointState``: slots stamp, ``position``, ``velocity``, ``effort``."""
     b = _PlanBuilder()
     b.time()
     b.string(frame_id)
@@ -244,7 +257,8 @@ def _joint_state_plan(frame_id: str, names: tuple[str, ...], n_pos: int, n_vel: 
 
 
 @lru_cache(maxsize=512)
-def _trajectory_plan(frame_id: str, names: tuple[str, ...], widths: tuple[int, int, int, int]) -> _Plan:
+def trajectory_plan(frame_id: str, names: tuple[str, ...], widths: tuple[int, int, int, int]) -> Plan:
+    """One-point ``JointTrajectory``: slots stamp, the point's four arrays (``widths``), ``time_from_start``."""
     b = _PlanBuilder()
     b.time()
     b.string(frame_id)
@@ -286,7 +300,7 @@ def _time_bytes(stamps_ns: NDArray[np.int64]) -> NDArray[np.uint8]:
     return out.view(np.uint8).reshape(-1, 8)
 
 
-def _fill(plan: _Plan, n_rows: int, slot_bytes: Sequence[NDArray[np.uint8]]) -> EncodedBatch:
+def _fill(plan: Plan, n_rows: int, slot_bytes: Sequence[NDArray[np.uint8]]) -> EncodedBatch:
     out = np.empty((n_rows, plan.size), dtype=np.uint8)
     for const, off in zip(plan.consts, plan.const_offsets, strict=True):
         if const:
@@ -340,7 +354,7 @@ def encode_joint_state(
     """
     sec, nanosec = _split_ns(stamp_ns)
     pos, vel, eff = _f64(position), _f64(velocity), _f64(effort)
-    plan = _joint_state_plan(frame_id, tuple(names), pos.size, vel.size, eff.size)
+    plan = joint_state_plan(frame_id, tuple(names), pos.size, vel.size, eff.size)
     c = plan.consts
     return b''.join((
         c[0], _TIME['<'].pack(sec, nanosec), c[1], pos.tobytes(), c[2], vel.tobytes(), c[3],
@@ -373,7 +387,7 @@ def encode_joint_trajectory(
     """
     sec, nanosec = _split_ns(stamp_ns)
     arrs = (_f64(positions), _f64(velocities), _f64(accelerations), _f64(effort))
-    plan = _trajectory_plan(frame_id, tuple(joint_names), (arrs[0].size, arrs[1].size, arrs[2].size, arrs[3].size))
+    plan = trajectory_plan(frame_id, tuple(joint_names), (arrs[0].size, arrs[1].size, arrs[2].size, arrs[3].size))
     c = plan.consts
     return b''.join((
         c[0], _TIME['<'].pack(sec, nanosec), c[1], arrs[0].tobytes(), c[2], arrs[1].tobytes(),
@@ -405,7 +419,7 @@ def encode_joint_state_batch(
     stamps = _stamps(stamps_ns)
     n = stamps.shape[0]
     mats = [_matrix(v, n, w) for v, w in ((position, 'position'), (velocity, 'velocity'), (effort, 'effort'))]
-    plan = _joint_state_plan(frame_id, tuple(names), *(m.shape[1] for m in mats))
+    plan = joint_state_plan(frame_id, tuple(names), *(m.shape[1] for m in mats))
     slots = [_time_bytes(stamps), *(m.view(np.uint8) for m in mats)]
     return _fill(plan, n, slots)
 
@@ -444,7 +458,7 @@ def encode_joint_trajectory_batch(
         msg = f'time_from_start_ns has {tfs.shape[0]} entries, expected {n}.'
         raise BagFormatError(msg)
     widths = (mats[0].shape[1], mats[1].shape[1], mats[2].shape[1], mats[3].shape[1])
-    plan = _trajectory_plan(frame_id, tuple(joint_names), widths)
+    plan = trajectory_plan(frame_id, tuple(joint_names), widths)
     slots = [_time_bytes(stamps), *(m.view(np.uint8) for m in mats), _time_bytes(tfs)]
     return _fill(plan, n, slots)
 
@@ -554,7 +568,7 @@ def _decode_joint_trajectory(cur: _Cursor) -> JointTrajectoryMsg:
 # --------------------------------------------------------------------------- batch decoders
 
 
-def _rows(messages: Sequence[bytes | memoryview], plan: _Plan) -> NDArray[np.uint8] | None:
+def _rows(messages: Sequence[bytes | memoryview], plan: Plan) -> NDArray[np.uint8] | None:
     """Messages as a (K, size) byte matrix if every one matches ``plan``, else ``None``."""
     size = plan.size
     if any(len(m) != size for m in messages):
@@ -603,7 +617,7 @@ def decode_joint_state_batch(messages: Sequence[bytes | memoryview], *, what: st
         return JointStateBatch(np.empty(0, dtype=np.int64), '', (), empty, empty.copy(), empty.copy())
     first = decode_joint_state(messages[0])
     widths = (first.position.size, first.velocity.size, first.effort.size)
-    plan = _joint_state_plan(first.frame_id, first.names, *widths)
+    plan = joint_state_plan(first.frame_id, first.names, *widths)
     rows = _rows(messages, plan)
     if rows is not None:
         o = plan.slot_offsets
@@ -650,7 +664,7 @@ def decode_joint_trajectory_batch(
         raise BagFormatError(text)
     point = first.points[0]
     widths = (point.positions.size, point.velocities.size, point.accelerations.size, point.effort.size)
-    plan = _trajectory_plan(first.frame_id, first.joint_names, widths)
+    plan = trajectory_plan(first.frame_id, first.joint_names, widths)
     rows = _rows(messages, plan)
     if rows is not None:
         o = plan.slot_offsets

@@ -1,4 +1,4 @@
-"""Read a run back from a rosbag2/MCAP bag as numpy arrays, and summarize any bag.
+"""Read a run back from a rosbag2/MCAP bag as numpy arrays, and locate the files of any bag.
 
 :func:`read_run` makes one linear pass over the MCAP file(s) (:func:`~hydro_sync_nodes.bag.scan.scan_mcap`:
 no seeking, no message objects), then decodes each contract topic at once with the batch CDR
@@ -15,17 +15,12 @@ the ``*.mcap`` files in it, as a killed recorder leaves them) or one ``.mcap`` f
 from __future__ import annotations
 
 import json
-import re
-import struct
 from dataclasses import dataclass
 from pathlib import Path, PurePath
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
-from mcap.exceptions import McapError
-from mcap.opcode import Opcode
-from mcap.reader import SeekingReader
 
 from hydro_sync_nodes.contract import (
     FOLLOWER_LEAVES,
@@ -34,12 +29,14 @@ from hydro_sync_nodes.contract import (
     TOPIC_REFERENCE,
     arm_topic,
     ns_to_seconds,
+    parse_arm_topic,
 )
 from hydro_sync_nodes.engine.runlog import FollowerLog, RunLog
 
 from .cdr import decode_joint_state_batch, decode_joint_trajectory_batch
 from .errors import BagFormatError
-from .scan import MAGIC, McapScan, scan_mcap
+from .records import MAGIC
+from .scan import McapScan, scan_mcap
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -47,18 +44,16 @@ if TYPE_CHECKING:
     from numpy.typing import NDArray
 
 __all__ = [
-    'BagInfo',
+    'YAML_LOADER',
     'FollowerData',
     'JointStateSeries',
     'RunData',
-    'TopicInfo',
     'TrajectorySeries',
     'bag_files',
-    'bag_info',
+    'contract_type',
+    'custom_data_metadata',
     'read_run',
 ]
-
-_ARM_TOPIC = re.compile(r'^/arm_(\d+)/([^/]+)$')
 
 
 # --------------------------------------------------------------------------- results
@@ -215,55 +210,10 @@ def _follower_log(f: FollowerData) -> FollowerLog:
     )
 
 
-@dataclass(frozen=True)
-class TopicInfo:
-    """One topic of a bag."""
-
-    name: str
-    msgtype: str
-    message_count: int
-    message_encoding: str
-
-
-@dataclass(frozen=True)
-class BagInfo:
-    """Summary of a bag.
-
-    Attributes:
-        path: the bag path as given.
-        files: its MCAP files.
-        profile: MCAP profile of the first file.
-        complete: every file has its summary and footer.
-        message_count: messages in all files (in complete chunks, for an incomplete file).
-        start_ns, end_ns: earliest and latest log time [ns] (0, 0 for no messages).
-        topics: per topic, sorted by name.
-        metadata_names: names of the MCAP metadata records.
-        size_bytes: total size of the MCAP files [B].
-        ros_distro: from ``metadata.yaml``, ``None`` without one.
-    """
-
-    path: Path
-    files: tuple[Path, ...]
-    profile: str
-    complete: bool
-    message_count: int
-    start_ns: int
-    end_ns: int
-    topics: tuple[TopicInfo, ...]
-    metadata_names: tuple[str, ...]
-    size_bytes: int
-    ros_distro: str | None
-
-    @property
-    def duration_ns(self) -> int:
-        """``end_ns - start_ns`` [ns]."""
-        return self.end_ns - self.start_ns
-
-
 # --------------------------------------------------------------------------- locating files
 
 
-_YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 """libyaml's safe loader where PyYAML has it: it refuses nesting deeper than 1000 levels at once,
 where the pure-Python scanner takes quadratic time on deeply nested garbage (1.7 s for 3000
 ``[``, hours for a megabyte of them)."""
@@ -271,7 +221,7 @@ where the pure-Python scanner takes quadratic time on deeply nested garbage (1.7
 
 def _load_metadata_yaml(path: Path) -> dict[str, Any]:
     try:
-        doc = yaml.load(path.read_text(encoding='utf-8'), Loader=_YAML_LOADER)  # noqa: S506 - a safe loader
+        doc = yaml.load(path.read_text(encoding='utf-8'), Loader=YAML_LOADER)  # noqa: S506 - a safe loader
     except (OSError, yaml.YAMLError, ValueError, RecursionError):  # ValueError: bad UTF-8 or a bad date
         doc = None
     info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
@@ -323,12 +273,37 @@ def bag_files(path: Path | str) -> tuple[list[Path], dict[str, Any] | None]:
     return files, info
 
 
+def custom_data_metadata(info: dict[str, Any] | None) -> dict[str, str]:
+    """The ``hydro_sync`` record kept in ``custom_data`` of a parsed ``metadata.yaml`` (``{}`` if none)."""
+    custom = (info or {}).get('custom_data')
+    text = custom.get(METADATA_NAME) if isinstance(custom, dict) else None
+    if not isinstance(text, str):
+        return {}
+    try:
+        parsed = json.loads(text)
+    except (ValueError, RecursionError):  # RecursionError: nested deeper than the decoder allows
+        return {}
+    if isinstance(parsed, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in parsed.items()):
+        return parsed
+    return {}
+
+
 # --------------------------------------------------------------------------- read_run
 
 
+def contract_type(topic: str) -> str | None:
+    """Message type the contract gives ``topic``, ``None`` outside the contract."""
+    if topic == TOPIC_REFERENCE:
+        return MSG_JOINT_TRAJECTORY
+    parsed = parse_arm_topic(topic)
+    if parsed is not None and parsed[1] in FOLLOWER_LEAVES:
+        return FOLLOWER_LEAVES[parsed[1]][0]
+    return None
+
+
 def _required_topics(channels: dict[str, str], path: Path) -> tuple[int, dict[str, str]]:
-    arms = sorted({int(m.group(1)) for t in channels if (m := _ARM_TOPIC.match(t))})
-    n = arms[-1] if arms else 0
+    arms = sorted({parsed[0] for t in channels if (parsed := parse_arm_topic(t))})
+    n = arms[-1] + 1 if arms else 0
     required = {TOPIC_REFERENCE: MSG_JOINT_TRAJECTORY}
     for i in range(n):
         for leaf, (msgtype, _) in FOLLOWER_LEAVES.items():
@@ -350,10 +325,7 @@ class _ContractTopics:
     """Container test for topic names of the contract (any follower number)."""
 
     def __contains__(self, topic: object) -> bool:
-        if topic == TOPIC_REFERENCE:
-            return True
-        match = _ARM_TOPIC.match(topic) if isinstance(topic, str) else None
-        return match is not None and match.group(2) in FOLLOWER_LEAVES
+        return isinstance(topic, str) and contract_type(topic) is not None
 
 
 def _hydro_metadata(scans: list[McapScan], info: dict[str, Any] | None) -> dict[str, str]:
@@ -361,16 +333,7 @@ def _hydro_metadata(scans: list[McapScan], info: dict[str, Any] | None) -> dict[
     records = [data for scan in scans for name, data in scan.metadata if name == METADATA_NAME]
     if records:
         return dict(records[-1])
-    custom = (info or {}).get('custom_data') or {}
-    text = custom.get(METADATA_NAME) if isinstance(custom, dict) else None
-    if isinstance(text, str):
-        try:
-            parsed = json.loads(text)
-        except (ValueError, RecursionError):  # RecursionError: nested deeper than the decoder allows
-            parsed = None
-        if isinstance(parsed, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in parsed.items()):
-            return parsed
-    return {}
+    return custom_data_metadata(info)
 
 
 def _sorted(stamps: NDArray[np.int64]) -> Callable[[NDArray[Any]], NDArray[Any]]:
@@ -469,125 +432,4 @@ def read_run(path: Path | str, *, allow_truncated: bool = False) -> RunData:
         metadata=_hydro_metadata(scans, info),
         other_topics={t: m for t, m in types.items() if t not in required},
         complete=all(s.complete for s in scans),
-    )
-
-
-# --------------------------------------------------------------------------- bag_info
-
-
-_FOOTER = struct.Struct('<BQQQI')  # opcode, length, summary start, summary offset start, summary crc
-_RECORD_HEAD = struct.Struct('<BQ')  # opcode, length
-_SUMMARY_OPCODES = frozenset({Opcode.SCHEMA, Opcode.CHANNEL, Opcode.STATISTICS, Opcode.CHUNK_INDEX,
-                              Opcode.ATTACHMENT_INDEX, Opcode.METADATA_INDEX, Opcode.SUMMARY_OFFSET})
-
-
-def _summary_in_bounds(fh: Any, size: int) -> bool:
-    """The file ends with a footer and every summary record lies inside the file.
-
-    Checked before the ``mcap`` reader reads the summary: its reads are then bounded by the
-    file size (a damaged footer or length field cannot make it allocate more), and a summary
-    holding anything but summary records (a damaged ``summary_start``) falls back to the scan.
-    """
-    footer_pos = size - len(MAGIC) - _FOOTER.size
-    if footer_pos < len(MAGIC):
-        return False
-    fh.seek(footer_pos)
-    tail = fh.read(_FOOTER.size + len(MAGIC))
-    if len(tail) != _FOOTER.size + len(MAGIC) or tail[_FOOTER.size:] != MAGIC:
-        return False
-    opcode, length, start, _, _ = _FOOTER.unpack_from(tail)
-    if opcode != Opcode.FOOTER or length != _FOOTER.size - _RECORD_HEAD.size:
-        return False
-    if start == 0:
-        return True
-    if not len(MAGIC) <= start <= footer_pos:
-        return False
-    pos = start
-    while pos < footer_pos:
-        fh.seek(pos)
-        head = fh.read(_RECORD_HEAD.size)
-        if len(head) != _RECORD_HEAD.size:
-            return False
-        opcode, length = _RECORD_HEAD.unpack(head)
-        if opcode not in _SUMMARY_OPCODES or length > footer_pos - pos - _RECORD_HEAD.size:
-            return False
-        pos += _RECORD_HEAD.size + length
-    return pos == footer_pos
-
-
-def _info_from_summary(file: Path) -> tuple[str, dict[str, tuple[str, str, int]], int, int, int, list[str]] | None:
-    """Profile, topics, count, start, end and metadata names from the summary; ``None`` if absent."""
-    try:
-        with file.open('rb') as fh:
-            size = file.stat().st_size
-            if not _summary_in_bounds(fh, size):
-                return None
-            fh.seek(0)
-            reader = SeekingReader(fh, record_size_limit=size)
-            header = reader.get_header()
-            summary = reader.get_summary()
-            if summary is None or summary.statistics is None:
-                return None
-            stats = summary.statistics
-            topics = {}
-            for cid, channel in summary.channels.items():
-                schema = summary.schemas.get(channel.schema_id)
-                topics[channel.topic] = (schema.name if schema else '', channel.message_encoding,
-                                         stats.channel_message_counts.get(cid, 0))
-            names = [m.name for m in summary.metadata_indexes]
-    except (McapError, OSError, ValueError, EOFError, KeyError, struct.error):
-        return None
-    return header.profile, topics, stats.message_count, stats.message_start_time, stats.message_end_time, names
-
-
-def bag_info(path: Path | str) -> BagInfo:
-    """Topics, types, counts and time range of a bag, from the MCAP summary when present.
-
-    A file without summary (a killed recording) is scanned; its counts are those of its
-    complete chunks and ``complete`` is false.
-
-    Raises:
-        BagFormatError: the path is missing or is not an MCAP bag.
-    """
-    path = Path(path)
-    files, info = bag_files(path)
-    topics: dict[str, list[Any]] = {}
-    profile, complete, total, first, last = '', True, 0, None, None
-    metadata_names: list[str] = []
-    for file in files:
-        got = _info_from_summary(file)
-        if got is None:
-            scan = scan_mcap(file, topics=(), allow_truncated=True)
-            complete = False
-            file_profile = scan.profile
-            file_topics = {}
-            for cid, channel in scan.channels.items():
-                schema = scan.schemas.get(channel.schema_id)
-                file_topics[channel.topic] = (schema.name if schema else '', channel.message_encoding,
-                                              scan.counts.get(cid, 0))
-            count, start, end = sum(scan.counts.values()), scan.start_ns, scan.end_ns
-            names = [name for name, _ in scan.metadata]
-        else:
-            file_profile, file_topics, count, start, end, names = got
-        profile = profile or file_profile
-        for topic, (msgtype, encoding, n) in file_topics.items():
-            entry = topics.setdefault(topic, [msgtype, encoding, 0])
-            entry[2] += n
-        if count:
-            total += count
-            first = start if first is None else min(first, start)  # type: ignore[type-var]
-            last = end if last is None else max(last, end)  # type: ignore[type-var]
-        metadata_names += [n for n in names if n not in metadata_names]
-    return BagInfo(
-        path=path,
-        files=tuple(files),
-        profile=profile,
-        complete=complete,
-        message_count=total,
-        start_ns=int(first or 0),
-        end_ns=int(last or 0),
-        topics=tuple(TopicInfo(t, e[0], e[2], e[1]) for t, e in sorted(topics.items())),
-        metadata_names=tuple(metadata_names),
-        size_bytes=sum(f.stat().st_size for f in files),
-        ros_distro=(info or {}).get('ros_distro'),
     )

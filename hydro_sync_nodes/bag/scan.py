@@ -24,13 +24,13 @@ from mcap.opcode import Opcode
 from mcap.records import Channel, Header, Metadata, Schema
 
 from .errors import BagFormatError
+from .records import CHUNK_HEAD, FOOTER, MAGIC, MESSAGE_HEAD, MESSAGE_HEAD_SIZE, RECORD_HEAD, RECORD_HEAD_SIZE, U64
 
 if TYPE_CHECKING:
     from collections.abc import Container
     from pathlib import Path
 
 __all__ = [
-    'MAGIC',
     'MAX_CHUNK_BYTES',
     'MAX_COMPRESSION_RATIO',
     'McapScan',
@@ -39,14 +39,6 @@ __all__ = [
     'decompress_chunk',
     'scan_mcap',
 ]
-
-MAGIC = b'\x89MCAP0\r\n'
-_RECORD = struct.Struct('<BQ')  # opcode, length
-_MESSAGE = struct.Struct('<HIQQ')  # channel, sequence, log time, publish time
-_CHUNK = struct.Struct('<QQQII')  # start, end, uncompressed size, uncompressed crc, compression length
-_U64 = struct.Struct('<Q')
-_FOOTER_LEN = 9 + 20
-_MESSAGE_HEAD_LEN = 22  # channel(2) + sequence(4) + log time(8) + publish time(8)
 
 
 @dataclass
@@ -232,19 +224,20 @@ class _Scanner:
     def messages(self, buf: memoryview | bytes, pos: int, end: int, *, single: bool = False) -> None:
         """Cut message records out of ``buf[pos:end]`` (chunk content, or one message body)."""
         scan, counts = self.scan, self.scan.counts
-        unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+        unpack_record, unpack_message = RECORD_HEAD.unpack_from, MESSAGE_HEAD.unpack_from
+        head, message_head = RECORD_HEAD_SIZE, MESSAGE_HEAD_SIZE
         first, last = scan.start_ns, scan.end_ns
         while pos < end:
             if single:
                 opcode, length, body = Opcode.MESSAGE, end, 0
             else:
                 opcode, length = unpack_record(buf, pos)
-                body = pos + 9
+                body = pos + head
                 if body + length > end:
                     msg = f'{self.path} has a chunk whose records overrun it.'
                     raise BagFormatError(msg)
             if opcode == Opcode.MESSAGE:
-                if length < _MESSAGE_HEAD_LEN:
+                if length < message_head:
                     msg = f'{self.path} has a message record of {length} bytes, shorter than its header.'
                     raise BagFormatError(msg)
                 cid, _, log_time, _ = unpack_message(buf, body)
@@ -256,7 +249,7 @@ class _Scanner:
                 bucket = self._bucket(cid)
                 if bucket is not None:
                     bucket.log_times.append(log_time)
-                    bucket.data.append(bytes(buf[body + _MESSAGE_HEAD_LEN:body + length]))
+                    bucket.data.append(bytes(buf[body + message_head:body + length]))
             else:
                 self.record(opcode, memoryview(buf)[body:body + length])
             if single:
@@ -265,10 +258,11 @@ class _Scanner:
         scan.start_ns, scan.end_ns = first, last
 
     def chunk(self, body: memoryview) -> None:
-        _, _, size, crc, clen = _CHUNK.unpack_from(body, 0)
-        compression = bytes(body[32:32 + clen]).decode()
-        (dlen,) = _U64.unpack_from(body, 32 + clen)
-        start = 40 + clen
+        _, _, size, crc, clen = CHUNK_HEAD.unpack_from(body, 0)
+        name_at = CHUNK_HEAD.size
+        compression = bytes(body[name_at:name_at + clen]).decode()
+        (dlen,) = U64.unpack_from(body, name_at + clen)
+        start = name_at + clen + U64.size
         raw = _decompress(self.path, compression, body[start:start + dlen], size, self.limit)
         if self.validate_crcs and crc and zlib.crc32(raw) != crc:
             msg = f'{self.path} has a chunk that fails its CRC check.'
@@ -318,18 +312,18 @@ def _scan(
     summary = False  # past the data section: only schemas and channels are taken
     try:
         while True:
-            if pos + 9 > size:
+            if pos + RECORD_HEAD_SIZE > size:
                 scan.truncated_at = pos
                 break
-            opcode, length = _RECORD.unpack_from(buf, pos)
-            body = pos + 9
+            opcode, length = RECORD_HEAD.unpack_from(buf, pos)
+            body = pos + RECORD_HEAD_SIZE
             if body + length > size:
                 scan.truncated_at = pos
                 break
             if opcode == Opcode.CHUNK:
                 scanner.chunk(buf[body:body + length])
             elif opcode == Opcode.FOOTER:
-                if pos != size - len(MAGIC) - _FOOTER_LEN:
+                if pos != size - len(MAGIC) - FOOTER.size:
                     msg = f'{path} has a footer record at byte {pos}, before the end of the file.'
                     raise BagFormatError(msg)
                 break
@@ -352,6 +346,6 @@ def _scan(
 
 
 def _has_footer(buf: memoryview) -> bool:
-    if len(buf) < 2 * len(MAGIC) + _FOOTER_LEN:
+    if len(buf) < 2 * len(MAGIC) + FOOTER.size:
         return False
-    return bytes(buf[-len(MAGIC):]) == MAGIC and buf[-len(MAGIC) - _FOOTER_LEN] == Opcode.FOOTER
+    return bytes(buf[-len(MAGIC):]) == MAGIC and buf[-len(MAGIC) - FOOTER.size] == Opcode.FOOTER

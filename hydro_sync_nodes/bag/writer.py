@@ -22,7 +22,6 @@ libraries default to 768 KiB-1 MiB, tuned for camera-sized messages).
 """
 from __future__ import annotations
 
-import struct
 from contextlib import suppress
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +37,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from hydro_sync_nodes import __version__
 
 from .errors import BagFormatError
+from .records import MESSAGE_HEAD_SIZE, MESSAGE_INDEX_HEAD, MESSAGE_RECORD_HEAD, RECORD_HEAD_SIZE
 from .typestore import SCHEMA_ENCODING, msgdef_ros2, type_hash
 
 if TYPE_CHECKING:
@@ -74,10 +74,6 @@ DEFAULT_QOS = Qos(
 )
 """Offered QoS recorded for a topic when none is given: reliable, volatile, keep-last 10,
 no deadline, lifespan or lease (``RMW_DURATION_INFINITE``), automatic liveliness."""
-
-_MESSAGE_HEAD = struct.Struct('<BQHIQQ')  # opcode, length, channel, sequence, log, publish
-_INDEX_HEAD = struct.Struct('<HI')  # channel, byte length of the entries
-_MESSAGE_HEAD_LEN = 22  # record length without data: channel(2) + sequence(4) + log(8) + publish(8)
 
 
 def _qos_dict(qos: Qos) -> dict[str, Any]:
@@ -130,7 +126,7 @@ class _PackedMessageIndex(MessageIndex):
 
     def write(self, stream: Any) -> None:
         stream.start_record(Opcode.MESSAGE_INDEX)
-        stream.write(_INDEX_HEAD.pack(self.channel_id, 16 * len(self.records)))
+        stream.write(MESSAGE_INDEX_HEAD.pack(self.channel_id, 16 * len(self.records)))
         stream.write(np.array(self.records, dtype='<u8').tobytes())
         stream.finish_record()
 
@@ -185,9 +181,10 @@ class _McapWriter(Writer):
             index = chunk.message_indices[channel_id] = _PackedMessageIndex(channel_id=channel_id, records=[])
         index.records.append((log_time, offset))
         chunk.num_messages += 1
-        size = _MESSAGE_HEAD_LEN + len(data)
-        records.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, size, channel_id, sequence, log_time, publish_time) + data)
-        if offset + 9 + size > self._limit:
+        size = MESSAGE_HEAD_SIZE + len(data)
+        head = MESSAGE_RECORD_HEAD.pack(Opcode.MESSAGE, size, channel_id, sequence, log_time, publish_time)
+        records.write(head + data)
+        if offset + RECORD_HEAD_SIZE + size > self._limit:
             self._finalize()
 
     def add_messages(self, channel_ids: list[int], log_times: list[int], datas: list[bytes]) -> None:
@@ -212,8 +209,8 @@ class _McapWriter(Writer):
         records = chunk.record_writer
         indices = chunk.message_indices
         limit = self._limit
-        pack = _MESSAGE_HEAD.pack
-        op = Opcode.MESSAGE
+        pack = MESSAGE_RECORD_HEAD.pack
+        op, head, message_head = Opcode.MESSAGE, RECORD_HEAD_SIZE, MESSAGE_HEAD_SIZE
         offset = records.count
         n = chunk.num_messages
         lo, hi = chunk.message_start_time, chunk.message_end_time
@@ -229,10 +226,10 @@ class _McapWriter(Writer):
             index.records.append((t, offset))
             counts[cid] += 1
             n += 1
-            size = _MESSAGE_HEAD_LEN + len(data)
+            size = message_head + len(data)
             parts.append(pack(op, size, cid, 0, t, t))
             parts.append(data)
-            offset += 9 + size
+            offset += head + size
             if offset > limit:
                 records.write(b''.join(parts))
                 parts.clear()

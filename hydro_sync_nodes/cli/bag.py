@@ -104,7 +104,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from ..bag.tools import bag_report, format_report
+    from ..bag.info import bag_report, format_report
 
     report = bag_report(args.bag)
     if args.json:
@@ -115,7 +115,7 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_verify(args: argparse.Namespace) -> int:
-    from ..bag.tools import format_problems, format_verify, verify_bag
+    from ..bag.verify import format_problems, format_verify, verify_bag
 
     if args.max_problems < 0:
         error(f'--max-problems must be >= 0, got {args.max_problems}')
@@ -132,7 +132,7 @@ def run_verify(args: argparse.Namespace) -> int:
 
 
 def run_recover(args: argparse.Namespace) -> int:
-    from ..bag.tools import RecoverError, format_recover, recover_bag
+    from ..bag.recover import RecoverError, format_recover, recover_bag
 
     try:
         result = recover_bag(args.bag, args.out)

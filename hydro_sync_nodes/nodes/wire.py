@@ -3,9 +3,11 @@
 Within one run every message on a contract topic has one shape (names and array lengths are
 fixed by the scenario), so each topic's CDR bytes are a constant template with a few variable
 slots: the header stamp and the ``float64`` arrays (plus ``time_from_start`` for a trajectory).
-A :class:`Wire` lays that template out once; publishing a step copies the values into numpy
-views of the template and sends ``bytes`` (rclpy publishes ``bytes`` as a serialized message),
-and reading a message checks its constant runs and cuts the arrays out with ``np.frombuffer``.
+A :class:`Wire` takes that template once from the layout plan of the bag codecs
+(:func:`~hydro_sync_nodes.bag.cdr.joint_state_plan`, :func:`~hydro_sync_nodes.bag.cdr.trajectory_plan`);
+publishing a step copies the values into numpy views of the template and sends ``bytes`` (rclpy
+publishes ``bytes`` as a serialized message), and reading a message checks its constant runs and
+cuts the arrays out with ``np.frombuffer``.
 
 The bytes are exactly those of :func:`hydro_sync_nodes.bag.cdr.encode_joint_state` /
 ``encode_joint_trajectory`` (and so of rosbags' and Fast CDR's serialization: little-endian
@@ -20,11 +22,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..bag.cdr import Plan, joint_state_plan, trajectory_plan
+
 __all__ = ['CLOCK_SIZE', 'Wire', 'clock_bytes', 'joint_state_wire', 'stamp_ns', 'trajectory_wire']
 
 _ENCAP_LE = b'\x00\x01\x00\x00'
 _TIME = struct.Struct('<iI')
-_U32 = struct.Struct('<I')
 _NS = 1_000_000_000
 CLOCK_SIZE = 12
 
@@ -45,46 +48,6 @@ def clock_bytes(t_ns: int) -> bytes:
     return _ENCAP_LE + _TIME.pack(sec, nanosec)
 
 
-class _Builder:
-    def __init__(self) -> None:
-        self.buf = bytearray(_ENCAP_LE)
-        self.slots: dict[str, tuple[int, int]] = {}  # name -> (byte offset, count of float64; 0 for a time)
-        self.times: dict[str, int] = {}
-
-    @property
-    def pos(self) -> int:
-        return len(self.buf) - 4
-
-    def align(self, size: int) -> None:
-        self.buf += bytes(-self.pos % size)
-
-    def u32(self, value: int) -> None:
-        self.align(4)
-        self.buf += _U32.pack(value)
-
-    def string(self, value: str) -> None:
-        raw = value.encode()
-        self.u32(len(raw) + 1)
-        self.buf += raw + b'\x00'
-
-    def strings(self, values: Sequence[str]) -> None:
-        self.u32(len(values))
-        for v in values:
-            self.string(v)
-
-    def time(self, name: str) -> None:
-        self.align(4)
-        self.times[name] = len(self.buf)
-        self.buf += bytes(8)
-
-    def float64s(self, name: str, count: int) -> None:
-        self.u32(count)
-        if count:
-            self.align(8)
-        self.slots[name] = (len(self.buf), count)
-        self.buf += bytes(8 * count)
-
-
 class Wire:
     """One message shape: a template with writable float64 views, and a checked reader.
 
@@ -94,11 +57,13 @@ class Wire:
         fields: ``{field name: writable float64 view into buffer}``.
     """
 
-    def __init__(self, builder: _Builder) -> None:
-        self.buffer = builder.buf
+    def __init__(self, plan: Plan, float_fields: Sequence[str]) -> None:
+        """``float_fields`` names the plan's float64 slots in order; its first time slot is the stamp."""
+        self.buffer = plan.template()
         self.size = len(self.buffer)
-        self._slots = dict(builder.slots)
-        self._stamp_at = builder.times['stamp']
+        slots = list(zip(plan.slots, plan.slot_offsets, strict=True))
+        self._slots = dict(zip(float_fields, [(off, n) for (kind, n), off in slots if kind == 'd'], strict=True))
+        self._stamp_at = next(off for (kind, _), off in slots if kind == 't')
         self.fields = {name: np.frombuffer(self.buffer, dtype='<f8', count=n, offset=off)
                        for name, (off, n) in self._slots.items()}
         # constant runs: everything outside the stamp and the float slots (time_from_start is 0)
@@ -140,14 +105,8 @@ class Wire:
 def joint_state_wire(names: Sequence[str], n_position: int, n_velocity: int, n_effort: int,
                      frame_id: str = '') -> Wire:
     """Layout of a ``sensor_msgs/msg/JointState``; fields ``position``, ``velocity``, ``effort``."""
-    b = _Builder()
-    b.time('stamp')
-    b.string(frame_id)
-    b.strings(list(names))
-    b.float64s('position', n_position)
-    b.float64s('velocity', n_velocity)
-    b.float64s('effort', n_effort)
-    return Wire(b)
+    plan = joint_state_plan(frame_id, tuple(names), n_position, n_velocity, n_effort)
+    return Wire(plan, ('position', 'velocity', 'effort'))
 
 
 def trajectory_wire(joint_names: Sequence[str], n_positions: int, n_velocities: int, n_accelerations: int,
@@ -156,14 +115,5 @@ def trajectory_wire(joint_names: Sequence[str], n_positions: int, n_velocities: 
 
     Fields ``positions``, ``velocities``, ``accelerations``, ``effort`` (of the point).
     """
-    b = _Builder()
-    b.time('stamp')
-    b.string(frame_id)
-    b.strings(list(joint_names))
-    b.u32(1)
-    b.float64s('positions', n_positions)
-    b.float64s('velocities', n_velocities)
-    b.float64s('accelerations', n_accelerations)
-    b.float64s('effort', n_effort)
-    b.time('time_from_start')
-    return Wire(b)
+    plan = trajectory_plan(frame_id, tuple(joint_names), (n_positions, n_velocities, n_accelerations, n_effort))
+    return Wire(plan, ('positions', 'velocities', 'accelerations', 'effort'))

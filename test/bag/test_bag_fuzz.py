@@ -15,7 +15,9 @@ import pytest
 
 from hydro_sync_nodes.bag import BagFormatError, write_run
 from hydro_sync_nodes.bag.reader import read_run
-from hydro_sync_nodes.bag.tools import bag_report, recover_bag, verify_bag
+from hydro_sync_nodes.bag.info import bag_report
+from hydro_sync_nodes.bag.recover import recover_bag
+from hydro_sync_nodes.bag.verify import verify_bag
 from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.engine.scenario import scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate

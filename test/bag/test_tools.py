@@ -26,15 +26,9 @@ from mcap.stream_reader import StreamReader
 from rosbags.rosbag2 import Reader
 
 from hydro_sync_nodes.bag import BagFormatError, BagWriter, encode_joint_state, read_run, write_run
-from hydro_sync_nodes.bag.tools import (
-    RecoverError,
-    bag_report,
-    format_problems,
-    format_recover,
-    format_report,
-    recover_bag,
-    verify_bag,
-)
+from hydro_sync_nodes.bag.info import bag_report, format_report
+from hydro_sync_nodes.bag.recover import RecoverError, format_recover, recover_bag
+from hydro_sync_nodes.bag.verify import format_problems, verify_bag
 from hydro_sync_nodes.contract import METADATA_NAME, run_topics
 
 
