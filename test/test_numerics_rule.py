@@ -14,7 +14,7 @@ RUN_CODE = ('core', 'engine', 'nodes')
 """Where a run's numbers are computed: models, laws, engine, nodes."""
 
 ALLOWED = {
-    'core/metrics.py': 'scores, not a run: the same code scores a bag and a run log; compared with tolerances '
+    'core/metrics/': 'scores, not a run: the same code scores a bag and a run log; compared with tolerances '
                        'across machines',
     'core/graph.py': 'np.linalg.cond only validates a topology (a threshold at 1e12)',
 }
@@ -53,7 +53,7 @@ def test_run_code_uses_no_cpu_dependent_numpy_kernel():
     for layer in RUN_CODE:
         for path in sorted((PKG / layer).rglob('*.py')):
             rel = str(path.relative_to(PKG))
-            if rel not in ALLOWED:
+            if not rel.startswith(tuple(ALLOWED)):
                 offenders += _offences(path, rel)
     assert not offenders, 'use core/exact.py or core/lanes.py instead: ' + ', '.join(offenders)
 

@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
           f'results: {args.out / "results.md"}, {args.out / "results.csv"}, {args.out / "results.json"}')
     for s in result.skipped:
         print(f'skipped {s["controller"]} on {s["scenario"]} (gains {s["gains"]}): {s["reason"]}')
-    bad = [r for r in runs if r['status'] != 'completed']
+    bad = [r for r in runs if r.status != 'completed']
     if args.report is not None:
         from ..evaluation.report import generate_report
 
@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'report: {paths["report"]}' + ''.join(f', {p}' for p in paths.get('figures', [])))
     if bad:
         for r in bad:
-            print(f'run {r["scenario"]}/{r["controller"]}/seed {r["seed"]} ({r["gains"]}): {r["status"]}',
+            print(f'run {r.scenario}/{r.controller}/seed {r.seed} ({r.gains}): {r.status}',
                   file=sys.stderr)
         return EXIT_FAILURE
     return EXIT_OK

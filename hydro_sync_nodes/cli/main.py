@@ -9,6 +9,8 @@ from .. import __version__
 from ..core.errors import ConfigError, CoreError
 from .common import EXIT_BAD_INPUT, EXIT_FAILURE, error
 
+__all__ = ['build_parser', 'main']
+
 
 def build_parser() -> argparse.ArgumentParser:
     from . import bag, compare, report, run, score, sim, validate

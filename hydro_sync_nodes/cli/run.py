@@ -7,9 +7,10 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import ConfigError
+from ..engine.overrides import apply_overrides
 from ..engine.scenario import load_scenario
 from .common import EXIT_FAILURE, EXIT_OK, error, warning
-from .sim import add_override_arguments, apply_overrides, prepare_out
+from .sim import add_override_arguments, overrides, prepare_out
 
 __all__ = ['add_arguments', 'add_parser', 'run']
 
@@ -94,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not value > 0:
             raise ConfigError(f'--{name.replace("_", "-")} must be > 0 s, got {value:g}')
-    scenario = apply_overrides(load_scenario(args.config), args)
+    scenario = apply_overrides(load_scenario(args.config), **overrides(args))
     prepare_out(args.out, args.overwrite)
     show = _progress_line(enabled=not args.quiet and sys.stderr.isatty())
     result = run_system(scenario, args.out, mode=args.mode, domain_id=args.domain_id, timeout=args.timeout,

@@ -5,10 +5,14 @@ import argparse
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 from ..core.errors import ConfigError
-from ..engine.scenario import Scenario, load_scenario
+from ..engine.overrides import apply_overrides
+from ..engine.scenario import load_scenario
 from .common import EXIT_FAILURE, EXIT_OK, Progress, error
+
+__all__ = ['add_override_arguments', 'add_parser', 'overrides', 'prepare_out', 'run']
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -33,23 +37,9 @@ def add_override_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seed', type=int, metavar='N', help='override the random seed')
 
 
-def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
-    """Scenario with the command-line overrides applied and re-validated."""
-    from ..engine.scenario import scenario_from_dict
-
-    if args.controller is None and args.duration is None and args.seed is None:
-        return scenario
-    data = scenario.resolved()
-    if args.controller is not None:
-        data['controller'] = {'name': args.controller, 'params': {}}
-        raw_ctrl = scenario.raw.get('controller', {}) or {}
-        if raw_ctrl.get('name') == args.controller:
-            data['controller']['params'] = dict(raw_ctrl.get('params') or {})
-    if args.duration is not None:
-        data['duration'] = args.duration
-    if args.seed is not None:
-        data['seed'] = args.seed
-    return scenario_from_dict(data, f'{scenario.source} (with command-line overrides)')
+def overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The scenario overrides of :func:`add_override_arguments` (for ``apply_overrides``)."""
+    return {'controller': args.controller, 'duration': args.duration, 'seed': args.seed}
 
 
 def prepare_out(out: Path, overwrite: bool) -> None:
@@ -68,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bag.export import write_run
     from ..engine.simulate import simulate
 
-    scenario = apply_overrides(load_scenario(args.config), args)
+    scenario = apply_overrides(load_scenario(args.config), **overrides(args))
     prepare_out(args.out, args.overwrite)
     progress = Progress(f'sim {scenario.name}/{scenario.controller.name}', enabled=None if not args.quiet else False)
     dt = scenario.dt
@@ -91,6 +81,3 @@ def run(args: argparse.Namespace) -> int:
         error(f'run {status}; the bag holds the steps before that')
         return EXIT_FAILURE
     return EXIT_OK
-
-
-__all__ = ['add_override_arguments', 'add_parser', 'apply_overrides', 'prepare_out', 'run']

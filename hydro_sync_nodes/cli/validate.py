@@ -9,6 +9,8 @@ from ..engine.scenario import load_scenario, load_topology
 from ..engine.yamlio import load_yaml_file
 from .common import EXIT_BAD_INPUT, EXIT_OK, error
 
+__all__ = ['add_parser', 'run']
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(

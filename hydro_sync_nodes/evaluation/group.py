@@ -10,9 +10,10 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
-import numpy as np
-
+from .cells import to_float
+from .rows import Row
 from .score import RunScore
+from .summary import seed_groups
 
 __all__ = ['GROUP_DEFINITIONS', 'GROUP_METRICS', 'RANK_DIRECTIONS', 'CrossBagTable', 'GroupSummary', 'RunRow', 'group_runs',
            'rank_values', 'run_row']
@@ -48,30 +49,8 @@ GROUP_DEFINITIONS: dict[str, str] = {
 }
 
 
-def _value(v: Any) -> float:
-    """A metric value as float: None (not applicable) and non-numbers become NaN."""
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-@dataclass(frozen=True)
-class RunRow:
-    """One scored run: identity and the :data:`GROUP_METRICS` of its evaluated follower (NaN: undefined)."""
-
-    source: str
-    scenario: str
-    controller: str
-    seed: str
-    status: str
-    follower: int
-    values: dict[str, float]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {'source': self.source, 'scenario': self.scenario, 'controller': self.controller, 'seed': self.seed,
-                'status': self.status, 'follower': self.follower,
-                **{k: _json(v) for k, v in self.values.items()}}
+#: The row of one scored run (a :class:`~.rows.Row`: ``bag`` is the path it was scored from).
+RunRow = Row
 
 
 @dataclass(frozen=True)
@@ -104,14 +83,20 @@ class GroupSummary:
 class CrossBagTable:
     """Run rows (input order) and their groups (sorted by scenario, then controller)."""
 
-    rows: tuple[RunRow, ...]
+    rows: tuple[Row, ...]
     groups: tuple[GroupSummary, ...]
+
+    def members(self, group: GroupSummary) -> list[Row]:
+        """The run rows of ``group``, in input order."""
+        return [r for r in self.rows if (r.scenario, r.controller) == (group.scenario, group.controller)]
 
     def to_dict(self) -> dict[str, Any]:
         return {
             'metrics': list(GROUP_METRICS),
             'rank_directions': {k: f'{d} is better' for k, d in RANK_DIRECTIONS.items()},
-            'rows': [r.to_dict() for r in self.rows],
+            'rows': [{'source': r.bag, 'scenario': r.scenario, 'controller': r.controller, 'seed': r.seed,
+                      'status': r.status, 'follower': r.follower, **{k: _json(v) for k, v in r.values.items()}}
+                     for r in self.rows],
             'groups': [g.to_dict() for g in self.groups],
         }
 
@@ -120,20 +105,20 @@ def _json(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-def run_row(score: RunScore) -> RunRow:
+def run_row(score: RunScore) -> Row:
     """The cross-bag row of a scored run (its evaluated follower)."""
     i = score.evaluated
     s = score.followers[i]
-    values = {k: _value(getattr(s, k)) for k in ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
+    values = {k: to_float(getattr(s, k)) for k in ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
                                                    'peak_error')}
-    values['sync_max'] = _value(score.sync.max_error) if score.sync is not None else math.nan
-    values['sync_rms'] = _value(score.sync.rms_error) if score.sync is not None else math.nan
+    values['sync_max'] = to_float(score.sync.max_error) if score.sync is not None else math.nan
+    values['sync_rms'] = to_float(score.sync.rms_error) if score.sync is not None else math.nan
     d = score.details.get(i)
     scalars = d.scalars() if d is not None else {}
     for k in ('chattering', 'saturation_share', 'clipped_share', 'events'):
-        values[k] = _value(scalars.get(k))
-    return RunRow(score.source, score.scenario, score.controller, score.seed, score.status, i,
-                  {k: values[k] for k in GROUP_METRICS})
+        values[k] = to_float(scalars.get(k))
+    return Row(score.source, score.scenario, score.controller, score.seed, score.status, i,
+               {k: values[k] for k in GROUP_METRICS})
 
 
 def rank_values(values: Sequence[float], direction: str = 'lower') -> list[int]:
@@ -145,32 +130,17 @@ def rank_values(values: Sequence[float], direction: str = 'lower') -> list[int]:
     return [1 + sum(1 for other in keys if other < key) for key in keys]
 
 
-def _mean_std(vals: np.ndarray) -> tuple[float, float]:
-    if vals.size == 0 or np.any(np.isnan(vals)):
-        return math.nan, math.nan
-    mean = float(np.mean(vals))
-    std = float(np.std(vals, ddof=1)) if vals.size >= 2 else math.nan
-    return mean, std
-
-
-def group_runs(rows: Iterable[RunRow]) -> CrossBagTable:
+def group_runs(rows: Iterable[Row]) -> CrossBagTable:
     """Group run rows by (scenario, controller), summarize each group and rank groups per scenario."""
     rows = tuple(rows)
-    keys = sorted({(r.scenario, r.controller) for r in rows})
-    partial = []
-    for scenario, controller in keys:
-        members = [r for r in rows if (r.scenario, r.controller) == (scenario, controller)]
-        mean, std = {}, {}
-        for k in GROUP_METRICS:
-            mean[k], std[k] = _mean_std(np.array([r.values[k] for r in members], dtype=float))
-        partial.append((scenario, controller, members, mean, std))
+    partial = sorted(seed_groups(rows, ('scenario', 'controller'), GROUP_METRICS), key=lambda g: g.key)
     groups = []
-    for scenario in sorted({k[0] for k in keys}):
-        same = [p for p in partial if p[0] == scenario]
+    for scenario in sorted({g.key[0] for g in partial}):
+        same = [g for g in partial if g.key[0] == scenario]
         ranks: list[dict[str, int]] = [{} for _ in same]
         for metric, direction in RANK_DIRECTIONS.items():
-            for slot, r in zip(ranks, rank_values([p[3][metric] for p in same], direction)):
+            for slot, r in zip(ranks, rank_values([g.mean[metric] for g in same], direction)):
                 slot[metric] = r
-        for (sc, controller, members, mean, std), rk in zip(same, ranks):
-            groups.append(GroupSummary(sc, controller, len(members), tuple(m.seed for m in members), mean, std, rk))
+        for g, rk in zip(same, ranks):
+            groups.append(GroupSummary(g.key[0], g.key[1], g.n, tuple(m.seed for m in g.members), g.mean, g.std, rk))
     return CrossBagTable(rows, tuple(groups))

@@ -17,6 +17,7 @@ from ..core import metrics
 from ..core.errors import ConfigError
 from ..core.plants import plant_class
 from ..engine.yamlio import load_yaml_text
+from .cells import number
 from .trace import FollowerTrace, RunTrace
 
 __all__ = ['DETAIL_KEYS', 'PRIMARY_KEYS', 'FollowerDetails', 'RunScore', 'ScoreSettings', 'format_details',
@@ -312,7 +313,7 @@ def format_table(score: RunScore) -> str:
     lines = [f'{score.scenario} / {score.controller}  ({score.source})', head, '-' * len(head)]
 
     def fmt(v: float, width: int, prec: int) -> str:
-        return f'{"NaN":>{width}}' if v is None or not math.isfinite(v) else f'{v:>{width}.{prec}f}'
+        return f'{"NaN" if v is None else number(v, f".{prec}f"):>{width}}'
 
     def row(label: str, vals: dict[str, float]) -> str:
         return (f'{label:>8}  {fmt(vals["rmse"], 9, 5)}  {fmt(vals["st1"], 8, 3)}  {fmt(vals["st2"], 8, 3)}  '
@@ -333,9 +334,7 @@ def format_table(score: RunScore) -> str:
 
 
 def _num(v: float | None, spec: str = '.4g') -> str:
-    if v is None:
-        return '-'
-    return 'NaN' if not math.isfinite(v) else format(v, spec)
+    return '-' if v is None else number(v, spec)
 
 
 def format_details(score: RunScore) -> str:

@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from hydro_sync_nodes.core.links import LinkFault, LinkSchedule
 from hydro_sync_nodes.core.nonideal import Actuator, ActuatorSpec, LaneActuator

@@ -78,7 +78,7 @@ def test_noisy_scenario_gives_one_row_per_seed_then_mean_and_std(tmp_path):
     assert len(set(rmse)) == 3  # the seeds change the noise
     assert result.rows[3]['rmse'] == pytest.approx(rmse.mean(), rel=1e-12)
     assert result.rows[4]['rmse'] == pytest.approx(rmse.std(ddof=1), rel=1e-12)
-    assert float(rows[4]['rmse']) == pytest.approx(rmse.std(ddof=1), rel=1e-5)  # 6 significant digits
+    assert float(rows[4]['rmse']) == result.rows[4]['rmse']  # floats as repr: the exact value
     assert rows[3]['n'] == '3' and rows[3]['bag'] == ''
     assert sorted(p.name for p in (tmp_path / 'bags').iterdir()) == [f'S3__pid__seed{k}' for k in (1, 2, 3)]
     assert ' ± ' in (tmp_path / 'results.md').read_text()

@@ -1,0 +1,69 @@
+"""The row of every table: comparison results, score tables, cross-bag tables, tuning candidates."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+__all__ = ['IDENTITY', 'METRIC_FIELDS', 'Row']
+
+#: Metric columns of a comparison row, in order.
+METRIC_FIELDS = ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2', 'peak_error', 'events')
+#: Columns a :class:`Row` holds as attributes; every other column is in ``Row.values``.
+IDENTITY = ('gains', 'scenario', 'controller', 'seed', 'stat', 'n', 'status', 'bag', 'follower')
+
+
+@dataclass
+class Row:
+    """One table row: the run (or group of runs) it describes, then its values by column.
+
+    ``row[column]`` and ``row.get(column)`` read an attribute of :data:`IDENTITY` or a value, so a
+    table writer takes rows and a list of columns.
+
+    Attributes:
+        bag: the run's bag: relative to a comparison's directory, or the path a bag was scored
+            from ('' for a group row or a run without a bag).
+        scenario, controller: what ran.
+        seed: the run's seed; for a group row its seeds as text (``'1-3'``, ``'1;2'``).
+        status: the run's status (``'completed'``, ``'diverged'``, ...; ``'mixed: ...'`` for a group).
+        follower: 1-based follower the values belong to (None: a comparison row, follower 1 or
+            the scenario's ``metrics.follower``).
+        values: every other column (metrics, counts, lists); NaN: undefined, None: not applicable.
+        gains: gain set of a comparison row ('' elsewhere).
+        stat: ``'run'``, or the statistic of a group row (``'mean'``, ``'std'``, ...).
+        n: number of runs the row stands for.
+        std: of a seed-group summary row (``stat = 'mean'``): the group's ``std`` row.
+        finite: of a seed-group summary row: per metric, how many of its runs have a finite value.
+    """
+
+    bag: str
+    scenario: str
+    controller: str
+    seed: Any
+    status: str = 'completed'
+    follower: int | None = None
+    values: dict[str, Any] = field(default_factory=dict)
+    gains: str = ''
+    stat: str = 'run'
+    n: int = 1
+    std: Row | None = field(default=None, compare=False)
+    finite: dict[str, int] | None = field(default=None, compare=False)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> Row:
+        """Row from a plain mapping of columns (e.g. a row of ``results.json``)."""
+        return cls(bag=str(data.get('bag') or ''), scenario=data['scenario'], controller=data['controller'],
+                   seed=data.get('seed'), status=data.get('status', 'completed'), follower=data.get('follower'),
+                   values={k: v for k, v in data.items() if k not in IDENTITY}, gains=data.get('gains', ''),
+                   stat=data.get('stat', 'run'), n=data.get('n', 1))
+
+    def __getitem__(self, column: str) -> Any:
+        if column in IDENTITY:
+            return getattr(self, column)
+        return self.values[column]
+
+    def get(self, column: str, default: Any = None) -> Any:
+        """The cell of ``column``, ``default`` if the row has no such column."""
+        return getattr(self, column) if column in IDENTITY else self.values.get(column, default)
+
+    def __contains__(self, column: object) -> bool:
+        return column in IDENTITY or column in self.values

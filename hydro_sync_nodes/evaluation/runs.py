@@ -1,0 +1,244 @@
+"""The runs of a comparison: planning, batches, running them (a process pool) and scoring each one.
+
+:func:`plan_runs` turns a :class:`~.config.ComparisonConfig` into :class:`RunTask` s in row order
+(gain set, scenario, controller as configured, then seed) and the skipped combinations: a
+controller whose ``stages`` do not include the scenario's plant stage, or without a gain file.
+:func:`run_tasks` simulates them in the offline engine, writes each run as a bag and scores it in
+memory with :func:`~hydro_sync_nodes.evaluation.score.score_trace` (the numbers ``hydrosync
+score`` gives for the bag).
+"""
+from __future__ import annotations
+
+import copy
+import math
+import multiprocessing
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+from ..core.controllers import CONTROLLERS
+from ..core.errors import ConfigError
+from ..core.plants import plant_class
+from ..engine.scenario import Scenario, scenario_from_dict
+from .cells import sig
+from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
+from .rows import METRIC_FIELDS, Row
+
+__all__ = ['BATCH_MAX_RUNS', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'estimated_cost', 'execute',
+           'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'score_run']
+
+ProgressFn = Callable[[str], None]
+
+BATCH_MAX_RUNS = 24
+"""Most runs in one batch (its log holds every step of every run until the batch ends)."""
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run: a validated scenario as plain data and where its bag goes.
+
+    Attributes:
+        index: position in the plan (rows keep this order).
+        gains, scenario, controller, seed: the row key.
+        data: resolved scenario data with controller and seed set.
+        bag: bag directory, relative to the output directory (``None``: no bag).
+        batch: its :func:`~hydro_sync_nodes.engine.batch.batch_key` (``None``: it runs alone).
+    """
+
+    index: int
+    gains: str
+    scenario: str
+    controller: str
+    seed: int
+    data: Mapping[str, Any]
+    bag: str | None
+    batch: str | None = None
+
+
+def bag_name(scenario: str, controller: str, seed: int, gains: str = SPEC_GAINS) -> str:
+    """``<scenario>__<controller>__seed<k>`` (``__<gains>`` appended for a non-spec gain set)."""
+    name = f'{scenario}__{controller}__seed{seed}'
+    return name if gains == SPEC_GAINS else f'{name}__{gains}'
+
+
+def make_task(index: int, entry: ScenarioEntry, controller: str, params: Mapping[str, Any], seed: int, gains: str,
+              bag: str | None, context: str) -> RunTask:
+    """The task of ``controller`` with parameter overrides ``params`` on ``entry`` with ``seed``,
+    validated (``context`` names it in an error)."""
+    data = dict(copy.deepcopy(dict(entry.data)))
+    data['controller'] = {'name': controller, 'params': copy.deepcopy(dict(params))}
+    data['seed'] = seed
+    sc = scenario_from_dict(data, f'{entry.source} ({entry.name}, {controller}, {context})')
+    return RunTask(index, gains, entry.name, controller, seed, data, bag, _batch_of(sc))
+
+
+def plan_runs(config: ComparisonConfig, *, bags: bool = True) -> tuple[list[RunTask], list[dict[str, str]]]:
+    """Every run of ``config`` in row order, and the skipped combinations with their reason.
+
+    Each run's scenario is validated here, so a bad gain value fails before anything runs.
+    """
+    tasks: list[RunTask] = []
+    skipped: list[dict[str, str]] = []
+    for gs in config.gain_sets:
+        for entry in config.scenarios:
+            if gs.scenarios is not None and entry.name not in gs.scenarios:
+                continue
+            for c in config.controllers:
+                stages = CONTROLLERS[c].stages
+                if entry.stage not in stages:
+                    skipped.append({'gains': gs.name, 'scenario': entry.name, 'controller': c,
+                                    'reason': f'applies to plant stages {", ".join(stages)}; '
+                                              f'{entry.name} is a {entry.stage!r} plant'})
+                    continue
+                if c in gs.missing:
+                    skipped.append({'gains': gs.name, 'scenario': entry.name, 'controller': c,
+                                    'reason': f'no gain file {c}.yaml in {gs.source}'})
+                    continue
+                for seed in entry.seeds:
+                    bag = f'bags/{bag_name(entry.name, c, seed, gs.name)}' if bags else None
+                    tasks.append(make_task(len(tasks), entry, c, gs.params.get(c, {}), seed, gs.name, bag,
+                                           f'gains {gs.name}'))
+    return tasks, skipped
+
+
+def _batch_of(scenario: Scenario) -> str | None:
+    """The scenario's batch key, ``None`` if it cannot run in a batch."""
+    from ..engine.batch import batch_key
+
+    try:
+        return batch_key(scenario)
+    except ConfigError:
+        return None
+
+
+def score_run(log: Any, scenario: Scenario) -> dict[str, float]:
+    """Metrics of the evaluated follower of one run (``METRIC_FIELDS``; ``events`` NaN if none)."""
+    from .score import ScoreSettings, score_trace
+    from .trace import trace_from_runlog
+
+    m = scenario.metrics
+    settings = ScoreSettings(eps=m.eps, t_w=m.t_w, t_d=m.t_d)
+    trace = trace_from_runlog(log)
+    if len(trace.t) < 2:
+        return {k: math.nan for k in METRIC_FIELDS}
+    try:
+        score = score_trace(trace, settings, [m.follower or 1])
+    except ConfigError:  # a diverged run ends in non-finite samples: its metrics are undefined
+        return {k: math.nan for k in METRIC_FIELDS}
+    s = score.followers[score.evaluated]
+    out = {k: float(getattr(s, k)) for k in METRIC_FIELDS if k != 'events'}
+    f = log.followers[score.evaluated - 1]
+    events = math.nan
+    if 'events' in f.diagnostic_names and len(f.diagnostics):
+        events = float(f.diagnostics[-1, f.diagnostic_names.index('events')])
+    out['events'] = events
+    return out
+
+
+def execute(task: RunTask, out_dir: str | None) -> Row:
+    """Simulate one task, write its bag (if any) and return its results row."""
+    from ..engine.simulate import simulate
+
+    scenario = scenario_from_dict(task.data, f'{task.scenario}/{task.controller}')
+    start = time.perf_counter()
+    log = simulate(scenario)
+    return _finish(task, scenario, log, time.perf_counter() - start, out_dir)
+
+
+def execute_batch(tasks: Sequence[RunTask], out_dir: str | None) -> list[Row]:
+    """Simulate tasks of one structure as one batch (:mod:`hydro_sync_nodes.engine.batch`); each
+    row's ``wall_s`` is its share of the batch's time."""
+    from ..engine.batch import simulate_batch
+
+    scenarios = [scenario_from_dict(t.data, f'{t.scenario}/{t.controller}') for t in tasks]
+    start = time.perf_counter()
+    logs = simulate_batch(scenarios)
+    share = (time.perf_counter() - start) / len(tasks)
+    return [_finish(t, sc, log, share, out_dir) for t, sc, log in zip(tasks, scenarios, logs)]
+
+
+def _finish(task: RunTask, scenario: Scenario, log: Any, wall: float, out_dir: str | None) -> Row:
+    """Write the run's bag (if any) and return its results row."""
+    from ..bag.export import write_run
+
+    status = log.metadata.get('status', 'completed')
+    if task.bag is not None and out_dir is not None:
+        write_run(log, Path(out_dir) / task.bag)
+    values: dict[str, Any] = {**score_run(log, scenario), 'wall_s': wall}
+    return Row(task.bag or '', task.scenario, task.controller, task.seed, status, values=values, gains=task.gains)
+
+
+def batches(tasks: Sequence[RunTask], max_runs: int = BATCH_MAX_RUNS) -> list[list[RunTask]]:
+    """The tasks in work items: tasks of one batch structure together (at most ``max_runs``, split
+    evenly), every other task alone; items in plan order of their first task."""
+    groups: dict[str, list[RunTask]] = {}
+    items: list[list[RunTask]] = []
+    for t in tasks:
+        if t.batch is None:
+            items.append([t])
+            continue
+        if t.batch not in groups:
+            groups[t.batch] = []
+            items.append(groups[t.batch])
+        groups[t.batch].append(t)
+    out = []
+    for item in items:
+        parts = -(-len(item) // max_runs)
+        size = -(-len(item) // parts)
+        out.extend(item[i:i + size] for i in range(0, len(item), size))
+    return out
+
+
+def _execute_item(args: tuple[list[RunTask], str | None]) -> list[tuple[int, Row]]:
+    item, out_dir = args
+    rows = execute_batch(item, out_dir) if len(item) > 1 else [execute(item[0], out_dir)]
+    return [(t.index, row) for t, row in zip(item, rows)]
+
+
+def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
+              progress: ProgressFn | None = None, *, batch: bool = True) -> list[Row]:
+    """Run tasks (``jobs > 1``: a process pool, longest work first); rows come back in plan order.
+
+    With ``batch`` the tasks that can share a batch run as one (same rows, bit for bit: each
+    batch lane equals its run alone), the others one by one.
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError(f'--jobs must be an integer >= 1, got {jobs!r}')
+    total = len(tasks)
+    reported = 0
+
+    def report(row: Row) -> None:
+        nonlocal reported
+        reported += 1
+        if progress is not None:
+            progress(f'[{reported}/{total}] {row.gains} {row.scenario} {row.controller} seed {row.seed}: '
+                     f'RMSE {sig(row["rmse"])}, ST2 {sig(row["st2"])} s, '
+                     f'E {sig(row["energy_u2"])} ({row["wall_s"]:.1f} s, {row.status})')
+
+    items = batches(tasks) if batch else [[t] for t in tasks]
+    done: list[tuple[int, Row]] = []
+    if jobs == 1 or len(items) <= 1:
+        for item in items:
+            for index, row in _execute_item((item, out_dir)):
+                done.append((index, row))
+                report(row)
+    else:
+        # longest work first, so that no long item starts last and leaves the other workers idle
+        # (a batch of B runs costs about 0.65 + B / 35 runs alone: docs/performance.md, section 5)
+        order = sorted(items, key=lambda item: -estimated_cost(item[0]) * (1.0 if len(item) == 1
+                                                                            else 0.65 + len(item) / 35.0))
+        ctx = multiprocessing.get_context('spawn')
+        with ctx.Pool(processes=min(jobs, len(items))) as pool:
+            for rows in pool.imap_unordered(_execute_item, [(item, out_dir) for item in order], chunksize=1):
+                for index, row in rows:
+                    done.append((index, row))
+                    report(row)
+    done.sort(key=lambda item: item[0])
+    return [row for _, row in done]
+
+
+def estimated_cost(task: RunTask) -> float:
+    """Relative cost of a run for scheduling: plant integration steps, physical plants weighted up."""
+    sc = scenario_from_dict(task.data, f'{task.scenario}/{task.controller}')
+    return sc.n_steps * sc.n_followers * sc.integrator.substeps * plant_class(sc.plant.kind).run_cost
