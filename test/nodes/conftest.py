@@ -69,6 +69,11 @@ def offline_bag(sc: Scenario, out: Path) -> Path:
     return out
 
 
+def topic_counts(bag: Path) -> dict[str, int]:
+    """Messages per contract topic of a bag."""
+    return {t: int(s.stamps_ns.shape[0]) for t, s in _series(read_run(bag)).items()}
+
+
 def _series(run: RunData) -> dict[str, Any]:
     out: dict[str, Any] = {'/leader/reference': run.reference}
     for f in run.followers:
@@ -117,4 +122,5 @@ def assert_same_messages(expected: Path, actual: Path, *, allow_truncated: bool 
 def kit() -> SimpleNamespace:
     """The functions of this module (test directories are not packages, so tests get them as a fixture)."""
     return SimpleNamespace(REPO=REPO, scenario=scenario, distributed=distributed, log_tail=log_tail,
-                           offline_bag=offline_bag, assert_same_messages=assert_same_messages)
+                           offline_bag=offline_bag, assert_same_messages=assert_same_messages,
+                           topic_counts=topic_counts)

@@ -14,7 +14,11 @@ import numpy as np
 import pytest
 
 from hydro_sync_nodes.bag import read_run
+from hydro_sync_nodes.nodes.params import PARAMETERS
+from hydro_sync_nodes.nodes.qos import DEADLINE_PERIODS
 from hydro_sync_nodes.nodes.system import clean_stale_shm
+
+RECORDER_WINDOW = next(p.default for p in PARAMETERS if p.name == 'recorder_window')
 
 
 @pytest.fixture(autouse=True)
@@ -62,9 +66,15 @@ def test_lockstep_dead_follower_fails_the_run_with_a_clear_error(kit, tmp_path):
     assert result.exit_codes['plant'] == 1  # the run failed
     assert all(code == 0 for name, code in result.exit_codes.items() if name not in ('follower_2', 'plant')), \
         kit.log_tail(result)
-    # the bag is closed and holds exactly what the offline engine computes, up to where the run stopped
+    # the bag is closed and holds exactly what the offline engine computes, up to where the run stopped:
+    # every step the live nodes published before the kill; of the killed follower's own topics what reached
+    # the recorder before it died (the plant runs at most recorder_window steps ahead of the recorder)
     offline = kit.offline_bag(sc, tmp_path / 'offline')
-    assert kit.assert_same_messages(offline, out, prefix_only=True) > 300 * 19
+    assert kit.assert_same_messages(offline, out, prefix_only=True) > 0
+    counts = kit.topic_counts(out)
+    own = {f'/arm_2/{leaf}' for leaf in ('shared_state', 'command', 'controller_state')}
+    assert min(n for t, n in counts.items() if t not in own) >= killed['step'], counts
+    assert min(counts[t] for t in own) >= killed['step'] - RECORDER_WINDOW, counts
     assert read_run(out).complete
     assert 'follower 2 lost' in (result.run_dir / 'plant.log').read_text()
 
@@ -247,11 +257,11 @@ def test_a_restarted_follower_rejoins_with_fresh_state_and_the_plant_releases_it
             while time.monotonic() < end:
                 st = _plant_status(run_dir)
                 steps = int(st.get('steps', 0) or 0)
+                lost = sum('follower 2 lost' in f for f in st.get('faults', []))
                 if 'killed' not in events and steps >= 100:
                     os.killpg(proc.popen.pid, signal.SIGKILL)
-                    events['killed'] = steps
-                if 'killed' in events and 'restarted' not in events and any(
-                        'follower 2 lost' in f for f in st.get('faults', [])):
+                    events['killed'], events['lost_before'] = steps, lost
+                if 'killed' in events and 'restarted' not in events and lost > events['lost_before']:
                     new = group.start('follower_2_restarted', proc.argv, proc.env,
                                       run_dir / 'follower_2_restarted.log')
                     events['restarted'] = steps
@@ -275,9 +285,10 @@ def test_a_restarted_follower_rejoins_with_fresh_state_and_the_plant_releases_it
     rejoined = int(back[0])
     assert sc.n_steps - rejoined > 200, f'rejoined only at step {rejoined}'
     assert back.size > 0.8 * (sc.n_steps - rejoined)  # and kept commanding
+    last_before = int(steps[steps < rejoined].max())  # the killed process's last command, from the bag
     applied = run.followers[1].plant_state.effort[:, 0]
-    gone = applied[events['killed'] + 40:events['restarted']]  # past its 10-period deadline, before the restart
-    assert gone.size > 20 and np.all(gone == 0.0)  # centred while it was gone
+    gone = applied[last_before + DEADLINE_PERIODS + 5:events['restarted']]  # past its deadline, before the restart
+    assert gone.size > 20 and np.all(gone == 0.0), (last_before, events)  # centred while it was gone
     assert np.count_nonzero(applied[rejoined + 50:]) > 0.8 * (sc.n_steps - rejoined - 50)  # released
 
 
