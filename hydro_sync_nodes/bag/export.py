@@ -83,7 +83,7 @@ def _validate(log: RunLog, rows: int) -> None:
     for i, f in enumerate(log.followers):
         j, u = len(f.joint_names), len(f.input_names)
         widths = {
-            'measured_position': j, 'measured_velocity': j, 'shared_acceleration': j,
+            'measured_position': j, 'measured_velocity': j,
             'true_position': j, 'true_velocity': j, 'command': u, 'applied_input': u,
             'diagnostics': len(f.diagnostic_names), 'internals': len(f.internal_names),
             'measured_extra': len(f.extra_names),
@@ -111,8 +111,7 @@ def _follower_encoders(i: int, f: FollowerLog) -> dict[str, Callable[[NDArray[np
     return {
         'joint_states': joint_states,
         'shared_state': lambda s, b: encode_joint_trajectory_batch(
-            s, joints, positions=f.measured_position[b], velocities=f.measured_velocity[b],
-            accelerations=f.shared_acceleration[b]),
+            s, joints, positions=f.measured_position[b], velocities=f.measured_velocity[b]),
         'command': lambda s, b: encode_joint_state_batch(s, inputs, effort=f.command[b]),
         'controller_state': lambda s, b: encode_joint_state_batch(s, diag, position=f.diagnostics[b]),
         'plant_state': lambda s, b: encode_joint_state_batch(

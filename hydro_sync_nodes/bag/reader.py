@@ -200,7 +200,6 @@ def _follower_log(f: FollowerData) -> FollowerLog:
         measured_position=js.position[:, :nj],
         measured_velocity=js.velocity[:, :nj],
         measured_extra=js.position[:, nj:],
-        shared_acceleration=f.shared_state.accelerations,
         command=f.command.effort,
         diagnostics=f.controller_state.position,
         true_position=f.plant_state.position,

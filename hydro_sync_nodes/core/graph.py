@@ -150,7 +150,9 @@ def preset(name: str, n: int, pinned: str | list[int] = 'all', weight: float = 1
     Args:
         name: ``'all_to_all'``, ``'chain'``, ``'ring'`` or ``'star'`` (undirected, unit weights times ``weight``).
         n: number of followers, >= 1.
-        pinned: ``'all'``, ``'first'`` or a list of 1-based follower numbers that receive the leader.
+        pinned: ``'all'``, ``'first'``, ``'hub'`` (the follower with the most neighbours, the first of
+            equals: a star's centre, a chain's middle) or a list of 1-based follower numbers that
+            receive the leader.
         weight: edge weight.
     """
     if name not in PRESETS:
@@ -159,14 +161,17 @@ def preset(name: str, n: int, pinned: str | list[int] = 'all', weight: float = 1
         raise TopologyError(f'topology size must be an integer >= 1, got {n!r}')
     if n > MAX_FOLLOWERS:
         raise TopologyError(f'topology has {n} followers; at most {MAX_FOLLOWERS} are supported')
+    adjacency = PRESETS[name](n) * weight
     b = np.zeros(n)
     if pinned == 'all':
         b[:] = 1.0
     elif pinned == 'first':
         b[0] = 1.0
+    elif pinned == 'hub':
+        b[int(np.argmax((adjacency > 0.0).sum(axis=1)))] = 1.0
     else:
         for k in pinned:
             if not isinstance(k, int) or not 1 <= k <= n:
                 raise TopologyError(f'pinned follower {k!r} is not in 1..{n}')
             b[k - 1] = 1.0
-    return Topology(PRESETS[name](n) * weight, b)
+    return Topology(adjacency, b)

@@ -193,6 +193,13 @@ class Actuator:
     def reset(self) -> None:
         self._last = np.zeros(self._shape)
 
+    @property
+    def saturation(self) -> Any:
+        """``|u|`` bound of the saturation, ``inf`` where there is none (a float, or one per lane)."""
+        if self._saturation is None:
+            return math.inf if len(self._shape) == 1 else np.full(self._shape[-1], math.inf)
+        return self._saturation
+
     def hold(self, u: np.ndarray) -> None:
         """Make ``u`` the previous applied input (the plant held it instead of this step's output)."""
         self._last = np.array(u, dtype=float)

@@ -33,14 +33,17 @@ class LeaderSample:
 class AgentState:
     """What a follower knows of itself, or what a neighbour sent it (``/arm_<j>/shared_state``).
 
-    ``position`` and ``velocity`` are the *measured* values the follower used, each (n_joints,).
-    ``acceleration`` is the follower's commanded joint acceleration of the step it was computed in
-    (NaN where the controller has none).
+    ``position`` and ``velocity`` are the *measured* values the follower used, each (n_joints,):
+    all a follower shares. ``acceleration`` is, for a neighbour in a ``ControlInput``, the
+    receiving follower's own estimate of that neighbour's acceleration
+    (:mod:`hydro_sync_nodes.core.neighbours`); empty, ``(0,)``, in a shared state. ``step`` is the
+    control step the state was measured at (None where it does not matter).
     """
 
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
+    step: int | None = None
 
 
 @dataclass(slots=True)

@@ -14,10 +14,11 @@ import numpy as np
 from ..core.controllers import make_controller
 from ..core.controllers.base import Controller
 from ..core.integrators import integrate
+from ..core.neighbours import NeighbourAcceleration
 from ..core.nonideal import Actuator, Sensor
 from ..core.plants.base import Plant
 from ..core.references import Reference
-from ..core.types import AgentState, ControlInput, ControlOutput, LeaderSample
+from ..core.types import AgentState, ControlInput, ControlOutput, LeaderSample, LocalGraph
 from .scenario import Scenario
 from .step import CommandGate, command_row, rejection_lines, step_time
 
@@ -124,8 +125,9 @@ class PlantSimulator:
         """Apply the commands of the current step and integrate to the next step.
 
         A command that is not finite or has the wrong length never reaches the actuator (each
-        follower's :class:`~hydro_sync_nodes.engine.step.CommandGate`); one whose value after the actuator (saturation, rate limit) lies outside
-        the plant's ``input_range`` never reaches the plant: the previous one is held.
+        follower's :class:`~hydro_sync_nodes.engine.step.CommandGate`); one whose value after the
+        actuator (saturation, rate limit) lies outside the plant's ``input_range`` never reaches the
+        plant: the previous one is held.
         ``repeats[i]`` marks a command given again for a step whose own command did not arrive
         (realtime): its rejection is not counted a second time.
 
@@ -151,47 +153,60 @@ class PlantSimulator:
         return steps, diverged
 
 
+_NOTHING = np.zeros(0)
+
+
 class FollowerAgent:
     """One follower's controller side (the follower node's core).
 
     It knows only its :class:`~hydro_sync_nodes.core.types.LocalGraph`; per step it turns its
-    own measurement into the state it shares, and computes its command from that, the
-    neighbours' shared states and (if pinned) the leader sample.
+    own measurement into the state it shares (position and velocity), and computes its command
+    from that, the neighbours' shared states with its own estimates of their accelerations
+    (:class:`~hydro_sync_nodes.core.neighbours.NeighbourAcceleration`) and (if pinned) the leader
+    sample.
     """
 
-    def __init__(self, scenario: Scenario, index: int) -> None:
+    def __init__(self, scenario: Scenario, index: int, local: LocalGraph | None = None,
+                 actuator: Actuator | None = None) -> None:
+        """Follower ``index`` of ``scenario``; ``local`` replaces its local graph (batch mode runs every
+        follower as one agent whose neighbours are the slots of a graph they all share) and
+        ``actuator`` the law's model of its actuator (default: the scenario's saturation and rate limit)."""
         self.index = index
-        self.local = scenario.topology.local(index)
+        self.local = scenario.topology.local(index) if local is None else local
         self.model = scenario.nominal_plant(index)
+        if actuator is None:
+            actuator = Actuator(scenario.actuator, self.model.n_inputs)
         self.controller: Controller = make_controller(
-            scenario.controller.name, scenario.controller.params, self.local, self.model
+            scenario.controller.name, scenario.controller.params, self.local, self.model, actuator
         )
-        self.dt = scenario.dt
+        self.dt, self.dt_ns = scenario.dt, scenario.dt_ns
         self.neighbours = tuple(sorted(self.local.neighbour_weights))
         self.pinned = self.local.pinned
-        self.last_acceleration = np.full(self.model.n_joints, np.nan)
-        """The acceleration commanded in the last control step (NaN before the first)."""
+        self.accelerations = NeighbourAcceleration(scenario.neighbour_acceleration, scenario.dt, self.neighbours,
+                                                   self.model.n_joints)
 
-    def share(self, m: Measurement) -> AgentState:
-        """The state published on ``/arm_<i>/shared_state`` at this step."""
-        return AgentState(m.position, m.velocity, self.last_acceleration)
+    def share(self, m: Measurement, k: int) -> AgentState:
+        """The state published on ``/arm_<i>/shared_state`` at step ``k``: position and velocity only."""
+        return AgentState(m.position, m.velocity, _NOTHING, k)
 
     def control(
         self,
-        t: float,
+        k: int,
         own: AgentState,
         extra: np.ndarray,
         neighbours: dict[int, AgentState | None],
         leader: LeaderSample | None,
     ) -> ControlOutput:
-        """One control step; ``neighbours`` must hold exactly this follower's graph neighbours."""
-        inp = ControlInput(t=t, dt=self.dt, own=own, neighbours=neighbours,
+        """Control step ``k``; ``neighbours`` must hold exactly this follower's graph neighbours, each
+        the shared state step k uses (with its ``step``) or None."""
+        estimate = self.accelerations.update
+        nbs = {j: (None if s is None else AgentState(s.position, s.velocity, estimate(j, s.step, s.velocity), s.step))
+               for j, s in neighbours.items()}
+        inp = ControlInput(t=step_time(k, self.dt_ns), dt=self.dt, own=own, neighbours=nbs,
                            leader=leader if self.pinned else None, extra=extra)
-        out = self.controller.step(inp)
-        self.last_acceleration = np.array(out.acceleration, dtype=float)  # a copy: the controller may reuse its array
-        return out
+        return self.controller.step(inp)
 
     def reset(self) -> None:
-        """Fresh controller state (a restarted follower)."""
+        """Fresh controller state and neighbour estimates (a restarted follower)."""
         self.controller.reset()
-        self.last_acceleration = np.full(self.model.n_joints, np.nan)
+        self.accelerations.reset()

@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 
-from ..core.controllers import make_controller
 from ..core.controllers.common import lane_params, stack_params
 from ..core.errors import ConfigError
 from ..core.nonideal import Actuator, LaneActuator, LaneSensor
@@ -194,7 +193,7 @@ class _Group:
         self.agent, self.lanes, self.sources = agent, lanes, sources
 
 
-def _groups(gains: list[Any], first: Scenario, B: int) -> list[_Group]:
+def _groups(gains: list[Any], actuators: list[Any], first: Scenario, B: int) -> list[_Group]:
     """One group of every follower if their local graphs agree slot by slot (same neighbour
     weights in the same order, same pinning) and so do their nominal plants, else one group per
     follower."""
@@ -204,32 +203,22 @@ def _groups(gains: list[Any], first: Scenario, B: int) -> list[_Group]:
     weights = [tuple(loc.neighbour_weights.values()) for loc in locals_]
     stackable = (n > 1 and len(set(weights)) == 1 and len({loc.pinning for loc in locals_}) == 1
                  and len(set(first.plant.heterogeneity)) == 1)  # the nominal plants are then equal too
+    n_inputs = first.nominal_plant(0).n_inputs
     if not stackable:
         per_run = first.replace(controller=ControllerSpec(first.controller.name, stack_params(gains)))
-        return [_Group(FollowerAgent(per_run, i), slice(i * B, (i + 1) * B),
-                       {j: slice(j * B, (j + 1) * B) for j in locals_[i].neighbour_weights}) for i in range(n)]
+        return [_Group(FollowerAgent(per_run, i, actuator=LaneActuator(actuators, n_inputs, B)),
+                       slice(i * B, (i + 1) * B), {j: slice(j * B, (j + 1) * B) for j in locals_[i].neighbour_weights})
+                for i in range(n)]
     lane_run = np.tile(np.arange(B), n)
     lane_follower = np.repeat(np.arange(n), B)
     neighbour_of = [list(loc.neighbour_weights) for loc in locals_]
     slots = {m: np.array([neighbour_of[i][m] for i in lane_follower]) * B + lane_run for m in range(len(weights[0]))}
     slot_graph = LocalGraph(index=0, neighbour_weights=dict(enumerate(weights[0])), pinning=locals_[0].pinning)
     every_lane = first.replace(controller=ControllerSpec(first.controller.name, stack_params(gains * n)))
-    return [_Group(_StackedAgent(every_lane, slot_graph), slice(0, n * B), slots)]
-
-
-class _StackedAgent(FollowerAgent):
-    """A :class:`FollowerAgent` for every follower at once: its neighbours are the slots of a
-    local graph all followers share (slot m: each follower's m-th neighbour)."""
-
-    def __init__(self, scenario: Scenario, slot_graph: LocalGraph) -> None:
-        self.index = 0
-        self.local = slot_graph
-        self.model = scenario.nominal_plant(0)
-        self.controller = make_controller(scenario.controller.name, scenario.controller.params, slot_graph, self.model)
-        self.dt = scenario.dt
-        self.neighbours = tuple(sorted(slot_graph.neighbour_weights))
-        self.pinned = slot_graph.pinned
-        self.last_acceleration = np.full(self.model.n_joints, np.nan)
+    # one agent for every follower: its neighbours are the slots of a graph they all share (slot m: each
+    # follower's m-th neighbour)
+    actuator = LaneActuator(actuators * n, n_inputs, n * B)
+    return [_Group(FollowerAgent(every_lane, 0, local=slot_graph, actuator=actuator), slice(0, n * B), slots)]
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None = None) -> list[RunLog]:
@@ -243,7 +232,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
     K, B, n = first.n_steps, len(scenarios), first.n_followers
     leader = Leader(first)
     plant = LanePlantSimulator(scenarios)
-    groups = _groups([sc.controller.params for sc in scenarios], first, B)
+    groups = _groups([sc.controller.params for sc in scenarios], [sc.actuator for sc in scenarios], first, B)
     ref_p, ref_v, ref_a = _reference_table(scenarios, n)
     lag = first.lag
     p0 = plant.plant
@@ -252,9 +241,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
     diag_names = groups[0].agent.controller.diagnostic_names
     log = {name: np.empty((K, w, L)) for name, w in (
         ('measured_position', nj), ('measured_velocity', nj), ('measured_extra', n_extra),
-        ('shared_acceleration', nj), ('command', n_in), ('diagnostics', len(diag_names)),
+        ('command', n_in), ('diagnostics', len(diag_names)),
         ('true_position', nj), ('true_velocity', nj), ('applied_input', n_in), ('internals', nj + n_internal))}
-    mp, mv, mx, sa = log['measured_position'], log['measured_velocity'], log['measured_extra'], log['shared_acceleration']
+    mp, mv, mx = log['measured_position'], log['measured_velocity'], log['measured_extra']
     cmd, diag, tp, tv = log['command'], log['diagnostics'], log['true_position'], log['true_velocity']
     ui, internals = log['applied_input'], log['internals']
     done = np.full(B, K)
@@ -268,16 +257,14 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
             tk = leader.time(k)
             ref = LeaderSample(ref_p[k], ref_v[k], ref_a[k])
             pos, vel, extra = plant.measure()
-            acc = sa[k]
-            for g in groups:
-                acc[:, g.lanes] = g.agent.last_acceleration
-            shared = np.concatenate((pos, vel, acc))  # (3 n_joints, lanes): one gather per neighbour
-            source = shared if lag == 0 else previous
+            shared = np.concatenate((pos, vel))  # (2 n_joints, lanes): one gather per neighbour
+            source, sent = (shared, k) if lag == 0 else (previous, k - 1)
             for g in groups:
                 a, lanes = g.agent, g.lanes
-                own = AgentState(pos[:, lanes], vel[:, lanes], acc[:, lanes])
-                nbs = {j: (_state_of(source[:, src], nj) if source is not None else None) for j, src in g.sources.items()}
-                out = a.control(tk, own, extra[:, lanes], nbs, ref)
+                own = AgentState(pos[:, lanes], vel[:, lanes], _NOTHING, k)
+                nbs = {j: (_state_of(source[:, src], nj, sent) if source is not None else None)
+                       for j, src in g.sources.items()}
+                out = a.control(k, own, extra[:, lanes], nbs, ref)
                 u = command_row(out.u, n_in, lanes=True)  # NaN is rejected by the plant, as alone
                 commands[:, lanes] = u
                 cmd[k, :, lanes] = u
@@ -333,9 +320,12 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
     return out
 
 
-def _state_of(rows: np.ndarray, nj: int) -> AgentState:
-    """The AgentState in ``rows``: position, velocity and acceleration stacked, (3 n_joints, lanes)."""
-    return AgentState(rows[:nj], rows[nj:2 * nj], rows[2 * nj:])
+_NOTHING = np.zeros(0)
+
+
+def _state_of(rows: np.ndarray, nj: int, step: int) -> AgentState:
+    """The shared state in ``rows``: position and velocity stacked, (2 n_joints, lanes), sent at ``step``."""
+    return AgentState(rows[:nj], rows[nj:], _NOTHING, step)
 
 
 def _controller_lane(groups: list[_Group], i: int, b: int, B: int, n: int) -> tuple[Any, int, int]:

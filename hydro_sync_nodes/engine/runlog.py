@@ -24,11 +24,10 @@ class FollowerLog:
         internal_names: plant internal names, in column order of ``internals``
             (the first n_joints are ``disturbance/<joint>``).
         extra_names: names of the measured extra plant states (``Plant.extra_names``), may be empty.
-        measured_position, measured_velocity: (K, n_joints), what ``/arm_<i>/joint_states`` carries.
+        measured_position, measured_velocity: (K, n_joints), what ``/arm_<i>/joint_states`` carries
+            (and ``/arm_<i>/shared_state``: a follower shares its measured position and velocity).
         measured_extra: (K, n_extra), measured extra states, appended in ``joint_states`` as
             named entries ``arm_<i>/<extra name>`` with the value in ``position`` and NaN velocity.
-        shared_acceleration: (K, n_joints), acceleration field of ``/arm_<i>/shared_state`` at step k
-            (the follower's commanded acceleration of step k-1; NaN at k = 0 or if the law has none).
         command: (K, n_inputs), controller output u (``/arm_<i>/command`` effort).
         diagnostics: (K, n_diag).
         true_position, true_velocity: (K, n_joints), ``/arm_<i>/plant_state``.
@@ -44,7 +43,6 @@ class FollowerLog:
     measured_position: np.ndarray
     measured_velocity: np.ndarray
     measured_extra: np.ndarray
-    shared_acceleration: np.ndarray
     command: np.ndarray
     diagnostics: np.ndarray
     true_position: np.ndarray

@@ -23,6 +23,7 @@ from ..core.disturbances import Disturbance, NoDisturbance, SinusoidDisturbance,
 from ..core.errors import ConfigError
 from ..core.integrators import METHODS
 from ..core.links import LinkFault, LinkSchedule
+from ..core.neighbours import ESTIMATES, NeighbourAccelerationSpec
 from ..core.nonideal import ActuatorSpec, SensorSpec
 from ..core.plants import PLANTS, make_plant
 from ..core.plants.base import Plant
@@ -245,6 +246,8 @@ class Scenario:
     raw: Mapping[str, Any] = field(repr=False, default_factory=dict)
     links: tuple[LinkFault, ...] = ()
     """Faulty neighbour links (one entry per directed edge with faults); every other link is perfect."""
+    neighbour_acceleration: NeighbourAccelerationSpec = NeighbourAccelerationSpec()
+    """How each follower estimates its neighbours' accelerations (:mod:`hydro_sync_nodes.core.neighbours`)."""
 
     @property
     def n_followers(self) -> int:
@@ -303,6 +306,7 @@ class Scenario:
             'seed': self.seed,
             'integrator': dataclasses.asdict(self.integrator),
             'neighbour_data': self.neighbour_data,
+            'neighbour_acceleration': dataclasses.asdict(self.neighbour_acceleration),
             'topology': self.topology.to_dict(),
             'plant': {
                 'kind': self.plant.kind,
@@ -466,13 +470,15 @@ def load_topology(cfg: Any, file: str, base_dir: Path | None = None) -> graph_mo
             n = s.integer('n', low=1, high=graph_mod.MAX_FOLLOWERS)
             pinned_raw = s.raw('pinned', 'all')
             if isinstance(pinned_raw, str):
-                if pinned_raw not in ('all', 'first'):
-                    raise s.fail('pinned', f"must be 'all', 'first' or a list of follower numbers, got {pinned_raw!r}")
+                if pinned_raw not in ('all', 'first', 'hub'):
+                    raise s.fail('pinned', "must be 'all', 'first', 'hub' or a list of follower numbers, "
+                                 f'got {pinned_raw!r}')
                 pinned: Any = pinned_raw
             elif isinstance(pinned_raw, list) and all(isinstance(k, int) and not isinstance(k, bool) for k in pinned_raw):
                 pinned = pinned_raw
             else:
-                raise s.fail('pinned', f"must be 'all', 'first' or a list of follower numbers, got {_show(pinned_raw)}")
+                raise s.fail('pinned', f"must be 'all', 'first', 'hub' or a list of follower numbers, "
+                             f'got {_show(pinned_raw)}')
             weight = s.number('weight', 1.0, low=0.0, strict_low=True)
             s.raw('description', '')
             s.done()
@@ -509,6 +515,13 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         raise top.fail('duration', f'must be at least one step (dt = {dt:g}), got {duration:g}')
     seed = top.integer('seed', 0, low=0, high=2**63 - 1)
     neighbour_data = top.string('neighbour_data', 'previous_step', choices=NEIGHBOUR_DATA_RULES)
+    na = top.section('neighbour_acceleration', {})
+    neighbour_acceleration = NeighbourAccelerationSpec(
+        estimate=na.string('estimate', NeighbourAccelerationSpec.estimate, choices=ESTIMATES),
+        time_constant=na.number('time_constant', NeighbourAccelerationSpec.time_constant, low=0.0, strict_low=True,
+                                high=100.0),
+    )
+    na.done()
 
     integ = top.section('integrator', {})
     integrator = IntegratorSpec(
@@ -583,7 +596,7 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         integrator=integrator, neighbour_data=neighbour_data, topology=topology, plant=plant,
         perturbation=perturbation, reference_config=reference_config, disturbance_config=disturbance_config,
         sensor=sensor, actuator=actuator, controller=ControllerSpec(cname, cparams), metrics=metrics, raw=dict(data),
-        links=links,
+        links=links, neighbour_acceleration=neighbour_acceleration,
     )
     _check_buildable(scenario, file)
     return scenario

@@ -4,11 +4,12 @@ Per control step ``k`` (``t_k = k * dt``, stamps ``k * dt_ns`` nanoseconds):
 
 1. the leader samples the reference at ``t_k``;
 2. each follower's sensor measures its plant state (delay buffer, then noise);
-3. each follower shares ``(measured position, velocity, last commanded acceleration)``;
+3. each follower shares its measured position and velocity;
 4. each follower's controller runs on its own measurement, the shared states of its graph
    neighbours — of step ``k`` (``neighbour_data: same_step``) or of step ``k-1``
    (``previous_step``: a one-sample communication delay, ``None`` at ``k = 0``), or with link
-   faults the step each link's schedule gives (:mod:`hydro_sync_nodes.core.links`) — and the
+   faults the step each link's schedule gives (:mod:`hydro_sync_nodes.core.links`), with its own
+   estimates of their accelerations (:mod:`hydro_sync_nodes.core.neighbours`) — and the
    reference if it is pinned;
 5. the actuator applies saturation and rate limit; the disturbance ``d_i(t_k)`` is sampled;
 6. every plant integrates ``[t_k, t_{k+1})`` with input and disturbance held.
@@ -100,7 +101,7 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
         ref = leader.sample(k)
         ref_p[k], ref_v[k], ref_a[k] = ref.position, ref.velocity, ref.acceleration
         measured = plant.measure()
-        shared_now = [a.share(m) for a, m in zip(agents, measured)]
+        shared_now = [a.share(m, k) for a, m in zip(agents, measured)]
         for inbox in inboxes:
             for j in inbox.schedules:
                 inbox.put(j, k, shared_now[j])
@@ -109,7 +110,7 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
             own = shared_now[a.index]
             nbs, _ = inbox.ready(k)
             assert nbs is not None  # every state up to step k exists here
-            out = a.control(tk, own, m.extra, nbs, ref)
+            out = a.control(k, own, m.extra, nbs, ref)
             commands.append(out.u)
             c.controller_side(own, m.extra, out, a.controller.diagnostic_names)
             inbox.prune(k)
@@ -189,20 +190,19 @@ class _FollowerColumns:
 
     def __init__(self, log: FollowerLog, nj: int) -> None:
         self.mp, self.mv = _Column(log.measured_position), _Column(log.measured_velocity)
-        self.mx, self.sa = _Column(log.measured_extra), _Column(log.shared_acceleration)
+        self.mx = _Column(log.measured_extra)
         self.cmd, self.diag = _Column(log.command), _Column(log.diagnostics)
         self.n_inputs = log.command.shape[1]
         self.tp, self.tv = _Column(log.true_position), _Column(log.true_velocity)
         self.ui = _Column(log.applied_input)
         self.dist, self.internal = _Column(log.internals[:, :nj]), _Column(log.internals[:, nj:])
-        self.all = (self.mp, self.mv, self.mx, self.sa, self.cmd, self.diag, self.tp, self.tv, self.ui, self.dist,
+        self.all = (self.mp, self.mv, self.mx, self.cmd, self.diag, self.tp, self.tv, self.ui, self.dist,
                     self.internal)
 
     def controller_side(self, own: AgentState, extra: np.ndarray, out: Any, names: tuple[str, ...]) -> None:
         self.mp.rows.append(own.position)
         self.mv.rows.append(own.velocity)
         self.mx.rows.append(extra)
-        self.sa.rows.append(own.acceleration)
         self.cmd.rows.append(command_row(out.u, self.n_inputs))
         d = out.diagnostics
         self.diag.rows.extend([d[name] for name in names])
@@ -219,7 +219,7 @@ class _FollowerColumns:
             c.flush(end)
 
 
-_LOG_ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'shared_acceleration', 'command',
+_LOG_ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'command',
                'diagnostics', 'true_position', 'true_velocity', 'applied_input', 'internals')
 
 
@@ -234,7 +234,6 @@ def _empty_log(p: Plant, c: Controller, internal_names: tuple[str, ...], K: int)
         measured_position=np.empty((K, nj)),
         measured_velocity=np.empty((K, nj)),
         measured_extra=np.empty((K, len(p.extra_names))),
-        shared_acceleration=np.empty((K, nj)),
         command=np.empty((K, n_in)),
         diagnostics=np.empty((K, len(c.diagnostic_names))),
         true_position=np.empty((K, nj)),

@@ -8,7 +8,7 @@ fixed-layout CDR bytes (:mod:`hydro_sync_nodes.nodes.wire`), so values pass bit 
 Per step k (stamp ``k * dt_ns``), as in :func:`hydro_sync_nodes.engine.simulate.simulate`:
 
 1. ``joint_states`` k arrives: ``FollowerAgent.share`` turns it into the shared state
-   (``shared_state`` k carries the acceleration commanded in step k-1); with ``same_step`` it
+   (``shared_state`` k: the measured position and velocity of step k); with ``same_step`` it
    is published at once, with ``previous_step`` (neighbours need it only in step k+1) right
    after ``command`` k, or at once if step k has to wait;
 2. the control step waits until it has what step k needs: the reference of step k if pinned,
@@ -34,15 +34,19 @@ import sys
 import time
 from typing import Any
 
+import numpy as np
+
 from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_joint_name
 from ..core.errors import ConfigError
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
-from ..engine.step import NeighbourInbox, ReferenceInbox, command_row, step_time
+from ..engine.step import NeighbourInbox, ReferenceInbox, command_row
 from .base import RunNode, main_for
 from .wire import joint_state_wire, stamp_ns, trajectory_wire
 
 __all__ = ['FollowerNode', 'main']
+
+_NOTHING = np.zeros(0)
 
 
 class FollowerNode(RunNode):
@@ -67,10 +71,10 @@ class FollowerNode(RunNode):
         self.diag_names = tuple(ctrl.diagnostic_names)
 
         self.js_in = joint_state_wire(measured, len(measured), len(measured), 0)
-        self.shared_out = trajectory_wire(joints, nj, nj, nj)
+        self.shared_out = trajectory_wire(joints, nj, nj, 0)  # position and velocity only
         self.cmd_out = joint_state_wire([joint_name(i, u) for u in model.input_names], 0, 0, model.n_inputs)
         self.diag_out = joint_state_wire(list(self.diag_names), len(self.diag_names), 0, 0)
-        self.nb_in = {j: trajectory_wire([joint_name(j, n) for n in model.joint_names], nj, nj, nj)
+        self.nb_in = {j: trajectory_wire([joint_name(j, n) for n in model.joint_names], nj, nj, 0)
                       for j in self.neighbours}
         ref_joints = [leader_joint_name(j) for j in sc.build_reference().joint_names]
         self.ref_in = trajectory_wire(ref_joints, nj, nj, nj)
@@ -135,11 +139,10 @@ class FollowerNode(RunNode):
         nj = self.nj
         pos, vel = w.read(data, 'position'), w.read(data, 'velocity')
         m = Measurement(pos[:nj], vel[:nj], pos[nj:])
-        own = self.agent.share(m)
+        own = self.agent.share(m, k)
         f = self._shared_f
         f['positions'][:] = own.position
         f['velocities'][:] = own.velocity
-        f['accelerations'][:] = own.acceleration
         self.shared_out.set_stamp(k * self.dt_ns)
         shared = self.shared_out.pack()
         if self.same_step:
@@ -171,8 +174,7 @@ class FollowerNode(RunNode):
             self._bad(f'shared_state of follower {j + 1}')
             return
         self.nb_stale.discard(j)
-        self.inbox.put(j, k, AgentState(w.read(data, 'positions'), w.read(data, 'velocities'),
-                                        w.read(data, 'accelerations')))
+        self.inbox.put(j, k, AgentState(w.read(data, 'positions'), w.read(data, 'velocities'), _NOTHING, k))
         if self.next_k in self.js_buf:
             self._try_step()
 
@@ -282,7 +284,7 @@ class FollowerNode(RunNode):
     def _compute(self, k: int, entry: tuple[Measurement, AgentState], nbs: dict[int, AgentState | None],
                  ref: LeaderSample | None) -> None:
         m, own = entry
-        out = self.agent.control(step_time(k, self.dt_ns), own, m.extra, nbs, ref)
+        out = self.agent.control(k, own, m.extra, nbs, ref)
         stamp = k * self.dt_ns
         if self.leader_lost_at is not None and time.monotonic() - self.leader_lost_at > self.leader_timeout:
             self._effort[:] = 0.0  # safe state: the valve centred holds the arm (no flow)

@@ -38,9 +38,8 @@ def make_runlog(
         n_diag, n_in = 2 + i, 1 + i
         extra = tuple(f'p{c}/{j}' for c in (1, 2) for j in joints) if i % 2 else ()
         internal = tuple(f'disturbance/{j}' for j in joints) + tuple(f'q{c}' for c in range(3 * i))
-        shared, diagnostics, command = r(nj), r(n_diag), r(n_in)
+        diagnostics, command = r(n_diag), r(n_in)
         if steps > 1:
-            shared[0] = np.nan
             diagnostics[steps // 2, 0] = np.nan
             diagnostics[steps // 3, -1] = np.inf
             command[1, 0] = -0.0
@@ -53,7 +52,6 @@ def make_runlog(
             measured_position=r(nj),
             measured_velocity=r(nj),
             measured_extra=r(len(extra)) * 1e6,
-            shared_acceleration=shared,
             command=command,
             diagnostics=diagnostics,
             true_position=r(nj),

@@ -57,7 +57,7 @@ def expected_messages(log):
              'velocity': np.r_[f.measured_velocity[k], nan], 'effort': []} for k, s in enumerate(stamps)]
         out[topic + 'shared_state'] = [
             {'stamp': s, 'names': joints, 'positions': f.measured_position[k], 'velocities': f.measured_velocity[k],
-             'accelerations': f.shared_acceleration[k], 'effort': []} for k, s in enumerate(stamps)]
+             'accelerations': [], 'effort': []} for k, s in enumerate(stamps)]
         out[topic + 'command'] = [
             {'stamp': s, 'names': [p + u for u in f.input_names], 'position': [], 'velocity': [],
              'effort': f.command[k]} for k, s in enumerate(stamps)]
@@ -125,7 +125,7 @@ def test_a_run_reads_back_unchanged(tmp_path, runlog, compression):
     js = data.followers[1].joint_states
     assert js.names[:2] == ('arm_2/boom', 'arm_2/stick') and js.names[2] == 'arm_2/p1/boom'
     assert np.isnan(js.velocity[:, 2:]).all()
-    assert np.isnan(data.followers[0].shared_state.accelerations[0]).all()
+    assert data.followers[0].shared_state.accelerations.shape == (50, 0)  # position and velocity only
 
 
 def test_messages_are_interleaved_per_step_with_log_and_publish_time_equal_to_the_stamp(bag):

@@ -17,7 +17,7 @@ from hydro_sync_nodes.engine.simulate import simulate
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 
 PAPER_CONTROLLERS = ('ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc')
-ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'shared_acceleration', 'command',
+ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'command',
           'diagnostics', 'true_position', 'true_velocity', 'applied_input', 'internals')
 
 
@@ -153,8 +153,8 @@ def test_lanes_equal_their_runs_on_a_chain_and_with_same_step_data(s0_dict, cont
     ('asmc', {'dead_zone': True, 'leakage': 0.5, 'K_max': 1.5, 'K_min': 1.0}),
     ('etasmc', {'delta_s': 0.01, 'min_inter_event': 0.003, 'max_hold': 0.02}),
     ('fixed_time_smc', {'alpha': 0.5, 'beta': 2.0}),  # exponents numpy computes by sqrt and square
-    ('ftsmc', {'use_do': True, 'sigma_a': 0.5, 'switch': 'sat', 'gamma': 0.5, 'accel_source': 'shared'}),
-    ('smc', {'switch': 'sign', 'error': 'consensus', 'accel_source': 'shared'}),
+    ('ftsmc', {'use_do': True, 'sigma_a': 0.5, 'switch': 'sat', 'gamma': 0.5, 'accel_source': 'estimate'}),
+    ('smc', {'switch': 'sign', 'error': 'consensus', 'accel_source': 'estimate'}),
     ('dobc', {'error': 'consensus', 'feedforward': False}),
 ])
 def test_lanes_equal_their_runs_alone_with_other_options(s0_dict, controller, params):

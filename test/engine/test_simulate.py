@@ -134,8 +134,9 @@ def test_an_invalid_command_is_rejected_and_the_previous_one_held(monkeypatch, s
     original = FollowerAgent.control
     sent = {}
 
-    def corrupt(self, t, own, extra, neighbours, leader):
-        out = original(self, t, own, extra, neighbours, leader)
+    def corrupt(self, k, own, extra, neighbours, leader):
+        out = original(self, k, own, extra, neighbours, leader)
+        t = k * sc.dt
         if self.index == 1 and 0.1 <= t < 0.15:
             u = np.zeros(0) if bad == 'short' else np.array([bad])
             return ControlOutput(u=u, acceleration=out.acceleration, diagnostics=out.diagnostics)

@@ -48,6 +48,7 @@ import numpy as np
 from .. import exact
 from ..errors import ConfigError
 from ..models import ArmStageModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import check_dt
@@ -174,8 +175,9 @@ class ArcController(Controller):
     Params = ArcParams
     needs_leader = True
 
-    def __init__(self, params: ArcParams, local: LocalGraph, model: ArmStageModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: ArcParams, local: LocalGraph, model: ArmStageModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         mp = model.params
         self.joints = tuple(model.joint_names)
         if len(self.joints) != 3:

@@ -16,6 +16,7 @@ import numpy as np
 from .. import lanes
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import SWITCHES, check_dt, make_switch
@@ -34,12 +35,15 @@ class AsmcParams:
         lam: sliding-surface slope [1/s], > 0.
         switch: ``'sat'`` (spec), ``'tanh'`` or ``'sign'``.
         dead_zone: adapt only while ``|s| > phi``.
-        leakage: leakage rate ``sigma`` towards ``K0`` [1/s], >= 0 (0: none).
+        leakage: leakage rate ``sigma`` towards ``K0`` [1/s], >= 0 (0: none). Default 0.1, which
+            bounds ``K_hat`` under noise and repeated steps (docs/conventions.md).
         K_min: lower bound of ``K_hat``, >= 0 and <= K0.
         K_max: upper bound of ``K_hat``, >= K0; 0 means unbounded.
         feedforward: use the model feedforward ``u_eq``.
-        error: ``'tracking'`` (spec 4) or ``'consensus'``.
-        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+        error: ``'auto'`` (tracking where pinned, as spec 4; consensus otherwise), ``'tracking'``
+            or ``'consensus'``.
+        accel_source: neighbours' accelerations: ``'leader'`` (``a_0`` where the follower is
+            pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
     K0: float = 1.2
@@ -48,11 +52,11 @@ class AsmcParams:
     lam: float = 0.8
     switch: str = 'sat'
     dead_zone: bool = False
-    leakage: float = 0.0
+    leakage: float = 0.1
     K_min: float = 0.0
     K_max: float = 0.0
     feedforward: bool = True
-    error: str = 'tracking'
+    error: str = 'auto'
     accel_source: str = 'leader'
 
     def validate(self) -> None:
@@ -79,8 +83,9 @@ class AsmcController(BaselineController):
     name = 'asmc'
     Params = AsmcParams
 
-    def __init__(self, params: AsmcParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: AsmcParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         self._sw = make_switch(params.switch, params.phi)
         self._k_max = lanes.where(params.K_max > 0.0, params.K_max, float('inf'))
         self.diagnostic_names = tuple(f's/{j}' for j in self.joints) + tuple(f'K_hat/{j}' for j in self.joints)

@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 
 from ..errors import ConfigError
 from ..models import ControlModel, model_stage
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 
 __all__ = ['Controller']
@@ -30,6 +31,9 @@ class Controller(ABC):
 
     The model is the follower's nominal plant; what a law may read of it is the protocol of its
     stage (:mod:`hydro_sync_nodes.core.models`), checked here with the pinning the law needs.
+    ``actuator`` is the law's copy of the follower's actuator model (saturation and rate limit,
+    :class:`~hydro_sync_nodes.core.nonideal.Actuator`), for laws that need the input the plant
+    receives (DOBC's observer, PID's anti-windup); None where it is not known.
     Instance attributes: ``stage``, and ``diagnostic_names`` listing, in order, the keys of
     ``ControlOutput.diagnostics`` (fixed after construction).
     """
@@ -41,8 +45,10 @@ class Controller(ABC):
     pinning_hint: ClassVar[str] = ''
     """Appended to the error for a follower that must be pinned but is not."""
 
-    def __init__(self, params: Any, local: LocalGraph, model: ControlModel) -> None:
+    def __init__(self, params: Any, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
         self.stage: str = model_stage(model, self.name, self.stages)
+        self.actuator = actuator
         if self.leader_required(params, self.stage) and not local.pinned:
             raise ConfigError(f'controller {self.name!r} needs leader data but follower {local.index + 1} is not '
                               f'pinned in the topology{self.pinning_hint}')

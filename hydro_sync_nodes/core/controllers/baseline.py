@@ -31,6 +31,7 @@ import numpy as np
 from .. import exact, lanes
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, ERROR_MODES, local_errors
@@ -55,28 +56,28 @@ def check_common(params: Any, *, has_lam: bool = True) -> None:
 class BaselineController(Controller):
     """Base of the per-joint baseline laws (position and angle stage).
 
-    ``needs_leader`` is True at class level because the default ``error='tracking'`` needs the
-    leader; :meth:`leader_required` gives the answer for a given parameter set and stage, and
-    each instance sets ``self.needs_leader`` accordingly.
+    Only ``error: tracking`` needs the leader; :meth:`leader_required` gives the answer for a
+    parameter set and stage, and each instance sets ``self.needs_leader`` accordingly.
     """
 
     stages = ('position', 'angle')
-    needs_leader = True
-    pinning_hint = ' (with tracking errors; use error: consensus)'
+    pinning_hint = ' (with tracking errors; use error: auto or consensus)'
 
     @classmethod
     def error_mode(cls, params: Any, stage: str | None) -> str:
-        """Error definition the law uses on ``stage``."""
+        """Error definition the law uses on ``stage`` (``auto``, ``tracking`` or ``consensus``)."""
         return params.error
 
     @classmethod
     def leader_required(cls, params: Any, stage: str) -> bool:
         return cls.error_mode(params, stage) == 'tracking'
 
-    def __init__(self, params: Any, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: Any, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         stage = self.stage
-        self.mode: str = self.error_mode(params, stage)
+        mode = self.error_mode(params, stage)
+        self.mode: str = ('tracking' if local.pinned else 'consensus') if mode == 'auto' else mode
         self.needs_leader = self.mode == 'tracking'
         self.joints: tuple[str, ...] = tuple(model.joint_names)
         self.n: int = len(self.joints)

@@ -24,7 +24,8 @@ __all__ = [
     'stack_params',
 ]
 
-ACCEL_SOURCES = ('leader', 'shared')
+ACCEL_SOURCES = ('leader', 'estimate')
+"""Where the consensus laws take the neighbours' accelerations from (see :func:`local_errors`)."""
 
 
 # --------------------------------------------------------------------------- float-level helpers
@@ -38,8 +39,10 @@ MIN_DT = 1e-7
 SWITCHES = ('tanh', 'sat', 'sign')
 """Smooth or discontinuous replacements of ``sign(s)``: ``tanh(s/phi)``, ``sat(s/phi)``, ``sign(s)``."""
 
-ERROR_MODES = ('tracking', 'consensus')
-"""Error definitions a baseline may use: original tracking errors (spec 4) or consensus errors (spec 1.2)."""
+ERROR_MODES = ('auto', 'tracking', 'consensus')
+"""Error definitions a baseline may use: original tracking errors (spec 4), consensus errors (spec 1.2), or
+``auto``: tracking errors where the follower is pinned (as the paper's baselines, all pinned), consensus
+errors with the local neighbour estimates where it is not (so a baseline runs on any connected graph)."""
 
 
 def stack_params(params: list[Any]) -> Any:
@@ -111,7 +114,8 @@ def local_errors(
     with velocities, the feedforward ``sum_j a_ij a_hat_j + b_i a_0`` and the effective degree
     (weights of present neighbours plus ``b_i`` with leader data), unnormalized. Missing neighbours
     (``None``) are left out; ``accel_source='leader'`` uses ``a_0`` as ``a_hat_j`` when leader data is
-    present, else (and with ``'shared'``) the neighbour's shared acceleration, NaN counting as 0;
+    present, else (and with ``'estimate'``) the follower's own estimate of the neighbour's acceleration
+    (``nb.acceleration``, :mod:`hydro_sync_nodes.core.neighbours`), NaN counting as 0;
     ``degree = 0`` means no information at all.
     """
     x = lanes.rows(inp.own.position)

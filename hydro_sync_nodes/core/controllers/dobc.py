@@ -27,11 +27,14 @@ import numpy as np
 from .. import exact, lanes
 from ..errors import ConfigError
 from ..models import AngleStageModel, ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import ERROR_MODES, check_dt
 
-__all__ = ['DobcController', 'DobcParams', 'ElDisturbanceObserver', 'ScalarDisturbanceObserver']
+__all__ = ['OBSERVER_INPUTS', 'DobcController', 'DobcParams', 'ElDisturbanceObserver', 'ScalarDisturbanceObserver']
+
+OBSERVER_INPUTS = ('applied', 'commanded')
 
 
 class ScalarDisturbanceObserver:
@@ -108,22 +111,29 @@ class DobcParams:
         k_s: linear sliding gain on the position stage [valve units per unit of s], >= 0.
         L: observer gain (both stages) [1/s], > 0.
         feedforward: use the model feedforward.
-        error: position-stage errors, ``'tracking'`` (spec 4) or ``'consensus'``.
-        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+        error: position-stage errors, ``'auto'`` (tracking where pinned, as spec 4; consensus
+            otherwise), ``'tracking'`` or ``'consensus'``.
+        accel_source: neighbours' accelerations: ``'leader'`` (``a_0`` where the follower is
+            pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
         angle_lam: sliding-surface slope on the angle stage [1/s], > 0 (spec 2.3: 5).
         angle_k_s: linear sliding gain on the angle stage [1/s], >= 0 (spec 2.3: 20).
         angle_error: angle-stage errors, ``'consensus'`` (spec 2.3/4.6) or ``'tracking'``.
+        observer_input: what the observer integrates as the input, ``'applied'`` (the command
+            after the follower's actuator model, saturation and rate limit, where the law knows it:
+            the input the plant receives, so ``d_hat`` does not absorb the saturation) or
+            ``'commanded'``.
     """
 
     lam: float = 0.8
     k_s: float = 5.0
     L: float = 20.0
     feedforward: bool = True
-    error: str = 'tracking'
+    error: str = 'auto'
     accel_source: str = 'leader'
     angle_lam: float = 5.0
     angle_k_s: float = 20.0
     angle_error: str = 'consensus'
+    observer_input: str = 'applied'
 
     def validate(self) -> None:
         check_common(self)
@@ -137,6 +147,8 @@ class DobcParams:
             raise ConfigError(f'angle_k_s must be >= 0, got {self.angle_k_s}')
         if self.angle_error not in ERROR_MODES:
             raise ConfigError(f'angle_error must be one of {ERROR_MODES}, got {self.angle_error!r}')
+        if self.observer_input not in OBSERVER_INPUTS:
+            raise ConfigError(f'observer_input must be one of {OBSERVER_INPUTS}, got {self.observer_input!r}')
 
 
 class DobcController(BaselineController):
@@ -149,8 +161,9 @@ class DobcController(BaselineController):
     def error_mode(cls, params: DobcParams, stage: str | None) -> str:
         return params.angle_error if stage == 'angle' else params.error
 
-    def __init__(self, params: DobcParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: DobcParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         if self.stage == 'position':
             self._lam, self._ks = params.lam, params.k_s
             self.observer: ScalarDisturbanceObserver | ElDisturbanceObserver = ScalarDisturbanceObserver(
@@ -162,8 +175,16 @@ class DobcController(BaselineController):
         self.diagnostic_names = tuple(f's/{j}' for j in self.joints) + tuple(f'd_hat/{j}' for j in self.joints)
 
     def reset(self) -> None:
-        """Observer back to ``d_hat = 0`` (re-initialized at the next step)."""
+        """Observer back to ``d_hat = 0`` (re-initialized at the next step), actuator model at rest."""
         self.observer.reset()
+        if self.actuator is not None:
+            self.actuator.reset()
+
+    def _applied(self, u: np.ndarray, dt: float) -> np.ndarray:
+        """The input the observer integrates: ``u`` through the actuator model, or ``u`` itself."""
+        if self.params.observer_input == 'applied' and self.actuator is not None:
+            return self.actuator.apply(u, dt)
+        return u
 
     def step(self, inp: ControlInput) -> ControlOutput:
         dt = check_dt(inp.dt)
@@ -177,7 +198,7 @@ class DobcController(BaselineController):
             d_hat = obs.estimate(v)
             inv_b = self._inv_b
             u, acc = self._command(inp, a_eq, [ks * s[0] * inv_b], [d_hat * inv_b])
-            obs.update(v, lanes.rows(u)[0], dt)
+            obs.update(v, lanes.rows(self._applied(u, dt))[0], dt)
             d_list = [d_hat]
         else:
             q, qd = inp.own.position, inp.own.velocity
@@ -193,5 +214,5 @@ class DobcController(BaselineController):
             else:
                 u = exact.matvec(mm, [-ks * sk for sk in s]) - d_vec
                 acc = exact.solve(mm, u + d_vec - exact.matvec(cc, qd) - g)
-            obs.update(q, qd, u, dt, cc, g)
+            obs.update(q, qd, self._applied(u, dt), dt, cc, g)
         return ControlOutput(u=u, acceleration=acc, diagnostics=dict(zip(self.diagnostic_names, s + d_list)))

@@ -20,6 +20,7 @@ import numpy as np
 from .. import lanes
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .asmc import AsmcController, AsmcParams
 from .common import check_dt
@@ -63,8 +64,9 @@ class EtasmcController(AsmcController):
     name = 'etasmc'
     Params = EtasmcParams
 
-    def __init__(self, params: EtasmcParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: EtasmcParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         self.diagnostic_names = self.diagnostic_names + ('event', 'events')
 
     def reset(self) -> None:

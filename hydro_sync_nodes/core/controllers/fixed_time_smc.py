@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import check_dt, sig_f
@@ -34,8 +35,10 @@ class FixedTimeSmcParams:
         beta: exponent > 1.
         lam: sliding-surface slope [1/s], > 0.
         feedforward: use the model feedforward ``u_eq``.
-        error: ``'tracking'`` (spec 4) or ``'consensus'``.
-        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+        error: ``'auto'`` (tracking where pinned, as spec 4; consensus otherwise), ``'tracking'``
+            or ``'consensus'``.
+        accel_source: neighbours' accelerations: ``'leader'`` (``a_0`` where the follower is
+            pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
     k1: float = 3.0
@@ -44,7 +47,7 @@ class FixedTimeSmcParams:
     beta: float = 1.5
     lam: float = 0.8
     feedforward: bool = True
-    error: str = 'tracking'
+    error: str = 'auto'
     accel_source: str = 'leader'
 
     def validate(self) -> None:
@@ -77,8 +80,9 @@ class FixedTimeSmcController(BaselineController):
     name = 'fixed_time_smc'
     Params = FixedTimeSmcParams
 
-    def __init__(self, params: FixedTimeSmcParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: FixedTimeSmcParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         self.diagnostic_names = tuple(f's/{j}' for j in self.joints)
 
     def reaching_time_bound(self) -> float:

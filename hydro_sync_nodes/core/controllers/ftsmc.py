@@ -39,6 +39,7 @@ import numpy as np
 from .. import exact, lanes
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, SWITCHES, check_dt, local_errors, make_switch
@@ -62,13 +63,16 @@ class FtsmcParams:
         gamma_a: adaptation rate of ``K1_hat``, >= 0.
         K_min: lower projection bound of ``K1_hat``, >= 0.
         K_max: upper projection bound of ``K1_hat``, >= K_min.
-        sigma_a: leakage rate [1/s], >= 0 (0: none).
+        sigma_a: leakage rate [1/s] towards ``K1_0``, >= 0 (0: none). Default 0.1: without it
+            ``K1_hat`` integrates the noise in ``|s|`` and drifts to ``K_max`` (docs/conventions.md).
+        dead_zone: adapt only while ``|s| > dead_zone`` [unit of s], >= 0 (0: always).
 
     Both stages:
         switch: ``'tanh'`` (spec default), ``'sat'`` or ``'sign'`` for the reaching term.
         use_do: subtract a disturbance-observer estimate (spec 4.6 observer of the stage).
         L_do: observer gain [1/s], > 0.
-        accel_source: neighbour acceleration estimate, ``'leader'`` (spec default) or ``'shared'``.
+        accel_source: neighbours' accelerations: ``'leader'`` (spec default) (``a_0`` where the follower is
+            pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
 
     Angle stage:
         angle_lam: surface slope ``lambda`` [1/s], > 0.
@@ -89,7 +93,8 @@ class FtsmcParams:
     gamma_a: float = 5.0
     K_min: float = 0.0
     K_max: float = 20.0
-    sigma_a: float = 0.0
+    sigma_a: float = 0.1
+    dead_zone: float = 0.0
     switch: str = 'tanh'
     use_do: bool = False
     L_do: float = 20.0
@@ -105,7 +110,7 @@ class FtsmcParams:
         if not math.isfinite(self.K1_0):
             raise ConfigError(f'K1_0 must be finite, got {self.K1_0}')
         positive = ('lambda1', 'k_t', 'phi', 'L_do', 'angle_lam', 'angle_phi')
-        nonnegative = ('lambda2', 'K2', 'gamma_a', 'K_min', 'sigma_a', 'angle_k0', 'angle_k_s',
+        nonnegative = ('lambda2', 'K2', 'gamma_a', 'K_min', 'sigma_a', 'dead_zone', 'angle_k0', 'angle_k_s',
                        'angle_gamma_theta', 'angle_sigma_theta')
         for name in positive:
             value = getattr(self, name)
@@ -186,8 +191,9 @@ class FtsmcController(Controller):
     Params = FtsmcParams
     needs_leader = False
 
-    def __init__(self, params: FtsmcParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: FtsmcParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         stage = self.stage
         self.joints = tuple(model.joint_names)
         self.n = len(self.joints)
@@ -260,6 +266,8 @@ class FtsmcController(Controller):
             values.append(d_hat)
         if degree > 0.0:
             rate = p.gamma_a * abs(s)
+            if lanes.any_true(p.dead_zone != 0.0):  # a lane without a dead zone keeps its bits
+                rate = lanes.where(abs(s) > p.dead_zone, rate, 0.0)
             if lanes.any_true(p.sigma_a != 0.0):  # rate >= 0: a lane with sigma_a = 0 keeps its bits
                 rate -= p.sigma_a * (k1 - p.K1_0)
             self.K1_hat = lanes.clip(k1 + dt * rate, p.K_min, p.K_max)

@@ -13,6 +13,7 @@ import numpy as np
 from .. import exact
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, check_dt, local_errors
@@ -27,7 +28,8 @@ class NominalParams:
     Attributes:
         kp: consensus position gain [1/s^2].
         kd: consensus velocity gain [1/s].
-        accel_source: neighbour acceleration estimate, ``'leader'`` or ``'shared'``.
+        accel_source: neighbours' accelerations: ``'leader'`` (``a_0`` where the follower is
+            pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
     kp: float = 25.0
@@ -50,8 +52,9 @@ class NominalController(Controller):
     stages = ('position', 'angle')
     Params = NominalParams
 
-    def __init__(self, params: NominalParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: NominalParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         self.diagnostic_names = tuple(f'e_p/{j}' for j in model.joint_names) + tuple(
             f'e_v/{j}' for j in model.joint_names
         )

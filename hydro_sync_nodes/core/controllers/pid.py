@@ -33,6 +33,7 @@ import numpy as np
 from .. import exact, lanes
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import check_dt, per_lane
@@ -51,12 +52,15 @@ class PidParams:
         Ki: integral gain [output unit per (unit of e_p * s)], >= 0.
         Kd: derivative gain [output unit per unit of e_v], >= 0.
         antiwindup: ``'none'``, ``'back_calculation'`` or ``'conditional_integration'``.
-        u_limit: output saturation ``|u| <= u_limit`` [output unit], >= 0 (0: none).
+        u_limit: the saturation ``|u| <= u_limit`` the anti-windup acts at [output unit], >= 0; 0:
+            the follower's actuator saturation where the law knows its actuator (none if unbounded).
         i_clamp: integral clamp ``|I| <= i_clamp`` [output unit], >= 0 (0: none).
         tracking_time_constant: back-calculation ``T_t`` [s], >= 0 (0: derived from the gains).
         feedforward: add the model feedforward ``u_ff``.
-        error: ``'tracking'`` (spec 4) or ``'consensus'``.
-        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+        error: ``'auto'`` (tracking where pinned, as spec 4; consensus otherwise), ``'tracking'``
+            or ``'consensus'``.
+        accel_source: neighbours' accelerations: ``'leader'`` (``a_0`` where the follower is
+            pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
     Kp: float = 40.0
@@ -67,7 +71,7 @@ class PidParams:
     i_clamp: float = 0.0
     tracking_time_constant: float = 0.0
     feedforward: bool = False
-    error: str = 'tracking'
+    error: str = 'auto'
     accel_source: str = 'leader'
 
     def validate(self) -> None:
@@ -99,9 +103,11 @@ class PidController(BaselineController):
     name = 'pid'
     Params = PidParams
 
-    def __init__(self, params: PidParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
-        self._u_lim = lanes.where(params.u_limit > 0.0, params.u_limit, math.inf)
+    def __init__(self, params: PidParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
+        saturation = math.inf if self.actuator is None else self.actuator.saturation
+        self._u_lim = lanes.where(params.u_limit > 0.0, params.u_limit, saturation)
         self._i_lim = lanes.where(params.i_clamp > 0.0, params.i_clamp, math.inf)
         # 1 / T_t where back-calculation can use it (T_t = 0, possible with Kp = Kd = 0, is refused for it)
         self._inv_tt = per_lane(params, lambda p: 1.0 / p.tracking_time() if 0.0 < p.tracking_time() < math.inf

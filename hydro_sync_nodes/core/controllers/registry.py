@@ -6,6 +6,7 @@ from typing import Any, Mapping
 
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import LocalGraph
 from .arc import ArcController
 from .asmc import AsmcController
@@ -95,11 +96,13 @@ def leader_required(cls: type[Controller], params: Any, stage: str | None) -> bo
     return bool(cls.leader_required(params, stage))
 
 
-def make_controller(name: str, params: Any, local: LocalGraph, model: ControlModel) -> Controller:
-    """Build controller ``name`` for one follower. ``params`` is a mapping or a ready Params instance."""
+def make_controller(name: str, params: Any, local: LocalGraph, model: ControlModel,
+                    actuator: Actuator | None = None) -> Controller:
+    """Build controller ``name`` for one follower. ``params`` is a mapping or a ready Params instance;
+    ``actuator`` the law's copy of the follower's actuator model (see :class:`Controller`)."""
     if name not in CONTROLLERS:
         raise ConfigError(f'unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}')
     cls = CONTROLLERS[name]
     if params is None or isinstance(params, Mapping):
         params = make_params(name, params)
-    return cls(params, local, model)
+    return cls(params, local, model, actuator)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError
 from ..models import ControlModel
+from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .baseline import BaselineController, check_common
 from .common import SWITCHES, check_dt, make_switch
@@ -30,8 +31,10 @@ class SmcParams:
         phi: boundary-layer width of ``sat``/``tanh`` [same unit as s], > 0.
         pure_switching: drop the model feedforward (spec 4.1 option).
         feedforward: use the model feedforward ``u_eq`` (ignored when ``pure_switching``).
-        error: ``'tracking'`` (spec 4) or ``'consensus'``.
-        accel_source: neighbour acceleration estimate in consensus mode, ``'leader'`` or ``'shared'``.
+        error: ``'auto'`` (tracking where pinned, as spec 4; consensus otherwise), ``'tracking'``
+            or ``'consensus'``.
+        accel_source: neighbours' accelerations: ``'leader'`` (``a_0`` where the follower is
+            pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
     K: float = 1.2
@@ -40,7 +43,7 @@ class SmcParams:
     phi: float = 0.05
     pure_switching: bool = False
     feedforward: bool = True
-    error: str = 'tracking'
+    error: str = 'auto'
     accel_source: str = 'leader'
 
     def validate(self) -> None:
@@ -59,8 +62,9 @@ class SmcController(BaselineController):
     name = 'smc'
     Params = SmcParams
 
-    def __init__(self, params: SmcParams, local: LocalGraph, model: ControlModel) -> None:
-        super().__init__(params, local, model)
+    def __init__(self, params: SmcParams, local: LocalGraph, model: ControlModel,
+                 actuator: Actuator | None = None) -> None:
+        super().__init__(params, local, model, actuator)
         self.feedforward = params.feedforward and not params.pure_switching
         self._sw = make_switch(params.switch, params.phi)
         self.diagnostic_names = tuple(f's/{j}' for j in self.joints)

@@ -22,14 +22,14 @@ def drive(params: dict, x_values) -> tuple[object, list]:
 
 
 def test_gain_integrates_gamma_times_abs_s() -> None:
-    ctl, outs = drive({}, [0.5] * 100)  # s = 0.8 * 0.5 = 0.4
+    ctl, outs = drive({'leakage': 0.0}, [0.5] * 100)  # s = 0.8 * 0.5 = 0.4
     assert ctl.K_hat[0] == pytest.approx(1.2 + 2.0 * 0.4 * 100 * DT, rel=1e-12)
     # the command uses the gain before its update and the boundary layer saturates at |s| > phi
     assert outs[0].u[0] == pytest.approx(-1.2 - 0.5 * 0.0 + 0.0)
 
 
 def test_dead_zone_stops_adaptation_inside_the_boundary_layer() -> None:
-    ctl, _ = drive({'dead_zone': True}, [0.05] * 100)  # |s| = 0.04 < phi = 0.05
+    ctl, _ = drive({'dead_zone': True, 'leakage': 0.0}, [0.05] * 100)  # |s| = 0.04 < phi = 0.05
     assert ctl.K_hat[0] == 1.2
     ctl, _ = drive({'dead_zone': True}, [0.1] * 100)  # |s| = 0.08 > phi
     assert ctl.K_hat[0] > 1.2
@@ -48,7 +48,7 @@ def test_upper_bound_caps_the_gain() -> None:
 
 def test_adaptive_gain_keeps_sliding_where_the_initial_gain_is_too_small(position_loop) -> None:
     step = lambda t: 2.0 if t >= 2.0 else 0.0  # noqa: E731 - exceeds K0 = 1.2
-    adaptive = position_loop('asmc', None, horizon=8.0, disturbance=step, keep_diagnostics=True)
+    adaptive = position_loop('asmc', {'leakage': 0.0}, horizon=8.0, disturbance=step, keep_diagnostics=True)
     frozen = position_loop('asmc', {'gamma_K': 0.0}, horizon=8.0, disturbance=step)
     late = adaptive.t >= 7.0
     assert np.abs(adaptive.error[late]).max() < 0.1

@@ -48,8 +48,8 @@ def consensus_errors(inp: ControlInput, local: LocalGraph, accel_source: str = '
     Missing neighbours (``None``: no data yet, or a lost link) are left out, and their weight is
     removed from the effective degree. ``accel_source`` selects the neighbour acceleration estimate
     ``a_hat_j``: ``'leader'`` uses ``a_0`` when this follower has leader data (spec default) and the
-    neighbour's shared commanded acceleration otherwise; ``'shared'`` always uses the shared value.
-    A NaN shared acceleration counts as 0.
+    follower's estimate of the neighbour's acceleration otherwise; ``'estimate'`` always uses the
+    estimate. A NaN estimate counts as 0.
     """
     x, v = inp.own.position, inp.own.velocity
     e_p = np.zeros_like(x)
@@ -103,7 +103,7 @@ def situations(draw):
 
 
 @settings(max_examples=200, deadline=None)
-@given(case=situations(), source=st.sampled_from(['leader', 'shared']))
+@given(case=situations(), source=st.sampled_from(['leader', 'estimate']))
 def test_float_consensus_errors_match_the_array_version(case, source) -> None:
     inp, local = case
     ref = consensus_errors(inp, local, source)

@@ -164,18 +164,26 @@ def test_tracking_baselines_brake_while_the_leader_sample_is_missing(name) -> No
 
 def test_leader_requirement_depends_on_the_error_definition() -> None:
     unpinned = LocalGraph(1, {0: 1.0}, 0.0)
+    pinned = LocalGraph(0, {1: 1.0}, 1.0)
     cyl, arm = PLANTS['position'], PLANTS['angle']
-    with pytest.raises(ConfigError, match='not pinned'):
-        make_controller('smc', None, unpinned, cyl)
+    with pytest.raises(ConfigError, match='not pinned in the topology .with tracking errors'):
+        make_controller('smc', {'error': 'tracking'}, unpinned, cyl)
+    # auto (the default): tracking errors where pinned, consensus errors where not
+    assert make_controller('smc', None, unpinned, cyl).mode == 'consensus'
+    assert make_controller('smc', None, pinned, cyl).mode == 'tracking'
+    assert not make_controller('smc', None, unpinned, cyl).needs_leader
     make_controller('smc', {'error': 'consensus'}, unpinned, cyl)
     make_controller('ftsmc', None, unpinned, cyl)
     make_controller('dobc', None, unpinned, arm)  # angle stage: consensus errors by default
     with pytest.raises(ConfigError, match='not pinned'):
-        make_controller('dobc', None, unpinned, cyl)
+        make_controller('dobc', {'error': 'tracking'}, unpinned, cyl)
     cls = CONTROLLERS['dobc']
-    assert leader_required(cls, make_params('dobc'), 'position')
+    assert leader_required(cls, make_params('dobc', {'error': 'tracking'}), 'position')
+    assert not leader_required(cls, make_params('dobc'), 'position')
     assert not leader_required(cls, make_params('dobc'), 'angle')
     assert leader_required(CONTROLLERS['arc'], make_params('arc'), 'arm3')
+    with pytest.raises(ConfigError, match="controller 'arc' needs leader data but follower 2 is not pinned"):
+        make_controller('arc', None, unpinned, PLANTS['arm3'])
     assert not leader_required(CONTROLLERS['nominal'], make_params('nominal'), 'position')
     assert not make_controller('smc', {'error': 'consensus'}, unpinned, cyl).needs_leader
 

@@ -73,3 +73,27 @@ def test_dobc_rejects_a_step_disturbance_better_than_without_observer(position_l
     without = position_loop('dobc', {'L': 1e-6}, horizon=5.0, disturbance=step)
     late = with_do.t >= 4.0
     assert np.abs(with_do.error[late]).max() < 0.2 * np.abs(without.error[late]).max()
+
+
+def test_the_observer_integrates_the_input_the_plant_received():
+    """A disturbance beyond the saturation: with the applied input the estimate is the disturbance,
+    with the commanded one it winds up (it absorbs the saturation)."""
+    import copy
+    from pathlib import Path
+
+    from hydro_sync_nodes.engine.scenario import _load_with_bases, scenario_from_dict
+    from hydro_sync_nodes.engine.simulate import simulate
+
+    d = copy.deepcopy(_load_with_bases(Path(__file__).resolve().parents[3] / 'config' / 'scenarios'
+                                       / 's0_step_disturbances.yaml'))
+    d.update(duration=6.0, topology={'preset': 'chain', 'n': 1, 'pinned': 'all'},
+             disturbance={'kind': 'steps', 'times': [1.0], 'levels': [0.0, 1.5]}, nonideal={'saturation': 1.0})
+    d['plant'].update(initial_positions=[0.0], initial_velocities=[0.0])
+    d_hat = {}
+    for source in ('applied', 'commanded'):
+        d['controller'] = {'name': 'dobc', 'params': {'observer_input': source}}
+        f = simulate(scenario_from_dict(d, source)).followers[0]
+        d_hat[source] = f.diagnostics[-1, f.diagnostic_names.index('d_hat/cylinder')]
+        assert np.all(np.abs(f.applied_input) <= 1.0)
+    assert d_hat['applied'] == pytest.approx(1.5, abs=1e-9)
+    assert abs(d_hat['commanded']) > 100.0

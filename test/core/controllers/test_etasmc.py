@@ -64,7 +64,7 @@ def test_max_hold_forces_an_event_when_s_does_not_move() -> None:
 
 
 def test_gain_update_uses_the_time_held_since_the_previous_event() -> None:
-    ctl, step = _single_follower({'delta_s': 1.0, 'max_hold': 0.01, 'gamma_K': 2.0})
+    ctl, step = _single_follower({'delta_s': 1.0, 'max_hold': 0.01, 'gamma_K': 2.0, 'leakage': 0.0})
     for k in range(11):
         step(k * 1e-3, 0.05, 0.0)  # s = 0.8 * 0.05 = 0.04 throughout
     # events at k = 0 (held time 1 ms) and k = 10 (held time 10 ms)

@@ -114,3 +114,23 @@ def test_a_pure_integral_law_builds_and_integrates(strategy) -> None:
     step(ctl, 0.1)
     out = step(ctl, 0.1)
     assert out.u[0] == pytest.approx(-10.0 * 0.1 * DT)
+
+
+def test_antiwindup_acts_at_the_actuator_saturation_when_u_limit_is_zero():
+    from hydro_sync_nodes.core.controllers import make_controller
+    from hydro_sync_nodes.core.nonideal import Actuator, ActuatorSpec
+    from hydro_sync_nodes.core.plants import NormalizedCylinder
+    from hydro_sync_nodes.core.types import AgentState, ControlInput, LeaderSample, LocalGraph
+
+    local, plant = LocalGraph(0, {}, 1.0), NormalizedCylinder()
+    leader = LeaderSample(np.zeros(1), np.zeros(1), np.zeros(1))
+
+    def integral(actuator):
+        ctl = make_controller('pid', {'antiwindup': 'conditional_integration'}, local, plant, actuator)
+        for k in range(200):  # a large error: |u| far above 1, the integral pushes further into saturation
+            ctl.step(ControlInput(k * 1e-3, 1e-3, AgentState(np.array([-1.0]), np.zeros(1), np.zeros(0)), {}, leader))
+        return ctl.i_term[0]
+
+    assert integral(Actuator(ActuatorSpec(saturation=1.0), 1)) == 0.0  # held from the first saturated step
+    assert integral(Actuator(ActuatorSpec(), 1)) == pytest.approx(10.0 * 1.0 * 200 * 1e-3)  # unbounded: integrates
+    assert integral(None) == integral(Actuator(ActuatorSpec(), 1))

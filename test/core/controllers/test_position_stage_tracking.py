@@ -62,7 +62,7 @@ def test_ftsmc_synchronizes_a_chain_with_one_pinned_follower(position_loop) -> N
 
 
 def test_ftsmc_rejects_a_constant_disturbance_with_its_adaptive_gain(position_loop) -> None:
-    run = position_loop('ftsmc', None, horizon=10.0, disturbance=lambda t: 1.0 if t >= 3.0 else 0.0,
+    run = position_loop('ftsmc', {'sigma_a': 0.0}, horizon=10.0, disturbance=lambda t: 1.0 if t >= 3.0 else 0.0,
                         keep_diagnostics=True)
     late = run.t >= 8.0
     assert np.abs(run.error[late]).max() < TOLERANCE
