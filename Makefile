@@ -8,13 +8,14 @@ DEMO   ?= runs/demo
 BENCH  ?= runs/bench
 PIP_QUIET ?= -q
 
-.PHONY: venv test demo bench faults clean help
+.PHONY: venv test demo bench faults study clean help
 
 help:
 	@echo "make demo   create .venv if needed, run the default scenario distributed (one process per node), record a bag, score it"
 	@echo "make test   create .venv if needed, run the test suite"
 	@echo "make bench  create .venv if needed, run every benchmark (about 10 min), write $(BENCH)/bench.json and docs/performance.md"
 	@echo "make faults create .venv if needed, measure fault detection and recovery times (about 3 min), update docs/reliability.md"
+	@echo "make study  create .venv if needed, run the topology study (every law on chains, rings, stars; about 20 min), write docs/topology_study.md"
 	@echo "make clean  remove .venv and runs/"
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
@@ -39,6 +40,10 @@ bench:  # uses the venv as it is (a benchmark does not reinstall); creates it if
 faults:  # like bench: measurements, not tests; the link-cut trials need root for network namespaces
 	@test -x $(PY) || $(MAKE) venv
 	$(PY) bench/faults.py --out runs/faults
+
+study:  # like bench: a long study, not a test
+	@test -x $(PY) || $(MAKE) venv
+	$(PY) scripts/topology_study.py --out runs/study --doc docs/topology_study.md
 
 clean:
 	rm -rf $(VENV) runs

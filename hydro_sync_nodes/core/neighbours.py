@@ -6,12 +6,14 @@ neighbours' accelerations for their equivalent control (spec 1.2:
 ``x_0''`` for every neighbour (each law's ``accel_source: leader``, spec 2.3 and 3.4 default
 [A]); otherwise it uses this estimate, one of:
 
-- ``filtered_difference`` (default): the difference quotient of the neighbour's velocity stream,
-  low-passed: ``a_hat <- a_hat + h / (T + h) * ((v - v_prev) / h - a_hat)`` with ``h`` the time
+- ``zero`` (default): ``a_hat = 0``; the neighbours' accelerations then act as a bounded
+  disturbance that the switching gain has to cover. Stable on every graph of the topology study.
+- ``filtered_difference``: ``gain`` times the difference quotient of the neighbour's velocity
+  stream, low-passed: ``a <- a + h / (T + h) * ((v - v_prev) / h - a)`` with ``h`` the time
   between the two samples' steps and ``T`` the ``time_constant``; 0 until a second sample has
-  arrived; held while no newer sample arrives (a lost or late message).
-- ``zero``: ``a_hat = 0``; the neighbours' accelerations then act as a bounded disturbance that
-  the switching gain has to cover.
+  arrived; held while no newer sample arrives (a lost or late message). It tracks better on
+  short chains, but its lag closes a loop through the neighbours that long chains cannot
+  carry (docs/conventions.md).
 
 Values are floats for one run or lane arrays (:mod:`hydro_sync_nodes.core.lanes`); per-joint
 vectors are ``(n_joints,)`` or ``(n_joints, lanes)``.
@@ -35,12 +37,14 @@ class NeighbourAccelerationSpec:
     """How a follower estimates a neighbour's acceleration.
 
     Attributes:
-        estimate: ``'filtered_difference'`` or ``'zero'``.
+        estimate: ``'zero'`` or ``'filtered_difference'``.
         time_constant: low-pass time constant ``T`` of ``filtered_difference`` [s], > 0.
+        gain: factor on the ``filtered_difference`` estimate, in (0, 1].
     """
 
-    estimate: str = 'filtered_difference'
+    estimate: str = 'zero'
     time_constant: float = 0.02
+    gain: float = 1.0
 
     def validate(self) -> None:
         if self.estimate not in ESTIMATES:
@@ -48,6 +52,8 @@ class NeighbourAccelerationSpec:
         if not (self.time_constant > 0.0 and math.isfinite(self.time_constant)):
             raise ConfigError(f'neighbour_acceleration.time_constant must be a finite number > 0 s, '
                               f'got {self.time_constant}')
+        if not 0.0 < self.gain <= 1.0:
+            raise ConfigError(f'neighbour_acceleration.gain must be in (0, 1], got {self.gain}')
 
 
 class NeighbourAcceleration:
@@ -90,4 +96,4 @@ class NeighbourAcceleration:
         estimate = previous + gain * ((velocity - last_velocity) / h - previous)
         self._last[j] = (step, velocity)
         self._estimate[j] = estimate
-        return estimate
+        return estimate if self.spec.gain == 1.0 else self.spec.gain * estimate

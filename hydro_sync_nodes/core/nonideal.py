@@ -10,6 +10,7 @@ the one-run class gives (tested in ``test/engine/test_batch.py``).
 from __future__ import annotations
 
 import math
+from typing import Any
 from collections import deque
 from dataclasses import dataclass
 
