@@ -11,7 +11,7 @@ Conventions (see ``docs/conventions.md``):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -94,11 +94,16 @@ class LocalGraph:
         index: 0-based follower index ``i``.
         neighbour_weights: ``{j: a_ij}`` for every ``j`` with ``a_ij > 0``.
         pinning: ``b_i >= 0``; the follower receives the leader reference iff ``b_i > 0``.
+        offset: the follower's formation offset ``Delta_i`` per joint (spec 1.2; empty: 0), floats
+            or lane values.
+        neighbour_offsets: ``{j: Delta_j}`` per joint for the neighbours (absent: 0).
     """
 
     index: int
     neighbour_weights: Mapping[int, float]
     pinning: float
+    offset: tuple[Any, ...] = ()
+    neighbour_offsets: Mapping[int, tuple[Any, ...]] = field(default_factory=dict)
 
     @property
     def in_degree(self) -> float:

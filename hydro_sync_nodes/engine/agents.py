@@ -172,7 +172,7 @@ class FollowerAgent:
         follower as one agent whose neighbours are the slots of a graph they all share) and
         ``actuator`` the law's model of its actuator (default: the scenario's saturation and rate limit)."""
         self.index = index
-        self.local = scenario.topology.local(index) if local is None else local
+        self.local = scenario.local_graph(index) if local is None else local
         self.model = scenario.nominal_plant(index)
         if actuator is None:
             actuator = Actuator(scenario.actuator, self.model.n_inputs)

@@ -36,7 +36,7 @@ from ..core.types import AgentState, LeaderSample, LocalGraph
 from .agents import FollowerAgent, Leader, PlantStep, plant_step
 from .runlog import FollowerLog, RunLog
 from .scenario import ControllerSpec, Scenario
-from .simulate import ProgressFn, run_metadata
+from .simulate import ProgressFn, finite_time_record, run_metadata
 from .step import CommandGate, command_row, diverged_status, final_status, rejection_lines, step_time, step_times
 
 __all__ = ['BATCH_VARYING', 'batch_key', 'check_batchable', 'simulate_batch']
@@ -198,8 +198,7 @@ def _groups(gains: list[Any], actuators: list[Any], first: Scenario, B: int) -> 
     weights in the same order, same pinning) and so do their nominal plants, else one group per
     follower."""
     n = first.n_followers
-    topo = first.topology
-    locals_ = [topo.local(i) for i in range(n)]
+    locals_ = [first.local_graph(i) for i in range(n)]
     weights = [tuple(loc.neighbour_weights.values()) for loc in locals_]
     stackable = (n > 1 and len(set(weights)) == 1 and len({loc.pinning for loc in locals_}) == 1
                  and len(set(first.plant.heterogeneity)) == 1)  # the nominal plants are then equal too
@@ -214,6 +213,12 @@ def _groups(gains: list[Any], actuators: list[Any], first: Scenario, B: int) -> 
     neighbour_of = [list(loc.neighbour_weights) for loc in locals_]
     slots = {m: np.array([neighbour_of[i][m] for i in lane_follower]) * B + lane_run for m in range(len(weights[0]))}
     slot_graph = LocalGraph(index=0, neighbour_weights=dict(enumerate(weights[0])), pinning=locals_[0].pinning)
+    if first.offsets is not None:  # each lane's follower's offset, and its m-th neighbour's in slot m
+        off, joints = first.offsets, range(first.offsets.shape[1])
+        slot_neighbour = {m: np.array([neighbour_of[i][m] for i in lane_follower]) for m in slots}
+        slot_graph = dataclasses.replace(
+            slot_graph, offset=tuple(off[lane_follower, k] for k in joints),
+            neighbour_offsets={m: tuple(off[nb, k] for k in joints) for m, nb in slot_neighbour.items()})
     every_lane = first.replace(controller=ControllerSpec(first.controller.name, stack_params(gains * n)))
     # one agent for every follower: its neighbours are the slots of a graph they all share (slot m: each
     # follower's m-th neighbour)
@@ -292,7 +297,6 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
     t = step_times(K, first.dt_ns)
     names = dict(joint_names=tuple(p0.joint_names), input_names=tuple(p0.input_names), diagnostic_names=diag_names,
                  internal_names=plant.internal_names(), extra_names=tuple(p0.extra_names))
-    bounds = [getattr(g.agent.controller, 'reaching_time_bound', None) for g in groups]
     out = []
     for b, sc in enumerate(scenarios):
         end = int(done[b])
@@ -303,15 +307,10 @@ def simulate_batch(scenarios: Sequence[Scenario], *, progress: ProgressFn | None
         metadata['status'] = final_status(faults, status[b])
         if faults:
             metadata['faults'] = json.dumps(faults)
+        reaching = finite_time_record([_lane_view(*_controller_lane(groups, i, b, B, n)) for i in range(n)])
+        if reaching is not None:
+            metadata['finite_time'] = reaching
         extra: dict[str, Any] = {}
-        if all(callable(f) for f in bounds):
-            try:
-                extra['reaching_time_bound'] = {
-                    'controller': sc.controller.name,
-                    'per_follower': [float(_lane_view(*_controller_lane(groups, i, b, B, n)).reaching_time_bound())
-                                     for i in range(n)]}
-            except Exception:  # noqa: BLE001 - an optional report must never break a run
-                pass
         run_ref = [r[:end] if r.ndim == 2 else np.ascontiguousarray(r[:end, :, b]) for r in (ref_p, ref_v, ref_a)]
         out.append(RunLog(t=t[:end].copy(), dt=sc.dt, leader_joint_names=tuple(leader.joint_names),
                           reference_position=run_ref[0].copy(), reference_velocity=run_ref[1].copy(),

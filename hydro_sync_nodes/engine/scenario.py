@@ -28,6 +28,7 @@ from ..core.nonideal import ActuatorSpec, SensorSpec
 from ..core.plants import PLANTS, make_plant
 from ..core.plants.base import Plant
 from ..core.references import MultiStep, Reference, Sinusoid
+from ..core.types import LocalGraph
 from .yamlio import dump_yaml, load_yaml_file
 
 __all__ = ['NEIGHBOUR_DATA_RULES', 'Scenario', 'load_scenario', 'load_topology', 'scenario_from_dict']
@@ -248,6 +249,8 @@ class Scenario:
     """Faulty neighbour links (one entry per directed edge with faults); every other link is perfect."""
     neighbour_acceleration: NeighbourAccelerationSpec = NeighbourAccelerationSpec()
     """How each follower estimates its neighbours' accelerations (:mod:`hydro_sync_nodes.core.neighbours`)."""
+    offsets: np.ndarray | None = None
+    """Formation offsets ``Delta_i`` (n_followers, n_joints) [position unit] (spec 1.2); None: 0."""
 
     @property
     def n_followers(self) -> int:
@@ -270,6 +273,18 @@ class Scenario:
 
     def injection_times(self) -> tuple[float, ...]:
         return tuple(t for t in self.build_disturbance(0).injection_times if t < self.duration)
+
+    def offset(self, i: int) -> tuple[float, ...]:
+        """Follower ``i``'s formation offset per joint (empty when the scenario has none)."""
+        return () if self.offsets is None else tuple(self.offsets[i].tolist())
+
+    def local_graph(self, i: int) -> LocalGraph:
+        """What follower ``i`` knows: its neighbours and pinning, its and its neighbours' offsets."""
+        local = self.topology.local(i)
+        if self.offsets is None:
+            return local
+        return dataclasses.replace(local, offset=self.offset(i),
+                                   neighbour_offsets={j: self.offset(j) for j in local.neighbour_weights})
 
     def nominal_plant(self, i: int) -> Plant:
         """Follower ``i``'s plant as its controller knows it (heterogeneity, no perturbation)."""
@@ -307,6 +322,8 @@ class Scenario:
             'integrator': dataclasses.asdict(self.integrator),
             'neighbour_data': self.neighbour_data,
             'neighbour_acceleration': dataclasses.asdict(self.neighbour_acceleration),
+            'offsets': (np.zeros((self.n_followers, self.nominal_plant(0).n_joints)) if self.offsets is None
+                        else self.offsets).tolist(),
             'topology': self.topology.to_dict(),
             'plant': {
                 'kind': self.plant.kind,
@@ -520,6 +537,7 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         estimate=na.string('estimate', NeighbourAccelerationSpec.estimate, choices=ESTIMATES),
         time_constant=na.number('time_constant', NeighbourAccelerationSpec.time_constant, low=0.0, strict_low=True,
                                 high=100.0),
+        gain=na.number('gain', NeighbourAccelerationSpec.gain, low=0.0, strict_low=True, high=1.0),
     )
     na.done()
 
@@ -546,6 +564,7 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
     heterogeneity = ps.numbers('heterogeneity', 0.0, length=n, low=-0.9, high=10.0)
     ps.done()
     plant = PlantSpec(kind, params, init_pos, init_vel, heterogeneity)
+    offsets = _load_offsets(top.raw('offsets', None), n, nj, file)
 
     pert = top.section('perturbation', {})
     perturbation = Perturbation(
@@ -596,10 +615,28 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         integrator=integrator, neighbour_data=neighbour_data, topology=topology, plant=plant,
         perturbation=perturbation, reference_config=reference_config, disturbance_config=disturbance_config,
         sensor=sensor, actuator=actuator, controller=ControllerSpec(cname, cparams), metrics=metrics, raw=dict(data),
-        links=links, neighbour_acceleration=neighbour_acceleration,
+        links=links, neighbour_acceleration=neighbour_acceleration, offsets=offsets,
     )
     _check_buildable(scenario, file)
     return scenario
+
+
+def _load_offsets(raw: Any, n: int, nj: int, file: str) -> np.ndarray | None:
+    """``offsets``: one number per follower (every joint) or one list of ``nj`` numbers per follower."""
+    if raw is None:
+        return None
+    shape = f'{n} numbers (one per follower) or {n} lists of {nj}'
+    if not isinstance(raw, list) or len(raw) != n:
+        raise ConfigError(f'{file}: offsets: must be {shape}, got {_show(raw)}')
+    rows = []
+    for i, item in enumerate(raw):
+        row = item if isinstance(item, list) else [item] * nj
+        if len(row) != nj or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                     for v in row):
+            raise ConfigError(f'{file}: offsets[{i}]: must be a finite number or a list of {nj}, got {_show(item)}')
+        rows.append([float(v) for v in row])
+    arr = np.array(rows)
+    return None if not arr.any() else arr
 
 
 def _load_links(raw: Any, topology: graph_mod.Topology, file: str) -> tuple[LinkFault, ...]:

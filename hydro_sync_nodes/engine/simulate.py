@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import math
 import platform
 from typing import Any, Callable
 
@@ -55,6 +56,15 @@ def _versions() -> str:
         except PackageNotFoundError:
             pass
     return json.dumps(out, sort_keys=True)
+
+
+def finite_time_record(controllers: list[Any]) -> str | None:
+    """The ``finite_time`` metadata entry (JSON): per follower the start of its reaching phase, ``s0``
+    and the nominal bound, for laws with a finite-time reaching bound; None for the others."""
+    if not all(callable(getattr(c, 'reaching', None)) for c in controllers):
+        return None
+    rows = [{k: (v if math.isfinite(v) else None) for k, v in c.reaching().items()} for c in controllers]
+    return json.dumps({'per_follower': rows}, sort_keys=True)
 
 
 def run_metadata(scenario: Scenario, engine: str) -> dict[str, str]:
@@ -140,14 +150,10 @@ def simulate(scenario: Scenario, *, progress: ProgressFn | None = None) -> RunLo
     metadata['status'] = final_status(faults, status)
     if faults:
         metadata['faults'] = json.dumps(faults)
-    extra = {}
-    bounds = [getattr(a.controller, 'reaching_time_bound', None) for a in agents]
-    if all(callable(b) for b in bounds):
-        try:
-            extra['reaching_time_bound'] = {'controller': scenario.controller.name,
-                                            'per_follower': [float(b()) for b in bounds]}
-        except Exception:  # noqa: BLE001 - an optional report must never break a run
-            pass
+    reaching = finite_time_record([a.controller for a in agents])
+    if reaching is not None:
+        metadata['finite_time'] = reaching
+    extra: dict[str, Any] = {}
     return RunLog(
         t=t,
         dt=scenario.dt,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -89,6 +90,7 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
                 diagnostics=diagnostics,
                 internal_names=pi_.names if internals.size else (),
                 internals=internals,
+                measured_velocity=_measured_velocity(f.joint_states, common, len(ps.names)),
             )
         )
     reference = ref.positions[_select(ref.stamps_ns, common)]
@@ -100,4 +102,13 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
             )
     metadata = dict(data.metadata)
     metadata['held_commands'] = json.dumps(held_commands)
-    return RunTrace(t=t, reference=reference, followers=followers, metadata=metadata, source=str(path))
+    ref_acc = ref.accelerations[_select(ref.stamps_ns, common)] if ref.accelerations.shape[1] else np.zeros((0, 0))
+    return RunTrace(t=t, reference=reference, followers=followers, metadata=metadata, source=str(path),
+                    reference_acceleration=ref_acc)
+
+
+def _measured_velocity(js: Any, common: np.ndarray, nj: int) -> np.ndarray:
+    """The measured joint velocities at the common stamps (empty if a stamp has no joint_states)."""
+    if np.intersect1d(js.stamps_ns, common, assume_unique=True).size != common.size:
+        return np.zeros((0, 0))
+    return js.velocity[_select(js.stamps_ns, common), :nj]

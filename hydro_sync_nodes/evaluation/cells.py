@@ -22,8 +22,10 @@ __all__ = ['COLUMN_FORMATS', 'column_number', 'csv_cell', 'csv_table', 'is_finit
            'mean_std_text', 'number', 'sig', 'to_float']
 
 #: Format spec of each metric column in the comparison's human tables (other columns: ``.4g``).
-COLUMN_FORMATS: dict[str, str] = {'rmse': '.5f', 'st1': '.3f', 'st2': '.3f', 'st2_max': '.3f', 'energy_u2': '.3f',
-                                  'energy_l2': '.4f', 'peak_error': '.5f', 'events': '.0f', 'wall_s': '.2f'}
+COLUMN_FORMATS: dict[str, str] = {'rmse': '.5f', 'rmse_transient': '.5f', 'rmse_recovery': '.5f', 'rmse_worst': '.5f',
+                                  'rmse_recovery_worst': '.5f', 'settled_share': '.2f', 'st1': '.3f', 'st2': '.3f',
+                                  'st2_max': '.3f', 'energy_u2': '.3f', 'energy_l2': '.4f', 'peak_error': '.5f',
+                                  'events': '.0f', 'wall_s': '.2f'}
 
 
 def to_float(value: Any) -> float:

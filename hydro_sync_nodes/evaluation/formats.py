@@ -17,17 +17,23 @@ import numpy as np
 from ..core import metrics
 from ..core.errors import ConfigError
 from .cells import column_number, csv_table, is_finite
-from .rows import METRIC_FIELDS, Row
+from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, Row
 from .summary import ComparisonResult
 
 __all__ = ['COLUMN_HELP', 'COLUMN_LABELS', 'CSV_FIELDS', 'RESULTS_FORMAT', 'format_csv', 'format_json',
            'format_markdown', 'json_value', 'read_results', 'result_cell', 'write_results']
 
 #: Columns of ``results.csv``, in order.
-CSV_FIELDS = ('gains', 'scenario', 'controller', 'seed', 'stat', 'n', *METRIC_FIELDS, 'wall_s', 'status', 'bag')
+CSV_FIELDS = ('gains', 'scenario', 'controller', 'seed', 'stat', 'n', *METRIC_FIELDS, 'wall_s', 'status', 'bag',
+              *PER_FOLLOWER_FIELDS)
 #: Column labels (Markdown) and what each column means (``results.md`` and the report).
 COLUMN_LABELS = {
     'rmse': 'RMSE',
+    'rmse_transient': 'RMSE [0, t_d)',
+    'rmse_recovery': 'RMSE [t_d, T]',
+    'rmse_worst': 'RMSE worst',
+    'rmse_recovery_worst': 'RMSE [t_d, T] worst',
+    'settled_share': 'settled',
     'st1': 'ST1 [s]',
     'st2': 'ST2 [s]',
     'st2_max': 'ST2 worst [s]',
@@ -38,14 +44,21 @@ COLUMN_LABELS = {
     'wall_s': 'wall [s]',
 }
 COLUMN_HELP = {
-    'rmse': 'RMSE of the original tracking error e = x_i - x_0 of the evaluated follower over the whole run',
-    'st1': 'initial convergence time (enters and stays in |e| <= eps for T_w before t_d); NaN: not settled',
-    'st2': 'recovery time after t_d (first time after t_d the error stays in the band for T_w, minus t_d); '
-           'NaN: never settles',
+    'rmse': 'RMSE of the original tracking error e = x_i - x_0 - Delta_i over the whole run, mean over followers',
+    'rmse_transient': 'RMS of e before the disturbance instant t_d (the start from the initial offsets), mean '
+                      'over followers',
+    'rmse_recovery': 'RMS of e from t_d on (the tracking under the disturbances), mean over followers',
+    'rmse_worst': 'the largest RMSE of the run\'s followers',
+    'rmse_recovery_worst': 'the largest recovery RMS of the run\'s followers',
+    'settled_share': 'share of the followers that settled before t_d (ST1 finite)',
+    'st1': 'initial convergence time (enters and stays in |e| <= eps for T_w before t_d), mean over followers; '
+           'NaN: a follower did not settle',
+    'st2': 'recovery time after t_d (first time after t_d the error stays in the band for T_w, minus t_d), mean '
+           'over followers; NaN: a follower never settles, or had not settled before t_d',
     'st2_max': 'worst ST2 over every disturbance injection instant',
     'energy_u2': 'control energy ∫u²dt of the input that reached the plant (after saturation/rate limit)',
     'energy_l2': 'its square root, the L2 norm of u',
-    'peak_error': 'peak |e| at or after t_d',
+    'peak_error': 'peak |e| at or after t_d, mean over followers',
     'events': 'ETASMC only: final value of the cumulative event counter (updates of the held command)',
     'wall_s': 'wall time of the simulation of the run [s] (bag writing excluded)',
 }
@@ -123,8 +136,8 @@ def format_markdown(result: ComparisonResult, *, columns: Sequence[str] | None =
         lines += [str(info['description']), '']
     lines += [f'Config `{info.get("config", "")}`; {info.get("n_runs", len(result.runs()))} runs with '
               f'{info.get("jobs", 1)} job(s) in {_fmt_minutes(info.get("wall_time_s"))}. '
-              'Metrics of the evaluated follower (scenario `metrics.follower`, follower 1); '
-              'noise-driven scenarios: mean ± sample std over the seeds.', '']
+              'Metrics: mean over the followers of each run (worst follower and settled share in their '
+              'columns); noise-driven scenarios: mean ± sample std over the seeds.', '']
     summary = result.summary()
     order: list[tuple[str, str]] = []
     for r in summary:

@@ -1,7 +1,7 @@
 """Cross-bag tables: one row per scored run, groups by (scenario, controller), mean/std over seeds, ranks.
 
-A run's row holds the metrics of its evaluated follower (the one the paper's tables report)
-and the run's synchronization error. Groups are ranked within their scenario: rank 1 is the
+A run's row holds the mean over its followers of each metric (or, on request, one follower's
+values) and the run's synchronization error. Groups are ranked within their scenario: rank 1 is the
 best group mean of a metric, in the direction :data:`RANK_DIRECTIONS` gives.
 """
 from __future__ import annotations
@@ -20,12 +20,12 @@ __all__ = ['GROUP_DEFINITIONS', 'GROUP_METRICS', 'RANK_DIRECTIONS', 'CrossBagTab
 
 #: Metric columns of a run row, in order.
 GROUP_METRICS: tuple[str, ...] = (
-    'rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2', 'peak_error', 'sync_max', 'sync_rms',
-    'chattering', 'saturation_share', 'clipped_share', 'events',
+    'rmse', 'rmse_transient', 'rmse_recovery', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2', 'peak_error',
+    'sync_max', 'sync_rms', 'chattering', 'saturation_share', 'clipped_share', 'events',
 )
 #: Direction in which a metric is better ('lower'); metrics missing here are not ranked.
 RANK_DIRECTIONS: dict[str, str] = {
-    'rmse': 'lower', 'st1': 'lower', 'st2': 'lower', 'st2_max': 'lower', 'energy_u2': 'lower',
+    'rmse': 'lower', 'rmse_transient': 'lower', 'rmse_recovery': 'lower', 'st1': 'lower', 'st2': 'lower', 'st2_max': 'lower', 'energy_u2': 'lower',
     'energy_l2': 'lower', 'peak_error': 'lower', 'sync_max': 'lower', 'sync_rms': 'lower', 'chattering': 'lower',
 }
 
@@ -33,8 +33,8 @@ RANK_DIRECTIONS: dict[str, str] = {
 GROUP_DEFINITIONS: dict[str, str] = {
     'group_mean': (
         'Cross-bag mean of a metric over the runs of one (scenario, controller) group, i.e. over its '
-        'seeds; each run contributes the value of its evaluated follower (sync_* and the run-level '
-        'values: the run). NaN if any run\'s value is NaN or not applicable.'
+        'seeds; each run contributes the mean over its followers (or the chosen follower\'s value; '
+        'sync_*: the run). NaN if any run\'s value is NaN or not applicable.'
     ),
     'group_std': (
         'Sample standard deviation (ddof = 1) of a metric over the runs of a group; NaN with a '
@@ -105,20 +105,24 @@ def _json(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-def run_row(score: RunScore) -> Row:
-    """The cross-bag row of a scored run (its evaluated follower)."""
-    i = score.evaluated
-    s = score.followers[i]
-    values = {k: to_float(getattr(s, k)) for k in ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
-                                                   'peak_error')}
+def run_row(score: RunScore, follower: int | None = None) -> Row:
+    """The cross-bag row of a scored run: the mean over its scored followers of each metric (``follower``
+    None; the row's ``follower`` is then None), or follower ``follower``'s values."""
+    chosen = list(score.followers) if follower is None else [follower]
+    keys = ('rmse', 'rmse_transient', 'rmse_recovery', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
+            'peak_error')
+    values = {k: _mean([to_float(getattr(score.followers[i], k)) for i in chosen]) for k in keys}
     values['sync_max'] = to_float(score.sync.max_error) if score.sync is not None else math.nan
     values['sync_rms'] = to_float(score.sync.rms_error) if score.sync is not None else math.nan
-    d = score.details.get(i)
-    scalars = d.scalars() if d is not None else {}
     for k in ('chattering', 'saturation_share', 'clipped_share', 'events'):
-        values[k] = to_float(scalars.get(k))
-    return Row(score.source, score.scenario, score.controller, score.seed, score.status, i,
+        values[k] = _mean([to_float(score.details[i].scalars().get(k)) if i in score.details else math.nan
+                           for i in chosen])
+    return Row(score.source, score.scenario, score.controller, score.seed, score.status, follower,
                {k: values[k] for k in GROUP_METRICS})
+
+
+def _mean(values: Sequence[float]) -> float:
+    return math.fsum(values) / len(values) if values else math.nan
 
 
 def rank_values(values: Sequence[float], direction: str = 'lower') -> list[int]:

@@ -4,10 +4,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-__all__ = ['IDENTITY', 'METRIC_FIELDS', 'Row']
+__all__ = ['IDENTITY', 'METRIC_FIELDS', 'PER_FOLLOWER_FIELDS', 'Row']
 
-#: Metric columns of a comparison row, in order.
-METRIC_FIELDS = ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2', 'peak_error', 'events')
+#: Metric columns of a comparison row, in order: the mean over the run's followers, then its worst
+#: follower's RMSE and the share of followers that settled before t_d.
+METRIC_FIELDS = ('rmse', 'rmse_transient', 'rmse_recovery', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
+                 'peak_error', 'events', 'rmse_worst', 'rmse_recovery_worst', 'settled_share')
+#: List columns of a comparison row: one value per follower.
+PER_FOLLOWER_FIELDS = ('rmse_per_follower', 'rmse_recovery_per_follower', 'st1_per_follower', 'energy_per_follower')
 #: Columns a :class:`Row` holds as attributes; every other column is in ``Row.values``.
 IDENTITY = ('gains', 'scenario', 'controller', 'seed', 'stat', 'n', 'status', 'bag', 'follower')
 

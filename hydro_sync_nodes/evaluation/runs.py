@@ -17,13 +17,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+import numpy as np
+
 from ..core.controllers import CONTROLLERS
 from ..core.errors import ConfigError
 from ..core.plants import plant_class
 from ..engine.scenario import Scenario, scenario_from_dict
 from .cells import sig
 from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
-from .rows import METRIC_FIELDS, Row
+from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, Row
 
 __all__ = ['BATCH_MAX_RUNS', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'estimated_cost', 'execute',
            'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'score_run']
@@ -112,28 +114,37 @@ def _batch_of(scenario: Scenario) -> str | None:
         return None
 
 
-def score_run(log: Any, scenario: Scenario) -> dict[str, float]:
-    """Metrics of the evaluated follower of one run (``METRIC_FIELDS``; ``events`` NaN if none)."""
+def score_run(log: Any, scenario: Scenario) -> dict[str, Any]:
+    """Metrics of one run: the mean over its followers (``METRIC_FIELDS``; ``events`` NaN if the law
+    has none), its worst follower's RMSE, the share of followers settled before ``t_d`` and the
+    per-follower lists (``PER_FOLLOWER_FIELDS``)."""
     from .score import ScoreSettings, score_trace
     from .trace import trace_from_runlog
 
     m = scenario.metrics
     settings = ScoreSettings(eps=m.eps, t_w=m.t_w, t_d=m.t_d)
     trace = trace_from_runlog(log)
+    undefined: dict[str, Any] = {**{k: math.nan for k in METRIC_FIELDS}, **{k: [] for k in PER_FOLLOWER_FIELDS}}
     if len(trace.t) < 2:
-        return {k: math.nan for k in METRIC_FIELDS}
+        return undefined
     try:
-        score = score_trace(trace, settings, [m.follower or 1])
+        score = score_trace(trace, settings, details=False)
     except ConfigError:  # a diverged run ends in non-finite samples: its metrics are undefined
-        return {k: math.nan for k in METRIC_FIELDS}
-    s = score.followers[score.evaluated]
-    out = {k: float(getattr(s, k)) for k in METRIC_FIELDS if k != 'events'}
-    f = log.followers[score.evaluated - 1]
-    events = math.nan
-    if 'events' in f.diagnostic_names and len(f.diagnostics):
-        events = float(f.diagnostics[-1, f.diagnostic_names.index('events')])
-    out['events'] = events
-    return out
+        return undefined
+    followers = list(score.followers.values())
+    out: dict[str, Any] = {k: float(score.mean[k]) for k in METRIC_FIELDS if k in score.mean}
+    out['st2_max'] = float(np.mean([s.st2_max for s in followers]))
+    events = [float(f.diagnostics[-1, f.diagnostic_names.index('events')]) for f in log.followers
+              if 'events' in f.diagnostic_names and len(f.diagnostics)]
+    out['events'] = float(np.mean(events)) if len(events) == len(followers) else math.nan
+    out['rmse_worst'] = float(score.worst['rmse'])
+    out['rmse_recovery_worst'] = float(score.worst['rmse_recovery'])
+    out['settled_share'] = float(np.mean([s.settled_at_td for s in followers]))
+    out['rmse_per_follower'] = [float(s.rmse) for s in followers]
+    out['rmse_recovery_per_follower'] = [float(s.rmse_recovery) for s in followers]
+    out['st1_per_follower'] = [float(s.st1) for s in followers]
+    out['energy_per_follower'] = [float(s.energy_u2) for s in followers]
+    return {k: out.get(k, math.nan) for k in (*METRIC_FIELDS, *PER_FOLLOWER_FIELDS)}
 
 
 def execute(task: RunTask, out_dir: str | None) -> Row:

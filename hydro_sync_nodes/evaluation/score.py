@@ -18,12 +18,13 @@ from ..core.errors import ConfigError
 from ..core.plants import plant_class
 from ..engine.yamlio import load_yaml_text
 from .cells import number
+from .finite_time import reaching_checks
 from .trace import FollowerTrace, RunTrace
 
 __all__ = ['DETAIL_KEYS', 'PRIMARY_KEYS', 'FollowerDetails', 'RunScore', 'ScoreSettings', 'format_details',
            'format_table', 'scenario_config', 'score_trace']
 
-PRIMARY_KEYS = ('rmse', 'st1', 'st2', 'energy_u2', 'energy_l2', 'peak_error')
+PRIMARY_KEYS = ('rmse', 'rmse_transient', 'rmse_recovery', 'st1', 'st2', 'energy_u2', 'energy_l2', 'peak_error')
 #: Scalar keys of :meth:`FollowerDetails.scalars`, in order.
 DETAIL_KEYS = ('saturation_limit', 'saturation_share', 'clipped_share', 'chattering', 'chattering_command',
                'events', 'pressure_peak', 'time_at_supply', 'time_at_tank', 'time_at_pressure_limit')
@@ -105,11 +106,14 @@ class RunScore:
 
     Attributes:
         followers: 1-based follower number -> :class:`metrics.FollowerScore`.
-        mean: mean over followers of each primary metric (NaN if any follower's is NaN).
+        mean: mean over followers of each primary metric (NaN if any follower's is NaN), and
+            ``settled_at_td``: every follower settled before ``t_d``.
+        worst: the worst follower's value of each primary metric (the largest; NaN if any is NaN).
         sync: synchronization error between followers (None with a single follower).
         evaluated: the follower the paper's tables report (``metrics.follower`` of the config).
         details: 1-based follower number -> :class:`FollowerDetails` (empty if not computed).
         seed: the run's random seed from the bag metadata (``'?'`` if unknown).
+        reaching: 1-based follower -> the finite-time reaching check (laws with a bound only).
     """
 
     source: str
@@ -124,6 +128,8 @@ class RunScore:
     extra: dict[str, Any] = field(default_factory=dict)
     details: dict[int, FollowerDetails] = field(default_factory=dict)
     seed: str = '?'
+    worst: dict[str, float] = field(default_factory=dict)
+    reaching: dict[int, Any] = field(default_factory=dict)
 
     def sync_pairs(self) -> list[tuple[int, int, float, float]]:
         """``(i, j, max, rms)`` for every follower pair i < j (1-based), empty with one follower."""
@@ -139,8 +145,10 @@ class RunScore:
             'status': self.status,
             'settings': self.settings.to_dict(),
             'evaluated_follower': self.evaluated,
-            'followers': {str(i): s.to_dict() for i, s in self.followers.items()},
-            'mean': {k: _json_float(v) for k, v in self.mean.items()},
+            'followers': {str(i): {**s.to_dict(), **(self.reaching[i].to_dict() if i in self.reaching else {})}
+                          for i, s in self.followers.items()},
+            'mean': {k: (v if isinstance(v, bool) else _json_float(v)) for k, v in self.mean.items()},
+            'worst': {k: _json_float(v) for k, v in self.worst.items()},
             'sync': self.sync.to_dict() if self.sync is not None else None,
             **({'extra': self.extra} if self.extra else {}),
             'seed': self.seed,
@@ -272,9 +280,10 @@ def score_trace(
     scores: dict[int, metrics.FollowerScore] = {}
     extended: dict[int, FollowerDetails] = {}
     cfg = scenario_config(trace) if details else None
+    offsets = _offsets(cfg if cfg is not None else scenario_config(trace), n, trace.reference.shape[1])
     for i in chosen:
         f = trace.followers[i - 1]
-        e = f.position - trace.reference
+        e = f.position - trace.reference - offsets[i - 1]  # e_i = x_i - x_0 - Delta_i
         e = e[:, 0] if e.shape[1] == 1 else e
         u = f.applied_input
         u = u[:, 0] if u.shape[1] == 1 else u
@@ -284,7 +293,15 @@ def score_trace(
         )
         if details:
             extended[i] = _details(trace, f, e, injections, cfg)
-    mean = {k: float(np.mean([getattr(s, k) for s in scores.values()])) for k in PRIMARY_KEYS}
+    mean: dict[str, Any] = {k: float(np.mean([getattr(s, k) for s in scores.values()])) for k in PRIMARY_KEYS}
+    mean['settled_at_td'] = all(s.settled_at_td for s in scores.values())
+    worst = {k: float(np.max([getattr(s, k) for s in scores.values()])) for k in PRIMARY_KEYS}
+    reaching = ({i: c for i, c in reaching_checks(trace, cfg, settings.t_d).items() if i in scores}
+                if details else {})
+    if reaching:
+        for key in ('reaching_time', 'reaching_bound'):
+            values = [getattr(c, key) for c in reaching.values()]
+            mean[key], worst[key] = float(np.mean(values)), float(np.max(values))
     sync = None
     if n >= 2:
         positions = np.stack([f.position for f in trace.followers])
@@ -304,7 +321,19 @@ def score_trace(
         status=trace.metadata.get('status', 'completed'),
         details=extended,
         seed=str(trace.metadata.get('seed', '?')),
+        worst=worst,
+        reaching=reaching,
     )
+
+
+def _offsets(cfg: dict[str, Any] | None, n: int, nj: int) -> np.ndarray:
+    """The scenario's formation offsets ``Delta_i`` (n, nj), zeros when it has none."""
+    raw = (cfg or {}).get('offsets')
+    try:
+        out = np.array([[float(v) for v in (row if isinstance(row, list) else [row] * nj)] for row in raw])
+    except (TypeError, ValueError):
+        return np.zeros((n, nj))
+    return out if out.shape == (n, nj) else np.zeros((n, nj))
 
 
 def format_table(score: RunScore) -> str:

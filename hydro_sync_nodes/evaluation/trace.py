@@ -35,6 +35,8 @@ class FollowerTrace:
     diagnostics: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     internal_names: tuple[str, ...] = ()
     internals: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    measured_velocity: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    """(K, n) the velocity the follower measured and shared (``joint_states``); empty if unknown."""
 
 
 @dataclass
@@ -54,6 +56,8 @@ class RunTrace:
     followers: list[FollowerTrace]
     metadata: dict[str, str] = field(default_factory=dict)
     source: str = '<memory>'
+    reference_acceleration: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    """(K, n) leader accelerations at ``t``; empty if unknown."""
 
     @property
     def dt(self) -> float:
@@ -93,7 +97,9 @@ def trace_from_runlog(log: RunLog) -> RunTrace:
             diagnostics=f.diagnostics,
             internal_names=f.internal_names,
             internals=f.internals,
+            measured_velocity=f.measured_velocity,
         )
         for f in log.followers
     ]
-    return RunTrace(t=log.t, reference=log.reference_position, followers=followers, metadata=dict(log.metadata))
+    return RunTrace(t=log.t, reference=log.reference_position, followers=followers, metadata=dict(log.metadata),
+                    reference_acceleration=log.reference_acceleration)

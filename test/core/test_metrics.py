@@ -442,7 +442,16 @@ def test_score_follower_collects_every_metric_and_serialises_to_strict_json():
     u = np.sin(t)
     score = score_follower(t, e, u, H, injection_times=INJECTIONS)
     assert math.isnan(score.st1)  # window from 2.5 s ends after t_d = 3 s
-    assert score.st2 == pytest.approx(0.42, abs=1e-12)
+    # not settled before t_d: no ST2 (0.42 s would time the end of the start, not a recovery), and why
+    assert math.isnan(score.st2) and not score.settled_at_td and 'not settled before t_d' in score.st2_reason
+    settled = score_follower(t, out_of_band(t, (0.0, 0.5), (3.0, 3.42)), u, H)
+    assert settled.settled_at_td and settled.st2_reason is None
+    assert settled.st2 == pytest.approx(0.42, abs=1e-12)  # settled at 0.5 s: ST2 is a recovery time
+    before = t < 3.0
+    assert score.rmse_transient == pytest.approx(math.sqrt(np.mean(e[before] ** 2)), rel=1e-12)
+    assert score.rmse_recovery == pytest.approx(math.sqrt(np.mean(e[~before] ** 2)), rel=1e-12)
+    assert score.rmse ** 2 * t.size == pytest.approx(score.rmse_transient ** 2 * before.sum()
+                                                     + score.rmse_recovery ** 2 * (~before).sum(), rel=1e-12)
     assert math.isnan(score.st2_max)
     assert score.peak_error == 0.1
     assert score.peak_time == pytest.approx(3.0, abs=1e-12)
@@ -450,7 +459,8 @@ def test_score_follower_collects_every_metric_and_serialises_to_strict_json():
     assert score.energy_u2 == pytest.approx(control_energy(u, H).energy_u2)
     assert score.n_samples == t.size
     d = score.to_dict()
-    assert d['st1'] is None and d['st2_max'] is None and d['st2_per_injection'][-1] is None
+    assert d['st1'] is None and d['st2'] is None and d['st2_max'] is None and d['st2_per_injection'][-1] is None
+    assert d['settled_at_td'] is False and d['st2_reason']
     assert d['injection_times'] == list(INJECTIONS)
     json.dumps(d, allow_nan=False)
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -206,3 +206,14 @@ def test_commands_outside_the_input_range_are_held_per_lane_as_alone(s0_dict, mo
         assert_same_run(lane, simulate(sc))
     faults = [log.metadata.get('faults', '') for log in logs]
     assert len(set(faults)) >= 2 and logs[2].metadata['status'].startswith('degraded: follower 1: ')
+
+
+@pytest.mark.parametrize('topology', [{'preset': 'all_to_all', 'n': 3, 'pinned': 'all'},
+                                      {'preset': 'chain', 'n': 3, 'pinned': 'first'}])
+def test_lanes_with_formation_offsets_equal_their_runs_alone(s0_dict, topology):
+    variants = _variants(s0_dict, 'ftsmc')[:2]
+    for d in variants:
+        d.update(topology=topology, offsets=[0.1, [-0.05], 0.2])
+    scenarios = [scenario_from_dict(d) for d in variants]
+    for lane, sc in zip(simulate_batch(scenarios), scenarios):
+        assert_same_run(lane, simulate(sc))

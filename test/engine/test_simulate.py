@@ -222,3 +222,27 @@ def test_link_faults_change_the_run_and_perfect_links_change_nothing(s0_dict):
     assert lossy.metadata['status'] == 'completed'
     assert not np.array_equal(plain.followers[0].command, lossy.followers[0].command)
     assert all(np.all(np.isfinite(f.true_position)) for f in lossy.followers)
+
+
+@pytest.mark.parametrize('topology', [{'preset': 'all_to_all', 'n': 3, 'pinned': 'all'},
+                                      {'preset': 'chain', 'n': 3, 'pinned': 'first'}])
+@pytest.mark.parametrize('controller', ['ftsmc', 'smc', 'pid'])
+def test_formation_offsets_track_the_leader_plus_the_offset_as_well_as_without(s0_dict, topology, controller):
+    d = dict(s0_dict, duration=6.0, topology=topology, controller={'name': controller}, disturbance={'kind': 'none'})
+    plain = simulate(scenario_from_dict(d))
+    shifted = simulate(scenario_from_dict(dict(d, offsets=[0.1, 0.0, -0.15])))
+    late = plain.t >= 5.0
+    for f, g, delta in zip(shifted.followers, plain.followers, (0.1, 0.0, -0.15)):
+        e = f.true_position[late, 0] - shifted.reference_position[late, 0] - delta  # e_i = x_i - x_0 - Delta_i
+        e_plain = g.true_position[late, 0] - plain.reference_position[late, 0]
+        assert np.abs(e).max() <= np.abs(e_plain).max() + 0.005, (controller, delta)
+
+
+@pytest.mark.parametrize(('offsets', 'match'), [([0.1, 0.2], r'offsets: must be 3 numbers'),
+                                                ([0.1, [0.1, 0.2], 0.0], r'offsets\[1\]: must be a finite number or a list of 1'),
+                                                ([0.1, 'x', 0.0], r'offsets\[1\]')])
+def test_offsets_of_the_wrong_shape_are_one_line(s0_dict, offsets, match):
+    from hydro_sync_nodes.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=match):
+        scenario_from_dict(dict(s0_dict, offsets=offsets))

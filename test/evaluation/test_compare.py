@@ -46,7 +46,11 @@ def test_two_controllers_on_one_scenario_write_bags_and_csv_md_json(tmp_path):
         assert bag == tmp_path / 'bags' / f'S0__{r["controller"]}__seed0'
         assert (bag / 'metadata.yaml').is_file()
         assert float(r['rmse']) > 0 and float(r['energy_u2']) > 0
-        assert math.isclose(float(r['energy_l2']), math.sqrt(float(r['energy_u2'])), rel_tol=1e-5)
+        per_follower = [float(v) for v in r['energy_per_follower'].split(';')]
+        assert len(per_follower) == 3  # every follower; the metric columns hold their mean
+        assert math.isclose(float(r['energy_u2']), sum(per_follower) / 3, rel_tol=1e-12)
+        assert math.isclose(float(r['energy_l2']), sum(math.sqrt(v) for v in per_follower) / 3, rel_tol=1e-12)
+        assert float(r['rmse_worst']) == max(float(v) for v in r['rmse_per_follower'].split(';'))
         assert r['events'] == ''  # not an event-triggered law
     md = (tmp_path / 'results.md').read_text()
     assert '| pid |' in md and '| smc |' in md and 'E = ∫u²dt' in md and '√E' in md
@@ -62,9 +66,10 @@ def test_row_equals_the_score_of_its_bag(tmp_path):
 
     config = load_comparison([S0], controllers='etasmc', duration=1.0)
     row = run_comparison(config, tmp_path).runs()[0]
-    score = score_trace(trace_from_bag(tmp_path / row['bag']), ScoreSettings(), [1]).followers[1]
-    assert row['rmse'] == pytest.approx(score.rmse, rel=1e-12)
-    assert row['energy_u2'] == pytest.approx(score.energy_u2, rel=1e-12)
+    score = score_trace(trace_from_bag(tmp_path / row['bag']), ScoreSettings())
+    assert row['rmse'] == pytest.approx(score.mean['rmse'], rel=1e-12)  # the mean over the followers
+    assert row['energy_u2'] == pytest.approx(score.mean['energy_u2'], rel=1e-12)
+    assert row['rmse_per_follower'] == pytest.approx([s.rmse for s in score.followers.values()], rel=1e-12)
     assert row['events'] >= 1  # ETASMC: its cumulative event counter at the end
 
 
@@ -291,7 +296,9 @@ def test_a_run_ending_in_non_finite_samples_scores_as_nan():
     scenario = scenario_from_dict(data)
     log = simulate(scenario)
     log.followers[0].true_position[-1] = np.nan  # as a diverged run's last sample
-    assert all(math.isnan(v) for v in score_run(log, scenario).values())
+    values = score_run(log, scenario)
+    assert all(math.isnan(v) for v in values.values() if isinstance(v, float))
+    assert all(v == [] for v in values.values() if isinstance(v, list))
 
 
 def test_link_drop_sweep_config_plans_its_runs():

@@ -147,7 +147,7 @@ def test_text_and_markdown_show_details_pairs_and_the_cross_bag_table(scored):
     for heading in ('## Scores per bag and follower', '## Synchronization per follower pair', '## Runs',
                     '## Groups: mean ± std over seeds', '## Ranks within each scenario'):
         assert heading in md
-    assert '| rmse (lower) | st1 (lower) |' in md
+    assert '| rmse (lower) | rmse_transient (lower) | rmse_recovery (lower) | st1 (lower) |' in md
 
 
 def test_files_are_identical_when_scored_again(scored, bags, tmp_path):

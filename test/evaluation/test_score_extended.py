@@ -298,11 +298,15 @@ def test_rank_values_competition_ranking():
     assert rank_values([1.0, 2.0], 'higher') == [2, 1]
 
 
-def test_run_row_takes_the_evaluated_follower_and_the_run_sync():
+def test_run_row_takes_the_mean_over_followers_or_one_follower_and_the_run_sync():
     score = score_trace(_synthetic_trace(CFG_SAT), ScoreSettings(eps=0.05, t_w=0.1, t_d=0.2))
     row = run_row(score)
-    s = score.followers[score.evaluated]
-    assert row.values['rmse'] == s.rmse and row.values['sync_rms'] == score.sync.rms_error
+    assert row.follower is None
+    assert row.values['rmse'] == pytest.approx(np.mean([s.rmse for s in score.followers.values()]), rel=1e-15)
+    assert row.values['rmse'] == pytest.approx(score.mean['rmse'], rel=1e-15)
+    assert row.values['sync_rms'] == score.sync.rms_error
     assert row.values['events'] == 80.0 and row.seed == '5' and row.controller == 'etasmc'
-    assert row.values['saturation_share'] == score.details[score.evaluated].saturation_share
+    one = run_row(score, follower=2)
+    assert one.follower == 2 and one.values['rmse'] == score.followers[2].rmse
+    assert one.values['saturation_share'] == score.details[2].saturation_share
     assert set(PRIMARY_KEYS) <= set(row.values)

@@ -116,11 +116,14 @@ def local_errors(
     (``None``) are left out; ``accel_source='leader'`` uses ``a_0`` as ``a_hat_j`` when leader data is
     present, else (and with ``'estimate'``) the follower's own estimate of the neighbour's acceleration
     (``nb.acceleration``, :mod:`hydro_sync_nodes.core.neighbours`), NaN counting as 0;
-    ``degree = 0`` means no information at all.
+    ``degree = 0`` means no information at all. With formation offsets (``local.offset``,
+    ``local.neighbour_offsets``) every position ``x`` above is ``x - Delta`` of its follower.
     """
     x = lanes.rows(inp.own.position)
     v = lanes.rows(inp.own.velocity)
     n = len(x)
+    if local.offset:  # formation offsets: the errors are those of x - Delta
+        x = [x[k] - local.offset[k] for k in range(n)]
     leader = inp.leader
     if mode == 'tracking':
         if leader is None:
@@ -146,6 +149,9 @@ def local_errors(
             continue
         a_ij = float(a_ij)
         xj = lanes.rows(nb.position)
+        off_j = local.neighbour_offsets.get(j)
+        if off_j:
+            xj = [xj[k] - off_j[k] for k in range(n)]
         vj = lanes.rows(nb.velocity)
         if accel_source == 'leader' and a0 is not None:
             aj = a0

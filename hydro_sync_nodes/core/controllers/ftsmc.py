@@ -224,14 +224,28 @@ class FtsmcController(Controller):
         self.K1_hat = lanes.value(self.params.K1_0)
         self.theta_hat = 0.0
         self.s0: float | None = None
+        self.t0: float | None = None
         if self.observer is not None:
             self.observer.reset()
 
     def reaching_time_bound(self) -> float:
-        """Spec 3.4 bound for this follower from its own ``s`` at the first informed step [s] (NaN before)."""
+        """Spec 3.4 bound for this follower without residual uncertainty, from ``s(0)`` at the first step
+        with all its information (:meth:`reaching`) [s] (NaN before that step)."""
         if self.s0 is None:
             return math.nan
         return reaching_time_bound(self.params, self.s0, stage=self.stage)
+
+    def reaching(self) -> dict[str, float]:
+        """The start of the reaching phase: ``t0`` [s], the first step at which the follower had every
+        neighbour's data and, if pinned, the leader's, ``s0`` (``|s|`` there on the angle stage) and the
+        nominal bound (NaN before that step)."""
+        return {'t0': math.nan if self.t0 is None else float(self.t0),
+                's0': math.nan if self.s0 is None else float(self.s0), 'bound': float(self.reaching_time_bound())}
+
+    def _informed(self, inp: ControlInput) -> bool:
+        """Every neighbour's data and, if pinned, the leader's."""
+        return (inp.leader is not None or not self.local.pinned) and all(
+            nb is not None for nb in inp.neighbours.values())
 
     def step(self, inp: ControlInput) -> ControlOutput:
         dt = check_dt(inp.dt)
@@ -251,8 +265,8 @@ class FtsmcController(Controller):
             psi, dpsi = fractional_term(e, p.gamma, p.k_t)
             s = ev + p.lambda1 * e + p.lambda2 * psi
             a_cmd = (ff[0] - (p.lambda1 + p.lambda2 * dpsi) * ev - k1 * self._sw(s) - p.K2 * s) / degree
-            if self.s0 is None:
-                self.s0 = s
+            if self.s0 is None and self._informed(inp):
+                self.s0, self.t0 = s, inp.t
         else:
             s = 0.0
             a_cmd = -p.K2 * v
@@ -294,8 +308,8 @@ class FtsmcController(Controller):
             inv = 1.0 / degree
             a_cmd = [(ff[k] - lam * e_v[k] - gain * sw(s[k]) - ks * s[k]) * inv for k in range(n)]
             s_norm = math.sqrt(exact.dot(s, s))
-            if self.s0 is None:
-                self.s0 = s_norm
+            if self.s0 is None and self._informed(inp):
+                self.s0, self.t0 = s_norm, inp.t
         else:
             s = [0.0] * n
             a_cmd = [-p.angle_k_s * w for w in qd_l]

@@ -88,7 +88,8 @@ class FollowerScore:
     Attributes:
         rmse: RMSE of the original tracking error over the record.
         st1: initial-convergence time [s] (NaN: not settled before the disturbance).
-        st2: recovery time after ``t_d`` [s] (NaN: never settles).
+        st2: recovery time after ``t_d`` [s] (NaN: never settles, or not settled before ``t_d``:
+            then ``st2_reason`` says so, since there is nothing to recover to).
         st2_max: worst ST2 over ``injection_times`` [s] (NaN if any is NaN or none given).
         st2_per_injection: ST2 after each injection instant [s].
         injection_times: the instants used for ``st2_per_injection`` [s].
@@ -102,6 +103,10 @@ class FollowerScore:
         st2_variant: ``'first_entry'`` (spec) or ``'first_exit'``.
         segment: True if each per-injection window had to end by the next injection.
         n_samples: number of samples K.
+        rmse_transient: RMS of ``|e|`` over the samples before ``t_d`` (NaN if none).
+        rmse_recovery: RMS of ``|e|`` over the samples at or after ``t_d`` (NaN if none).
+        settled_at_td: True if the follower settled before ``t_d`` (ST1 finite).
+        st2_reason: why ``st2`` is NaN although the record goes past ``t_d`` (None otherwise).
     """
 
     rmse: float
@@ -120,6 +125,10 @@ class FollowerScore:
     st2_variant: str
     segment: bool
     n_samples: int
+    rmse_transient: float = math.nan
+    rmse_recovery: float = math.nan
+    settled_at_td: bool = False
+    st2_reason: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe plain dict: tuples become lists and NaN/inf become ``None``."""

@@ -41,7 +41,40 @@ METRIC_DEFINITIONS: dict[str, str] = {
         '"first_entry", the spec definition). It is 0 when the error stays in the band during '
         '[t_d, t_d + T_w], and NaN when it never settles with a full dwell window before the end '
         'of the record (t_k <= t_end - T_w). Differences within the time tolerance of 0 are '
-        'reported as exactly 0. Unit: [s].'
+        'reported as exactly 0. NaN, with st2_reason, for a follower that had not settled before t_d '
+        '(ST1 NaN): its error never was in the band, so the time would measure the end of its start-up, '
+        'not a recovery. Unit: [s].'
+    ),
+    'rmse_transient': (
+        'RMS of |e| over the samples before the disturbance instant t_d: sqrt((1/K_t) * sum_{t_k < t_d} '
+        '|e_k|^2). It measures the start (the initial offsets) and ranks the initial transient. Unit: that '
+        'of e. NaN without samples before t_d.'
+    ),
+    'rmse_recovery': (
+        'RMS of |e| over the samples at or after t_d: sqrt((1/K_r) * sum_{t_k >= t_d} |e_k|^2), the '
+        'tracking under the disturbances. rmse^2 K = rmse_transient^2 K_t + rmse_recovery^2 K_r. Unit: '
+        'that of e. NaN without samples at or after t_d.'
+    ),
+    'settled_at_td': (
+        'True if the follower settled before t_d (ST1 finite): only then is ST2 a recovery time.'
+    ),
+    'st2_reason': (
+        'Why st2 is NaN for a follower whose record goes past t_d: it had not settled before t_d. '
+        'Absent (null) otherwise.'
+    ),
+    'reaching_time': (
+        'For laws with a finite-time reaching bound (FTSMC): the first instant, from the step at which '
+        'the follower had all its information (every neighbour and, if pinned, the leader), after which '
+        '|s| stays within the boundary layer phi of the reaching term until t_d, measured from that step. '
+        'From the controller diagnostic s. Unit: [s]. NaN if |s| never enters and stays.'
+    ),
+    'reaching_bound': (
+        'The finite-time reaching bound of spec 3.4 for the same follower: T <= ln(1 + kappa2 |s(0)| / '
+        'kappa1) / kappa2 with kappa1 = K1_0 - Delta, kappa2 = K2, s(0) at the step the follower had all '
+        'its information, and Delta the residual measured over the reaching interval (the disturbance '
+        'divided by the nominal mass and the neighbours\' acceleration that the law did not know, weighted '
+        'by a_ij / d_i). inf when kappa1 <= 0 (no guarantee). Unit: [s]; reaching_time > reaching_bound '
+        'is a violation of the claim.'
     ),
     'st2_first_exit': (
         'ST2 measured from the first exit from the band after t_d (variant "first_exit"): '

@@ -290,10 +290,13 @@ def score_follower(
     energy = control_energy(uu, dt)
     peak = _peak(tt, mag, t_d_v)
     multi = _st2_all(table, times, variant, bool(segment))
+    st1_v = _st1(table, t_d_v, origin)
+    settled = not math.isnan(st1_v)
+    before = tt < t_d_v - time_tolerance(tt)
     return FollowerScore(
         rmse=float(np.sqrt(np.mean(mag * mag))),
-        st1=_st1(table, t_d_v, origin),
-        st2=table.recovery(t_d_v, variant),
+        st1=st1_v,
+        st2=table.recovery(t_d_v, variant) if settled else math.nan,
         st2_max=multi.worst,
         st2_per_injection=multi.per_injection,
         injection_times=times,
@@ -307,6 +310,18 @@ def score_follower(
         st2_variant=variant,
         segment=bool(segment),
         n_samples=int(tt.size),
+        rmse_transient=_rms(mag[before]),
+        rmse_recovery=_rms(mag[~before]),
+        settled_at_td=settled,
+        st2_reason=None if settled else NOT_SETTLED,
     )
+
+
+NOT_SETTLED = 'not settled before t_d (ST1 NaN): ST2 would time the end of the start-up, not a recovery'
+"""``st2_reason`` of a follower that had not settled before the disturbance."""
+
+
+def _rms(mag: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(mag * mag))) if mag.size else math.nan
 
 
