@@ -337,15 +337,18 @@ def _offsets(cfg: dict[str, Any] | None, n: int, nj: int) -> np.ndarray:
 
 
 def format_table(score: RunScore) -> str:
-    """Plain-text table: one row per follower and a mean row."""
-    head = f'{"follower":>8}  {"RMSE":>9}  {"ST1 [s]":>8}  {"ST2 [s]":>8}  {"E=∫u²dt":>10}  {"‖u‖L2":>8}  {"peak|e|":>9}'
+    """Plain-text table: one row per follower, then the mean and the worst follower; the reaching
+    check below for laws with a finite-time bound."""
+    head = (f'{"follower":>8}  {"RMSE":>9}  {"[0,t_d)":>9}  {"[t_d,T]":>9}  {"ST1 [s]":>8}  {"ST2 [s]":>8}  '
+            f'{"E=∫u²dt":>10}  {"‖u‖L2":>8}  {"peak|e|":>9}')
     lines = [f'{score.scenario} / {score.controller}  ({score.source})', head, '-' * len(head)]
 
     def fmt(v: float, width: int, prec: int) -> str:
         return f'{"NaN" if v is None else number(v, f".{prec}f"):>{width}}'
 
     def row(label: str, vals: dict[str, float]) -> str:
-        return (f'{label:>8}  {fmt(vals["rmse"], 9, 5)}  {fmt(vals["st1"], 8, 3)}  {fmt(vals["st2"], 8, 3)}  '
+        return (f'{label:>8}  {fmt(vals["rmse"], 9, 5)}  {fmt(vals["rmse_transient"], 9, 5)}  '
+                f'{fmt(vals["rmse_recovery"], 9, 5)}  {fmt(vals["st1"], 8, 3)}  {fmt(vals["st2"], 8, 3)}  '
                 f'{fmt(vals["energy_u2"], 10, 3)}  {fmt(vals["energy_l2"], 8, 3)}  {fmt(vals["peak_error"], 9, 5)}')
 
     for i, s in score.followers.items():
@@ -353,10 +356,23 @@ def format_table(score: RunScore) -> str:
         lines.append(row(f'{mark}{i}', {k: getattr(s, k) for k in PRIMARY_KEYS}))
     if len(score.followers) > 1:
         lines.append(row('mean', score.mean))
+        if score.worst:
+            lines.append(row('worst', score.worst))
+    unsettled = [i for i, s in score.followers.items() if not s.settled_at_td]
+    if unsettled:
+        lines.append(f'ST2 NaN for follower(s) {unsettled}: not settled before t_d, so there is no recovery to time')
     if score.sync is not None:
         lines.append(f'sync error between followers: max {score.sync.max_error:.5f}, rms {score.sync.rms_error:.5f}')
-    lines.append(f'* evaluated follower (paper tables); eps={score.settings.eps:g}, T_w={score.settings.t_w:g} s, '
-                 f't_d={score.settings.t_d:g} s')
+    lines.append(f'* the scenario\'s metrics.follower; [0,t_d) and [t_d,T]: RMS before and after the disturbance '
+                 f'instant; eps={score.settings.eps:g}, T_w={score.settings.t_w:g} s, t_d={score.settings.t_d:g} s')
+    for i, c in score.reaching.items():
+        verdict = ('no guarantee: the residual exceeds the switching gain' if not math.isfinite(c.reaching_bound)
+                   else ('VIOLATED' if c.violated else 'within'))
+        nominal = ' (exceeds the bound without residual)' if c.nominal_violated else ''
+        lines.append(f'follower {i} reaching |s| <= phi: {number(c.reaching_time, ".3f")} s from t = '
+                     f'{c.t0:g} s; bound {number(c.reaching_bound, ".3f")} s with the residual '
+                     f'{number(c.reaching_residual, ".3g")} that acted ({verdict}), '
+                     f'{number(c.reaching_bound_nominal, ".3f")} s without{nominal}')
     if score.status != 'completed':
         lines.append(f'run status: {score.status}')
     return '\n'.join(lines)

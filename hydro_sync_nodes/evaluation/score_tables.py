@@ -30,7 +30,8 @@ __all__ = ['FOLLOWER_COLUMNS', 'GROUP_ID_COLUMNS', 'TEXT_GROUP_METRICS', 'ScoreT
 #: Columns of the per-follower CSV and Markdown (one row per bag and follower), in order.
 FOLLOWER_COLUMNS: tuple[str, ...] = (
     'bag', 'scenario', 'controller', 'seed', 'status', 'follower', 'evaluated', 'n_samples',
-    'rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2', 'peak_error', 'peak_time',
+    'rmse', 'rmse_transient', 'rmse_recovery', 'settled_at_td', 'st1', 'st2', 'st2_reason', 'st2_max', 'energy_u2',
+    'energy_l2', 'peak_error', 'peak_time', 'reaching_time', 'reaching_bound', 'reaching_bound_nominal',
     'saturation_limit', 'saturation_share', 'clipped_share', 'chattering', 'chattering_command', 'events',
     'sync_max', 'sync_rms', 'pressure_peak', 'time_at_supply', 'time_at_tank', 'time_at_pressure_limit',
     'injection_times', 'st2_per_injection', 'peak_per_injection', 'chattering_per_channel',
@@ -175,14 +176,21 @@ def write_text(path: str | Path, text: str) -> None:
 
 
 def follower_rows(scores: Sequence[RunScore]) -> list[Row]:
-    """One row per (bag, follower) with the :data:`FOLLOWER_COLUMNS` (None: not applicable)."""
+    """One row per (bag, follower) with the :data:`FOLLOWER_COLUMNS` (None: not applicable), then, for
+    a run of several followers, a ``mean`` and a ``worst`` row of its primary metrics."""
     rows = []
     for score in scores:
         for i, s in score.followers.items():
             d = score.details.get(i)
-            values: dict[str, Any] = {'evaluated': int(i == score.evaluated), 'n_samples': s.n_samples}
-            for k in ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2', 'peak_error', 'peak_time'):
+            values: dict[str, Any] = {'evaluated': int(i == score.evaluated), 'n_samples': s.n_samples,
+                                      'settled_at_td': s.settled_at_td, 'st2_reason': s.st2_reason}
+            for k in ('rmse', 'rmse_transient', 'rmse_recovery', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
+                      'peak_error', 'peak_time'):
                 values[k] = float(getattr(s, k))
+            check = score.reaching.get(i)
+            if check is not None:
+                values.update(reaching_time=check.reaching_time, reaching_bound=check.reaching_bound,
+                              reaching_bound_nominal=check.reaching_bound_nominal)
             values.update(d.scalars() if d is not None else {})
             values['sync_max'] = score.sync.max_error if score.sync is not None else None
             values['sync_rms'] = score.sync.rms_error if score.sync is not None else None
@@ -192,6 +200,11 @@ def follower_rows(scores: Sequence[RunScore]) -> list[Row]:
             values['chattering_per_channel'] = list(d.chattering.per_channel) if d is not None else []
             rows.append(Row(score.source, score.scenario, score.controller, score.seed, score.status, i,
                             {k: values.get(k) for k in FOLLOWER_COLUMNS[6:]}))
+        if len(score.followers) > 1:
+            for label, stats in (('mean', score.mean), ('worst', score.worst)):
+                values = {k: stats.get(k) for k in FOLLOWER_COLUMNS[6:] if k in stats}
+                rows.append(Row(score.source, score.scenario, score.controller, score.seed, score.status, label,
+                                {k: values.get(k) for k in FOLLOWER_COLUMNS[6:]}))
     return rows
 
 
@@ -253,7 +266,7 @@ def format_cross(cross: CrossBagTable) -> str:
     keys = TEXT_GROUP_METRICS
     width = 11
     head = f'{"scenario":<10} {"controller":<10} {"seed":>6}  ' + ' '.join(f'{k:>{width}}' for k in keys)
-    lines = ['cross-bag table (evaluated follower of each run)', head, '-' * len(head)]
+    lines = ['cross-bag table (mean over the followers of each run)', head, '-' * len(head)]
 
     def cells(values: dict[str, float]) -> str:
         return ' '.join(f'{sig(values[k], 5):>{width}}' for k in keys)

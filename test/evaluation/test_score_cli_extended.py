@@ -90,9 +90,13 @@ def test_csv_has_one_row_per_bag_and_follower_in_the_stable_column_order(scored,
     columns, rows = _read_csv(scored['out'] / 's.csv')
     assert tuple(columns) == FOLLOWER_COLUMNS
     assert [(r['bag'], r['follower']) for r in rows] == [(str(bags[n]), str(i)) for n in scored['names']
-                                                          for i in (1, 2, 3)]
+                                                          for i in (1, 2, 3, 'mean', 'worst')]
     runs = json.loads((scored['out'] / 's.json').read_text())['runs']
     for r in rows:
+        if r['follower'] in ('mean', 'worst'):  # the run's mean over followers and its worst follower
+            run = next(x for x in runs if x['source'] == r['bag'])
+            assert float(r['rmse']) == run[r['follower']]['rmse']
+            continue
         run = next(x for x in runs if x['source'] == r['bag'])
         f = run['followers'][r['follower']]
         d = run['follower_details'][r['follower']]
