@@ -8,6 +8,14 @@ by :func:`load_comparison` and validated there (a bad key or value fails before 
 Seeds: a scenario with measurement noise (any ``nonideal.noise_*`` > 0) runs ``seeds`` times,
 with seeds ``seed, seed + 1, ...`` from its own ``seed``. A deterministic scenario runs once with
 its own seed.
+
+Draws (comparison config ``draws``): what the paper did not state is drawn instead of assumed.
+Draw ``k`` (``k = 0 .. count - 1``, the row's ``seed``) of a position-stage scenario gives every
+follower an initial position uniform in ``initial_positions`` and scales every disturbance level
+(or amplitude) by one factor uniform in ``disturbance_scale``, from the random stream
+``(draws.seed, k)``, and uses ``k`` as the noise seed: draw ``k`` is the same for every scenario
+and controller, so the methods are compared on the same draws. A scenario entry with
+``draws: false`` runs as written (once, or over its seeds if it is noisy).
 """
 from __future__ import annotations
 
@@ -25,6 +33,8 @@ from ..engine.yamlio import load_yaml_file
 __all__ = [
     'DEFAULT_CONTROLLERS',
     'DEFAULT_SEEDS',
+    'DrawSpec',
+    'apply_draw',
     'SPEC_GAINS',
     'ComparisonConfig',
     'GainSet',
@@ -46,6 +56,46 @@ DEFAULT_SEEDS = 10
 
 
 @dataclass(frozen=True)
+class DrawSpec:
+    """The draws of what the paper lost (module docstring).
+
+    Attributes:
+        count: draws per scenario (>= 1).
+        seed: seed of the draws' random streams.
+        initial_positions: ``(low, high)`` of each follower's initial position [position unit].
+        disturbance_scale: ``(low, high)`` of the factor on every disturbance level or amplitude.
+    """
+
+    count: int
+    seed: int = 0
+    initial_positions: tuple[float, float] = (-0.25, 0.25)
+    disturbance_scale: tuple[float, float] = (0.75, 1.25)
+
+
+def apply_draw(data: Mapping[str, Any], spec: DrawSpec, k: int) -> dict[str, Any]:
+    """The resolved scenario ``data`` with draw ``k`` applied (a new mapping)."""
+    import numpy as np
+
+    out = dict(data)
+    rng = np.random.default_rng((spec.seed, k))
+    plant = dict(out['plant'])
+    n, nj = len(plant['initial_positions']), len(plant['initial_positions'][0])
+    plant['initial_positions'] = rng.uniform(*spec.initial_positions, size=(n, nj)).round(6).tolist()
+    plant['initial_velocities'] = [[0.0] * nj for _ in range(n)]
+    out['plant'] = plant
+    factor = float(rng.uniform(*spec.disturbance_scale))
+    dist = dict(out['disturbance'])
+    if 'levels' in dist:
+        dist['levels'] = [round(v * factor, 9) for v in dist['levels']]
+    if 'amplitude' in dist:
+        amp = dist['amplitude']
+        dist['amplitude'] = [round(v * factor, 9) for v in amp] if isinstance(amp, list) else round(amp * factor, 9)
+    out['disturbance'] = dist
+    out['seed'] = k
+    return out
+
+
+@dataclass(frozen=True)
 class ScenarioEntry:
     """One scenario of a comparison.
 
@@ -57,6 +107,7 @@ class ScenarioEntry:
         seeds: seeds to run, ascending.
         noisy: True if the scenario has measurement noise (its seeds differ).
         description: what the scenario is (including what an override changed).
+        draws: the draws it runs over (``seeds`` are then the draw numbers); None: as written.
     """
 
     name: str
@@ -66,6 +117,13 @@ class ScenarioEntry:
     seeds: tuple[int, ...]
     noisy: bool
     description: str = ''
+    draws: DrawSpec | None = None
+
+    def run_data(self, seed: int) -> dict[str, Any]:
+        """The scenario of the run with ``seed`` (draw ``seed`` where the entry has draws)."""
+        if self.draws is not None:
+            return apply_draw(self.data, self.draws, seed)
+        return {**self.data, 'seed': seed}
 
 
 @dataclass(frozen=True)
@@ -127,6 +185,7 @@ class ComparisonConfig:
     source: str
     tuning: TuningSpec | None = None
     report: Mapping[str, Any] = field(default_factory=dict)
+    draws: DrawSpec | None = None
 
     def scenario(self, name: str) -> ScenarioEntry:
         for s in self.scenarios:
@@ -151,7 +210,7 @@ def _is_noisy(sc: Scenario) -> bool:
 
 def _entry(path: Path, *, name: str | None = None, description: str | None = None,
            override: Mapping[str, Any] | None = None, duration: float | None = None,
-           seeds: int = DEFAULT_SEEDS, where: str | None = None) -> ScenarioEntry:
+           seeds: int = DEFAULT_SEEDS, where: str | None = None, draws: DrawSpec | None = None) -> ScenarioEntry:
     """Load one scenario file, apply an override mapping and a duration, and validate it."""
     base = load_scenario(path)
     data = base.resolved()
@@ -167,8 +226,14 @@ def _entry(path: Path, *, name: str | None = None, description: str | None = Non
     sc = scenario_from_dict(data, label if (override or duration is not None or name) else str(path))
     data = sc.resolved()
     noisy = _is_noisy(sc)
+    stage = str(sc.nominal_plant(0).stage)
+    if draws is not None and stage == 'position':
+        for k in range(draws.count):  # every draw must be a valid scenario
+            scenario_from_dict(apply_draw(data, draws, k), f'{label} (draw {k})')
+        return ScenarioEntry(name=sc.name, source=display_path(path), data=data, stage=stage,
+                             seeds=tuple(range(draws.count)), noisy=noisy, description=sc.description, draws=draws)
     seed_list = tuple(sc.seed + k for k in range(seeds)) if noisy else (sc.seed,)
-    return ScenarioEntry(name=sc.name, source=display_path(path), data=data, stage=str(sc.nominal_plant(0).stage),
+    return ScenarioEntry(name=sc.name, source=display_path(path), data=data, stage=stage,
                          seeds=seed_list, noisy=noisy, description=sc.description)
 
 
@@ -383,7 +448,7 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
     extra_top = sorted(set(doc) - {'comparison'})
     if extra_top:
         raise ConfigError(f'{path}: {extra_top[0]}: unknown key')
-    allowed = {'name', 'description', 'controllers', 'seeds', 'scenarios', 'gain_sets', 'tuning', 'report'}
+    allowed = {'name', 'description', 'controllers', 'seeds', 'scenarios', 'gain_sets', 'tuning', 'report', 'draws'}
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise ConfigError(f'{where}.{unknown[0]}: unknown key')
@@ -392,6 +457,7 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
     if isinstance(cfg_seeds, bool) or not isinstance(cfg_seeds, int) or cfg_seeds < 1:
         raise ConfigError(f'{where}.seeds: must be an integer >= 1, got {cfg_seeds!r}')
     n_seeds = seeds or cfg_seeds
+    draw_spec = _draws(raw.get('draws'), f'{where}.draws', seeds)
     ctrl = controllers or parse_controllers(raw.get('controllers'), f'{where}.controllers') or DEFAULT_CONTROLLERS
     items = raw.get('scenarios')
     if not isinstance(items, list) or not items:
@@ -403,7 +469,7 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
             item = {'file': item}
         if not isinstance(item, Mapping) or not isinstance(item.get('file'), str):
             raise ConfigError(f'{w}: must be a mapping with file: PATH, got {item!r}')
-        bad = sorted(set(item) - {'file', 'name', 'description', 'override'})
+        bad = sorted(set(item) - {'file', 'name', 'description', 'override', 'draws'})
         if bad:
             raise ConfigError(f'{w}.{bad[0]}: unknown key')
         override = item.get('override')
@@ -412,8 +478,11 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
         for key in ('name', 'description'):
             if item.get(key) is not None and not isinstance(item.get(key), str):
                 raise ConfigError(f'{w}.{key}: must be a string')
+        if not isinstance(item.get('draws', True), bool):
+            raise ConfigError(f'{w}.draws: must be true or false')
         entries.append(_entry(base_dir / item['file'], name=item.get('name'), description=item.get('description'),
-                              override=override, duration=duration, seeds=n_seeds, where=w))
+                              override=override, duration=duration, seeds=n_seeds, where=w,
+                              draws=draw_spec if item.get('draws', True) else None))
     _check_unique(entries, f'{where}.scenarios')
     raw_sets = raw.get('gain_sets') or [{'name': SPEC_GAINS}]
     if not isinstance(raw_sets, list):
@@ -443,4 +512,32 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
     name = raw.get('name', path.stem)
     return ComparisonConfig(name=str(name), description=str(raw.get('description', '')), scenarios=tuple(entries),
                             controllers=ctrl, gain_sets=sets, seeds=n_seeds, source=display_path(path), tuning=tuning,
-                            report=dict(report))
+                            report=dict(report), draws=draw_spec)
+
+
+def _draws(raw: Any, where: str, count: int | None) -> DrawSpec | None:
+    """The ``draws`` section (``count`` from ``--seeds`` when given)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f'{where}: must be a mapping with count (and seed, initial_positions, disturbance_scale)')
+    unknown = sorted(set(raw) - {'count', 'seed', 'initial_positions', 'disturbance_scale'})
+    if unknown:
+        raise ConfigError(f'{where}.{unknown[0]}: unknown key')
+    n = raw.get('count')
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f'{where}.count: must be an integer >= 1, got {n!r}')
+    seed = raw.get('seed', 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f'{where}.seed: must be an integer >= 0, got {seed!r}')
+
+    def span(key: str, default: tuple[float, float], low_bound: float) -> tuple[float, float]:
+        v = raw.get(key, list(default))
+        if (not isinstance(v, list) or len(v) != 2 or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                              and math.isfinite(x) for x in v)
+                or not low_bound <= v[0] <= v[1]):
+            raise ConfigError(f'{where}.{key}: must be [low, high] with {low_bound:g} <= low <= high, got {v!r}')
+        return float(v[0]), float(v[1])
+
+    return DrawSpec(count=count or n, seed=seed, initial_positions=span('initial_positions', (-0.25, 0.25), -math.inf),
+                    disturbance_scale=span('disturbance_scale', (0.75, 1.25), 0.0))

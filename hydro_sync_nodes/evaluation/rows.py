@@ -1,6 +1,7 @@
 """The row of every table: comparison results, score tables, cross-bag tables, tuning candidates."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -37,6 +38,7 @@ class Row:
         n: number of runs the row stands for.
         std: of a seed-group summary row (``stat = 'mean'``): the group's ``std`` row.
         finite: of a seed-group summary row: per metric, how many of its runs have a finite value.
+        ci_low, ci_high: of a seed-group summary row: the rows of its bootstrap interval bounds.
     """
 
     bag: str
@@ -51,6 +53,15 @@ class Row:
     n: int = 1
     std: Row | None = field(default=None, compare=False)
     finite: dict[str, int] | None = field(default=None, compare=False)
+    ci_low: Row | None = field(default=None, compare=False)
+    ci_high: Row | None = field(default=None, compare=False)
+
+    def ci(self, column: str) -> tuple[float, float]:
+        """The bootstrap 95 % interval of a summary row's mean of ``column`` (NaN, NaN without one)."""
+        if self.ci_low is None or self.ci_high is None:
+            return math.nan, math.nan
+        lo, hi = self.ci_low.get(column), self.ci_high.get(column)
+        return (math.nan if lo is None else float(lo)), (math.nan if hi is None else float(hi))
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> Row:

@@ -68,9 +68,8 @@ def make_task(index: int, entry: ScenarioEntry, controller: str, params: Mapping
               bag: str | None, context: str) -> RunTask:
     """The task of ``controller`` with parameter overrides ``params`` on ``entry`` with ``seed``,
     validated (``context`` names it in an error)."""
-    data = dict(copy.deepcopy(dict(entry.data)))
+    data = copy.deepcopy(entry.run_data(seed))
     data['controller'] = {'name': controller, 'params': copy.deepcopy(dict(params))}
-    data['seed'] = seed
     sc = scenario_from_dict(data, f'{entry.source} ({entry.name}, {controller}, {context})')
     return RunTask(index, gains, entry.name, controller, seed, data, bag, _batch_of(sc))
 
@@ -98,7 +97,9 @@ def plan_runs(config: ComparisonConfig, *, bags: bool = True) -> tuple[list[RunT
                                     'reason': f'no gain file {c}.yaml in {gs.source}'})
                     continue
                 for seed in entry.seeds:
-                    bag = f'bags/{bag_name(entry.name, c, seed, gs.name)}' if bags else None
+                    # of a drawn scenario only the first draw's bag is written (the others give rows)
+                    keep = bags and (entry.draws is None or seed == entry.seeds[0])
+                    bag = f'bags/{bag_name(entry.name, c, seed, gs.name)}' if keep else None
                     tasks.append(make_task(len(tasks), entry, c, gs.params.get(c, {}), seed, gs.name, bag,
                                            f'gains {gs.name}'))
     return tasks, skipped

@@ -17,8 +17,11 @@ from ..core.errors import ConfigError
 from .cells import is_finite, to_float
 from .rows import METRIC_FIELDS, Row
 
-__all__ = ['COMPARISON_KEY', 'ComparisonResult', 'SeedGroup', 'group_by', 'mean_std', 'merge_results',
-           'seed_groups', 'summarize']
+__all__ = ['BOOTSTRAP_RESAMPLES', 'COMPARISON_KEY', 'ComparisonResult', 'SeedGroup', 'bootstrap_ci', 'group_by',
+           'mean_std', 'merge_results', 'seed_groups', 'separated', 'summarize']
+
+#: Resamples of the bootstrap confidence intervals (fixed stream: the intervals are reproducible).
+BOOTSTRAP_RESAMPLES = 4000
 
 #: Columns that make a comparison's seed group.
 COMPARISON_KEY = ('gains', 'scenario', 'controller')
@@ -36,6 +39,27 @@ def mean_std(values: Sequence[Any]) -> tuple[float, float]:
     mean = float(np.mean(vals))
     std = float(np.std(vals, ddof=1)) if vals.size >= 2 else math.nan
     return mean, std
+
+
+def bootstrap_ci(values: Sequence[Any], level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
+                 seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of ``values`` at ``level`` (NaN, NaN) if any value is
+    NaN or there are fewer than 2. The resampling stream is fixed by ``seed``."""
+    vals = np.array([to_float(v) for v in values], dtype=float)
+    if vals.size < 2 or np.any(np.isnan(vals)):
+        return math.nan, math.nan
+    idx = np.random.default_rng(seed).integers(0, vals.size, size=(resamples, vals.size))
+    means = vals[idx].mean(axis=1)
+    tail = 50.0 * (1.0 - level)
+    lo, hi = np.percentile(means, [tail, 100.0 - tail])
+    return float(lo), float(hi)
+
+
+def separated(a: tuple[float, float], b: tuple[float, float]) -> int:
+    """-1 if interval ``a`` lies wholly below ``b``, 1 if above, 0 if they overlap (or one is NaN)."""
+    if any(math.isnan(v) for v in (*a, *b)):
+        return 0
+    return -1 if a[1] < b[0] else (1 if a[0] > b[1] else 0)
 
 
 def group_by(rows: Iterable[Row], key: Sequence[str]) -> list[tuple[tuple[Any, ...], list[Row]]]:
@@ -78,7 +102,8 @@ def seed_groups(rows: Iterable[Row], key: Sequence[str], columns: Sequence[str],
 
 def summarize(run_rows: Sequence[Row | Mapping[str, Any]]) -> list[Row]:
     """Per-run rows of a comparison, each seed group sorted by seed and followed, when it has more
-    than one run, by its ``mean`` and ``std`` rows (``seed``: ``'first-last'``)."""
+    than one run, by its ``mean`` and ``std`` rows and the bounds of the bootstrap 95 % interval of
+    the mean (``ci_low``, ``ci_high``) (``seed``: ``'first-last'``)."""
     rows = [r if isinstance(r, Row) else Row.from_mapping(r) for r in run_rows]
     out: list[Row] = []
     for g in seed_groups(rows, COMPARISON_KEY, (*METRIC_FIELDS, 'wall_s'), sort_by='seed'):
@@ -89,7 +114,9 @@ def summarize(run_rows: Sequence[Row | Mapping[str, Any]]) -> list[Row]:
         seeds = f'{g.members[0].seed}-{g.members[-1].seed}'
         statuses = sorted({r.status for r in g.members})
         status = statuses[0] if len(statuses) == 1 else 'mixed: ' + ', '.join(statuses)
-        for stat, values in (('mean', g.mean), ('std', g.std)):
+        cis = {c: bootstrap_ci([r.get(c) for r in g.members]) for c in (*METRIC_FIELDS, 'wall_s')}
+        for stat, values in (('mean', g.mean), ('std', g.std), ('ci_low', {c: v[0] for c, v in cis.items()}),
+                             ('ci_high', {c: v[1] for c, v in cis.items()})):
             out.append(Row('', scenario, controller, seeds, status, values=dict(values), gains=gains, stat=stat,
                            n=g.n))
     return out
@@ -123,9 +150,12 @@ class ComparisonResult:
                 continue
             mean = next(r for r in group if r.stat == 'mean')
             std = next(r for r in group if r.stat == 'std')
+            low = next((r for r in group if r.stat == 'ci_low'), None)
+            high = next((r for r in group if r.stat == 'ci_high'), None)
             finite = {k: sum(1 for r in runs if is_finite(r.get(k))) for k in METRIC_FIELDS}
             out.append(Row(mean.bag, mean.scenario, mean.controller, mean.seed, mean.status, mean.follower,
-                           mean.values, mean.gains, mean.stat, mean.n, std=std, finite=finite))
+                           mean.values, mean.gains, mean.stat, mean.n, std=std, finite=finite, ci_low=low,
+                           ci_high=high))
         return out
 
     def lookup(self, gains: str, scenario: str, controller: str) -> Row | None:

@@ -50,7 +50,7 @@ def test_compare_batches_by_default_and_no_batch_runs_each_alone(tmp_path):
              json.loads((tmp_path / 'cmp0' / 'results.json').read_text())['rows']]
     assert strip == [{k: v for k, v in r.items() if k != 'wall_s'} for r in
                      json.loads((tmp_path / 'cmp1' / 'results.json').read_text())['rows']]
-    assert len(strip) == 5  # S0, two S3 seeds, their mean and std
+    assert len(strip) == 7  # S0, two S3 seeds, their mean, std and interval bounds
 
 
 @pytest.mark.parametrize('args, needle', [

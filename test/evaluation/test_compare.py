@@ -73,12 +73,13 @@ def test_row_equals_the_score_of_its_bag(tmp_path):
     assert row['events'] >= 1  # ETASMC: its cumulative event counter at the end
 
 
-def test_noisy_scenario_gives_one_row_per_seed_then_mean_and_std(tmp_path):
+def test_noisy_scenario_gives_one_row_per_seed_then_mean_std_and_bootstrap_interval(tmp_path):
     config = load_comparison([S3], controllers='pid', seeds=3, duration=1.0)
     result = run_comparison(config, tmp_path)
     rows = _csv_rows(tmp_path / 'results.csv')
     assert [(r['seed'], r['stat']) for r in rows] == [('1', 'run'), ('2', 'run'), ('3', 'run'),
-                                                      ('1-3', 'mean'), ('1-3', 'std')]
+                                                      ('1-3', 'mean'), ('1-3', 'std'), ('1-3', 'ci_low'),
+                                                      ('1-3', 'ci_high')]
     rmse = np.array([r['rmse'] for r in result.rows[:3]])
     assert len(set(rmse)) == 3  # the seeds change the noise
     assert result.rows[3]['rmse'] == pytest.approx(rmse.mean(), rel=1e-12)
@@ -87,8 +88,10 @@ def test_noisy_scenario_gives_one_row_per_seed_then_mean_and_std(tmp_path):
     assert rows[3]['n'] == '3' and rows[3]['bag'] == ''
     assert sorted(p.name for p in (tmp_path / 'bags').iterdir()) == [f'S3__pid__seed{k}' for k in (1, 2, 3)]
     assert ' ± ' in (tmp_path / 'results.md').read_text()
+    lo, hi = result.rows[5]['rmse'], result.rows[6]['rmse']
+    assert rmse.min() <= lo <= rmse.mean() <= hi <= rmse.max()  # a percentile bootstrap of the mean
     summary = result.summary()
-    assert len(summary) == 1 and summary[0]['stat'] == 'mean'
+    assert len(summary) == 1 and summary[0]['stat'] == 'mean' and summary[0].ci('rmse') == (lo, hi)
 
 
 def test_deterministic_scenario_runs_once_whatever_the_seed_count(tmp_path):
@@ -134,7 +137,7 @@ def test_batched_runs_give_the_rows_and_bags_of_runs_alone(tmp_path):
         run_comparison(config, tmp_path / f'alone{jobs}', batch=False, jobs=jobs)
         run_comparison(config, tmp_path / f'batched{jobs}', jobs=jobs)
         alone, batched = (_csv_rows(tmp_path / f'{kind}{jobs}' / 'results.csv') for kind in ('alone', 'batched'))
-        assert len(alone) == 12
+        assert len(alone) == 16  # 2 x (S0, S1, two S3 runs, their mean, std and interval bounds)
         assert [{k: v for k, v in r.items() if k != 'wall_s'} for r in alone] == \
             [{k: v for k, v in r.items() if k != 'wall_s'} for r in batched]
     for bag in (tmp_path / 'alone1' / 'bags').iterdir():
@@ -314,3 +317,34 @@ def test_link_drop_sweep_config_plans_its_runs():
         sc = scenario_from_dict(t.data)
         assert {f.drop for f in sc.links} == ({drop} if drop else set())
         assert len(sc.links) == (4 if drop else 0)  # the chain's four directed edges
+
+
+def test_draws_vary_what_the_paper_lost_the_same_way_for_every_controller(tmp_path):
+    import yaml
+
+    cfg = tmp_path / 'cmp.yaml'
+    cfg.write_text(yaml.safe_dump({'comparison': {
+        'name': 'draws', 'controllers': ['ftsmc', 'pid'], 'seeds': 1,
+        'draws': {'count': 4, 'seed': 7, 'initial_positions': [-0.3, 0.3], 'disturbance_scale': [0.5, 1.5]},
+        'scenarios': [{'file': str(S0)}, {'file': str(S0), 'name': 'S0-asis', 'draws': False}]}}))
+    config = load_comparison([cfg], duration=3.5)
+    tasks, _ = plan_runs(config)
+    drawn = [t for t in tasks if t.scenario == 'S0']
+    assert [t.seed for t in drawn] == [0, 1, 2, 3] * 2
+    by_draw = {}
+    for t in drawn:
+        key = (t.data['plant']['initial_positions'], t.data['disturbance']['levels'])
+        by_draw.setdefault(t.seed, set()).add(repr(key))
+    assert all(len(v) == 1 for v in by_draw.values())  # the same draw for both controllers
+    assert len({next(iter(v)) for v in by_draw.values()}) == 4  # and four different draws
+    for t in drawn:
+        assert all(-0.3 <= x <= 0.3 for row in t.data['plant']['initial_positions'] for x in row)
+        factor = t.data['disturbance']['levels'][1] / 0.8
+        assert 0.5 <= factor <= 1.5 and t.data['seed'] == t.seed
+    assert [t.bag is not None for t in drawn] == [True, False, False, False] * 2  # the first draw's bag only
+    assert [t.seed for t in tasks if t.scenario == 'S0-asis'] == [0, 0]
+    result = run_comparison(config, tmp_path / 'out')
+    summary = {(r.scenario, r.controller): r for r in result.summary()}
+    row = summary[('S0', 'ftsmc')]
+    assert row.n == 4 and row.ci('rmse')[0] <= row['rmse'] <= row.ci('rmse')[1]
+    assert summary[('S0-asis', 'pid')].stat == 'run'
