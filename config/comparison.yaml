@@ -13,7 +13,15 @@ comparison:
     Paper A's seven controllers on the position stage (S0-S3, plus the calibration variant S0-L)
     and the angle stage (A0); paper B's observer-based ARC on the 3-DOF arm (B0).
   controllers: [ftsmc, smc, etasmc, pid, fixed_time_smc, dobc, asmc, arc]
-  seeds: 10                 # seeds of each noise-driven scenario (S3): its seed, seed + 1, ...
+  seeds: 10                 # seeds of a noise-driven scenario without draws: its seed, seed + 1, ...
+  # What the paper lost is drawn (position stage): each follower's initial position and one factor
+  # on every disturbance level per draw; draw k is the same for every scenario and method and is
+  # also the noise seed. The report gives every metric as mean [bootstrap 95 % interval] over them.
+  draws:
+    count: 20
+    seed: 0
+    initial_positions: [-0.25, 0.25]
+    disturbance_scale: [0.75, 1.25]
   scenarios:
     - file: scenarios/s0_step_disturbances.yaml
     # Calibration variant (spec 7: the step levels are a calibration knob). The default levels

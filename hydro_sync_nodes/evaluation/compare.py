@@ -93,6 +93,10 @@ def run_comparison(
         'gain_sets': [_gain_set_info(g, config.controllers) for g in config.gain_sets],
         'report': dict(config.report),
     }
+    if config.draws is not None:
+        info['draws'] = {'count': config.draws.count, 'seed': config.draws.seed,
+                         'initial_positions': list(config.draws.initial_positions),
+                         'disturbance_scale': list(config.draws.disturbance_scale)}
     if config.tuning is not None:
         t = config.tuning
         info['tuning'] = {'scenario': t.scenario, 'seed': t.seed, 'budget': t.budget, 'box': list(t.box),

@@ -107,21 +107,11 @@ def explanations(res: ResultsView, mapping: Mapping[str, Any], gains: Sequence[s
     ctrls = PAPER_CONTROLLERS
     ran = [c for c in ctrls if res.row(g, s0, c) is not None]
     smc_k = number_text(res.param(g, 'smc', 'K'))
-    duration = res.scenario_value(s0, 'duration')
     ref = res.scenario_value(s0, 'reference') or {}
-    t_d = res.scenario_value(s0, 'metrics', 't_d')
     eps = res.scenario_value(s0, 'metrics', 'eps')
     eps = float(eps) if is_finite(eps) else metrics.DEFAULT_EPS
 
     rm = {c: res.value(g, s0, c, 'rmse') for c in ran}
-    fin = [v for v in rm.values() if is_finite(v)]
-    if fin:
-        out.append(f'**Absolute levels.** Our {s0} RMSE is {min(fin):.4f}-{max(fin):.4f} against the paper\'s '
-                   f'{_paper_range("dual_stage_rmse", ".3f")}. Over a {number_text(duration)} s run the RMSE is '
-                   'dominated by the initial transient from the initial offsets, which are [A] values (the '
-                   'paper\'s four initial positions and its leader amplitude were lost); a larger offset or a '
-                   'larger leader scales every method\'s RMSE. '
-                   'Absolute values are therefore not comparable; orderings and ratios are.')
     three = [c for c in ('dobc', 'pid', 'ftsmc') if c in ran]
     if len(three) == 3:
         text = (f'**Dual-stage RMSE (DOBC, PID, FTSMC).** The paper\'s three values differ by '
@@ -135,44 +125,18 @@ def explanations(res: ResultsView, mapping: Mapping[str, Any], gains: Sequence[s
             flips = ordering({c: rm[c] for c in three}, 'rmse') != ordering(rt, 'rmse')
             text += ('. The order changes with the gains, so a reversal here says more about the lost gains than '
                      'about the laws' if flips else '. The order is the same for both gain sets')
-        if is_finite(rm.get('dobc')) and rm['dobc'] == min(rm[c] for c in three):
-            text += ('. With spec gains DOBC is the most accurate of ours, as in the paper: its observer cancels '
-                     'each step within about 1/L')
         out.append(text + '.')
-    st2 = {c: res.value(g, s0, c, 'st2') for c in ran}
-    zero = [c for c, v in st2.items() if is_finite(v) and v == 0.0]
-    if st2:
-        text = (f'**ST2 on {s0}.** With the default step levels the error of {len(zero)} of {len(st2)} methods '
-                f'({", ".join(label(c) for c in zero) or "none"}) never leaves the band after '
-                f't_d = {number_text(t_d)} s, so ST2 = 0 and cannot rank them, whereas the paper reports '
-                f'{_paper_range("dual_stage_st2", ".1f")} s for every method. The paper\'s '
-                'disturbances were evidently larger relative to its band (spec 7: disturbance magnitude is a '
-                'calibration knob).')
-        if s0l and res.has(g, s0l):
-            st2l = {c: res.value(g, s0l, c, 'st2') for c in ctrls if res.row(g, s0l, c) is not None}
-            pos = [c for c, v in st2l.items() if is_finite(v) and v > 0.0]
-            nil = [c for c, v in st2l.items() if is_finite(v) and v == 0.0]
-            nan = [c for c, v in st2l.items() if not is_finite(v)]
-            initial = sorted({number_text(res.param(g, 'ftsmc', 'K1_0')), number_text(res.param(g, 'asmc', 'K0'))})
-            level = number_text(first_step(res.scenario_value(s0l, 'disturbance', 'levels')))
-            text += (f' On {s0l} (doubled steps) ST2 > 0 for {len(pos)} methods ('
-                     + join_words([f'{label(c)} {st2l[c]:.2f} s' for c in pos]) + ')'
-                     + (f', ST2 = 0 for {join_words([label(c) for c in nil])}' if nil else '')
-                     + (f', and {join_words([label(c) for c in nan])} never recover' if nan else '')
-                     + f'. SMC with the paper\'s fixed K = {smc_k} cannot reject a step larger than {smc_k}, which '
-                       f'the paper\'s finite SMC ST2 ({_paper("dual_stage_st2", "smc").text} s) rules out for its '
-                       'own setup. DOBC\'s observer estimates the step itself; FTSMC and ASMC must first adapt '
-                       f'their switching gain (initially {join_words(initial)}) past the new level {level}.')
-            pk_e, pk_a = res.value(g, s0l, 'etasmc', 'peak_error'), res.value(g, s0l, 'asmc', 'peak_error')
-            if 'etasmc' in st2l and 'asmc' in st2l and st2l['etasmc'] != st2l['asmc'] and is_finite(pk_e) \
-                    and is_finite(pk_a):
-                text += (f' ST2 is a threshold metric: ETASMC and ASMC track almost alike (peak |e| after t_d '
-                         f'{pk_e:.4f} and {pk_a:.4f}), yet their ST2 is {st2l["etasmc"]:.2f} s and '
-                         f'{st2l["asmc"]:.2f} s, because one of them stays just inside the band during the first '
-                         'T_w after t_d and the other does not.')
-            text += (' The paper\'s ST2 ranking (FTSMC fastest) therefore depends on disturbance sizes, gains and '
-                     'adaptation rates we cannot recover; neither variant is its setup.')
-        out.append(text)
+    if s0l and res.has(g, s0l):
+        st2l = {c: res.value(g, s0l, c, 'st2') for c in ctrls if res.row(g, s0l, c) is not None}
+        nan = [c for c, v in st2l.items() if not is_finite(v)]
+        initial = sorted({number_text(res.param(g, 'ftsmc', 'K1_0')), number_text(res.param(g, 'asmc', 'K0'))})
+        level = number_text(first_step(res.scenario_value(s0l, 'disturbance', 'levels')))
+        out.append(f'**Doubled steps ({s0l}).** SMC with the paper\'s fixed K = {smc_k} cannot reject a step larger '
+                   f'than {smc_k}, which the paper\'s finite SMC ST2 ({_paper("dual_stage_st2", "smc").text} s) rules '
+                   f'out for its own setup; DOBC\'s observer estimates the step itself, while FTSMC and ASMC must '
+                   f'first adapt their switching gain (initially {join_words(initial)}) past the new level {level}.'
+                   + (f' Mean ST2 over followers and draws is NaN for {join_words([label(c) for c in nan])}.'
+                      if nan else ''))
     ft = res.params(g, 'fixed_time_smc')
     d1 = first_step(res.scenario_value(s0, 'disturbance', 'levels'))
     off = fixed_time_offset(ft, d1) if ft else math.nan
@@ -225,26 +189,16 @@ def explanations(res: ResultsView, mapping: Mapping[str, Any], gains: Sequence[s
     out += _continuous(res, mapping, g, smc_k)
     s3 = mapping.get('nonideal')
     e3 = {c: res.value(g, s3, c, 'energy_u2') for c in ctrls if s3 and res.row(g, s3, c) is not None}
-    if e3 and is_finite(e3.get('ftsmc')) and e3['ftsmc'] == max(e3.values()):
-        row = res.row(g, s3, 'ftsmc')
-        sd = row.std.get('energy_u2', math.nan) if row is not None and row.std is not None else math.nan
-        out.append(f'**Non-idealities ({s3}, no paper number).** FTSMC needs the most energy there '
-                   f'({e3["ftsmc"]:.1f} ± {float(sd):.1f} over the seeds, the others '
-                   f'{min(v for c, v in e3.items() if c != "ftsmc"):.1f}-'
-                   f'{max(v for c, v in e3.items() if c != "ftsmc"):.1f}): measurement noise passes through its '
-                   f'narrow tanh layer (φ = {number_text(res.param(g, "ftsmc", "phi"))}) and chatters, as the spec 7 '
-                   'prototype found; a wider layer or a velocity filter would remove it. The paper reports no '
-                   'numbers for this test.')
+    if e3 and all(is_finite(v) for v in e3.values()):
+        hi_c = max(e3, key=e3.get)
+        lo_c = min(e3, key=e3.get)
+        out.append(f'**Non-idealities ({s3}, no paper number).** The energy there ranges from {e3[lo_c]:.1f} '
+                   f'({label(lo_c)}) to {e3[hi_c]:.1f} ({label(hi_c)}), mean over followers and draws; the paper '
+                   'reports no numbers for this test.')
     if tuned:
-        rt = {c: res.value(tuned, s0, c, 'rmse') for c in ran if res.row(tuned, s0, c) is not None}
-        if rt and fin:
-            best_s = min(ran, key=lambda c: rm[c] if is_finite(rm[c]) else math.inf)
-            best_t = min(rt, key=lambda c: rt[c] if is_finite(rt[c]) else math.inf)
-            out.append(f'**Tuned gains.** After the same search for every method the {s0} RMSE range narrows from '
-                       f'{min(fin):.4f}-{max(fin):.4f} to {min(rt.values()):.4f}-{max(rt.values()):.4f}, and the '
-                       f'most accurate method changes from {label(best_s)} to {label(best_t)}. Orderings that '
-                       'flip between the two gain sets are a matter of gains, not of the laws; those that hold in '
-                       'both are the robust findings.')
+        out.append(f'**Tuned gains.** The `{tuned}` gains were chosen on {s0} itself (the tuning objective, '
+                   'section 3), so their columns on that scenario measure the search, not a finding; only the '
+                   'other scenarios test them on runs they were not chosen on.')
     return out
 
 

@@ -24,6 +24,7 @@ from .explanations import explanations, leader_energy, number_text
 from .formats import COLUMN_LABELS, format_markdown, read_results
 from .paper import PAPER, PAPER_CONTROLLERS
 from .report_arc import arc_data, arc_section, arc_summary
+from .report_robust import explain_differences, finite_time_lines, robust_section
 from .report_view import (
     LABELS,
     ResultsView,
@@ -116,6 +117,10 @@ def render_report(result: ComparisonResult, report_dir: Path, figures_dir: Path,
         figures.append(fig_recovery)
     _section_tables(lines, res, mapping, gains, fig_recovery, report_dir)
     _section_orderings(lines, res, mapping, gains)
+    controllers = [c for c in res.result.info.get('controllers', []) if c in PAPER_CONTROLLERS] or \
+        list(PAPER_CONTROLLERS)
+    lines += robust_section(res, mapping, gains, controllers)
+    lines += finite_time_lines(res, mapping, gains)
     arc = arc_data(res, mapping, progress)
     fig_arc = None
     if arc is not None:
@@ -151,9 +156,12 @@ def _section_setup(lines: list[str], res: ResultsView, info: Mapping[str, Any], 
             f'{num_list(r.get("duration"))} | {num_list(r.get("dt"))} |')
     add('')
     add('Metrics (spec 5; `hydrosync score --explain` prints the definitions): the **original** tracking '
-        'error e = x_1 - x_0 of the evaluated follower (follower 1, as in the paper) over the whole run. '
+        'error e_i = x_i - x_0 - Δ_i of every follower, and the **mean over followers** of each metric (the '
+        'paper names no follower; the worst follower and the share that settled are in section 6). The RMSE '
+        'is also split at t_d into the **start** [0, t_d) and the **recovery** [t_d, T]. '
         'Band ε = 0.025 and dwell T_w = 1 s for every method; ST1 and ST2 are measured about t_d, the first '
-        'disturbance injection (3 s on the position stage, 9 s on A0). Energy is reported both ways, '
+        'disturbance injection (3 s on the position stage, 9 s on A0); ST2 is NaN for a follower that had not '
+        'settled before t_d. Energy is reported both ways, '
         'labelled: **E = ∫u²dt** (its magnitudes are of the paper\'s size under our plant, spec 3.2) and '
         '**‖u‖L2 = √E**. Energy uses the input that reached the plant (after saturation and rate limit '
         'on S3). On A0 the "energy" is ∫τ²dt in N²m²s and on B0 ∫u²dt of the valve voltages in V²s.')
@@ -593,14 +601,16 @@ def _section_orderings(lines: list[str], res: ResultsView, mapping: Mapping[str,
     add('')
     add('### What would explain the differences')
     add('')
-    for para in explanations(res, mapping, gains):
+    controllers = [c for c in res.result.info.get('controllers', []) if c in PAPER_CONTROLLERS] or \
+        list(PAPER_CONTROLLERS)
+    for para in explain_differences(res, mapping, gains, controllers, PAPER) + explanations(res, mapping, gains):
         add(f'- {para}')
     add('')
 
 
 def _section_reproduce(lines: list[str], info: Mapping[str, Any], cmd: str) -> None:
     add = lines.append
-    add('## 7. Reproduce')
+    add('## 8. Reproduce')
     add('')
     add('```')
     add('nice -n 19 hydrosync tune config/comparison.yaml            # optional: rewrites config/controllers/tuned/')

@@ -88,10 +88,10 @@ def arc_data(res: ResultsView, mapping: Mapping[str, Any],
 
 def arc_section(lines: list[str], mapping: Mapping[str, Any], arc: dict[str, Any] | None, fig: Path | None,
                 report_dir: Path) -> None:
-    """Section 6 of the report: the ARC errors, payload estimates and figure."""
+    """Section 7 of the report: the ARC errors, payload estimates and figure."""
     add = lines.append
     b0 = mapping.get('arc')
-    add(f'## 6. Paper B: observer-based ARC on the 3-DOF arm ({b0})')
+    add(f'## 7. Paper B: observer-based ARC on the 3-DOF arm ({b0})')
     add('')
     if arc is None:
         add(f'No {b0} ARC bag in these results; run the comparison with {b0} to get this section.')

@@ -45,8 +45,7 @@ def test_explanations_take_the_gain_and_levels_from_the_results():
                                  ['spec']))
     assert "the paper's fixed K = 1.5 cannot reject a step larger than 1.5" in text
     assert 'past the new level 2.5' in text
-    assert 'Over a 12 s run' in text and 'after t_d = 3 s' in text
-    assert "the paper's 0.076-0.083" in text and 'seven times its dual-stage RMSE (0.083)' in text
+    assert 'seven times its dual-stage RMSE (0.083)' in text
 
 
 def test_sine_is_written_as_in_the_report():

@@ -109,6 +109,43 @@ def test_report_with_a_real_b0_bag_has_arc_numbers_and_figure(tmp_path):
     out = tmp_path / 'docs' / 'report.md'
     paths = generate_report([result], out)
     text = out.read_text(encoding='utf-8')
-    assert '## 6. Paper B' in text and 'controller θ̂₁' in text
+    assert '## 7. Paper B' in text and 'controller θ̂₁' in text
     assert '![ARC tracking errors and payload estimates](figures/arc_b0.png)' in text
     assert [p.name for p in paths['figures']] == ['arc_b0.png']
+
+
+def test_tiers_order_methods_only_where_their_intervals_separate():
+    from hydro_sync_nodes.evaluation.report_robust import tiers
+    from hydro_sync_nodes.evaluation.rows import Row
+
+    def row(mean, lo, hi):
+        r = Row('', 'S', 'c', '0-9', values={'rmse': mean}, stat='mean', n=10)
+        r.ci_low = Row('', 'S', 'c', '0-9', values={'rmse': lo}, stat='ci_low')
+        r.ci_high = Row('', 'S', 'c', '0-9', values={'rmse': hi}, stat='ci_high')
+        return r
+
+    rows = {'a': row(1.0, 0.9, 1.1), 'b': row(1.2, 1.05, 1.3), 'c': row(2.0, 1.9, 2.1), 'd': row(2.05, 1.95, 2.2)}
+    assert tiers(rows, 'rmse') == [['a', 'b'], ['c', 'd']]
+    rows['b'] = row(1.5, 1.4, 1.6)
+    assert tiers(rows, 'rmse') == [['a'], ['b'], ['c', 'd']]
+
+
+def test_report_over_draws_gives_intervals_the_split_and_every_follower(tmp_path):
+    import yaml
+
+    from hydro_sync_nodes.evaluation.compare import load_comparison, run_comparison
+
+    S0 = Path(__file__).resolve().parents[2] / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
+    cfg = tmp_path / 'cmp.yaml'
+    cfg.write_text(yaml.safe_dump({'comparison': {
+        'name': 'draws', 'controllers': ['ftsmc', 'pid', 'dobc'],
+        'draws': {'count': 3, 'seed': 1},
+        'scenarios': [{'file': str(S0)}], 'report': {'dual_stage': ['S0']}}}))
+    config = load_comparison([cfg], duration=4.0)
+    result = run_comparison(config, tmp_path / 'out')
+    text = generate_report([result], tmp_path / 'report.md')['report'].read_text()
+    assert '## 6. Findings over the draws' in text and 'mean over the followers' in text
+    assert 'RMSE from t_d on (recovery) on S0 (mean over followers; mean over 3 draws [95 % interval])' in text
+    assert '### Every follower on S0' in text and 'follower 3 RMSE / [t_d, T]' in text
+    assert '**Start against recovery.**' in text and 'of the mean square error (mean over followers and draws) falls before' in text
+    assert 'Finite-time reaching (FTSMC, spec 3.4)' in text
