@@ -31,7 +31,7 @@ def test_a_distributed_bag_scores_like_the_offline_bag_of_the_same_run(kit, tmp_
 
     dist_rows = rows(tmp_path / 'score_dist' / 's.csv')
     assert dist_rows == rows(tmp_path / 'score_offline' / 's.csv')
-    assert len(dist_rows) == 1 + sc.n_followers
+    assert len(dist_rows) == 1 + sc.n_followers + 2  # a row per follower, then mean and worst
     figures = sorted(p.name for p in (tmp_path / 'score_dist' / 'fig').glob('*.png'))
     assert figures == sorted(p.name.replace('offline', 'dist') for p in (tmp_path / 'score_offline' / 'fig').glob('*.png'))
     assert figures and all((tmp_path / 'score_dist' / 'fig' / f).stat().st_size > 10_000 for f in figures)
