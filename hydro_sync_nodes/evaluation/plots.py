@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from .score import RunScore
     from .trace import RunTrace
 
-__all__ = ['plot_arc', 'plot_diagnostics', 'plot_error_overlay', 'plot_errors', 'plot_inputs',
+__all__ = ['plot_arc', 'plot_arc_estimates', 'plot_diagnostics', 'plot_error_overlay', 'plot_errors', 'plot_inputs',
            'plot_positions', 'plot_pressures', 'plot_recovery', 'plot_run']
 
 _COLORS = ('tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown', 'tab:pink', 'tab:olive')
@@ -98,6 +98,67 @@ def plot_arc(
     plt.close(fig)
     return path
 
+
+
+def plot_arc_estimates(
+    path: str | Path,
+    t: np.ndarray,
+    beta: np.ndarray,
+    true_beta: float,
+    beta_bounds: tuple[float, float],
+    torques: Mapping[str, np.ndarray],
+    observer_torques: Mapping[str, np.ndarray],
+    clamped: np.ndarray,
+    *,
+    true_torque: float | None = 0.0,
+    title: str = 'B0: ARC parameter estimates',
+) -> Path:
+    """The bulk-modulus estimate between its bounds and the lumped-torque estimates, with the time
+    any chamber sits at a pressure clamp shaded.
+
+    Args:
+        path: PNG file to write.
+        t: (K,) time [s].
+        beta: (K,) controller estimate of beta_e [Pa].
+        true_beta: the plant's beta_e [Pa].
+        beta_bounds: projection bounds of the estimate [Pa].
+        torques, observer_torques: joint -> (K,) T_n estimates of the controller and the observer [N m].
+        clamped: (K,) bool, some chamber at p_r or p_s.
+        true_torque: the true lumped torque (None: not a single value).
+    """
+    plt = _pyplot()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.4), sharex=True, constrained_layout=True)
+    colors = ('tab:blue', 'tab:orange', 'tab:green')
+    for ax in axes:
+        ax.fill_between(t, 0, 1, where=np.asarray(clamped, dtype=bool), color='0.88', step='mid',
+                        transform=ax.get_xaxis_transform(), label='a chamber at a pressure clamp')
+    ax = axes[0]
+    ax.plot(t, np.asarray(beta) / 1e8, color='tab:red', lw=1.0, label=r'controller $\hat\beta_e$')
+    ax.axhline(true_beta / 1e8, color='k', ls='--', lw=1.0, label=f'true {true_beta / 1e8:.4g}')
+    for b in beta_bounds:
+        ax.axhline(b / 1e8, color='0.4', ls=':', lw=0.8)
+    ax.set_ylabel(r'$\beta_e$ [$10^8$ Pa] (bounds dotted)')
+    ax.set_title(f'{title}\nbulk modulus')
+    ax.legend(loc='upper right', fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    for k, (name, x) in enumerate(torques.items()):
+        ax.plot(t, x, color=colors[k % 3], lw=1.0, label=f'controller $T_n$ {name}')
+    for k, (name, x) in enumerate(observer_torques.items()):
+        ax.plot(t, x, color=colors[k % 3], lw=1.0, ls='-.', label=f'observer $T_n$ {name}')
+    if true_torque is not None:
+        ax.axhline(true_torque, color='k', ls='--', lw=1.0, label=f'true {true_torque:g} N m')
+    ax.set_ylabel('lumped torque estimate [N m]')
+    ax.set_xlabel('time [s]')
+    ax.set_title('lumped-disturbance estimates')
+    ax.legend(loc='lower right', fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    ax.set_xlim(float(t[0]), float(t[-1]))
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
 
 def plot_recovery(
     path: str | Path,

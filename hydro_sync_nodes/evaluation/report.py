@@ -122,14 +122,21 @@ def render_report(result: ComparisonResult, report_dir: Path, figures_dir: Path,
     lines += robust_section(res, mapping, gains, controllers)
     lines += finite_time_lines(res, mapping, gains)
     arc = arc_data(res, mapping, progress)
-    fig_arc = None
+    fig_arc = fig_estimates = None
     if arc is not None:
-        from .plots import plot_arc
+        from .plots import plot_arc, plot_arc_estimates
 
         fig_arc = plot_arc(figures_dir / 'arc_b0.png', arc['t'], arc['errors'], arc['joints'], arc['theta_hat'],
                            arc['theta_obs'], arc['true_payload'], late_after=arc['late_after'])
         figures.append(fig_arc)
-    arc_section(lines, mapping, arc, fig_arc, report_dir)
+        est, truth = arc['estimates'], arc['truth']
+        ser = est.series
+        fig_estimates = plot_arc_estimates(
+            figures_dir / 'arc_b0_estimates.png', ser['t'], ser['beta_e'], truth.beta_e, truth.beta_bounds,
+            {j: ser[f'T_n/{j}'] for j in arc['joints']}, {j: ser[f'T_n_obs/{j}'] for j in arc['joints']},
+            ser['clamped'], true_torque=truth.lumped_torque)
+        figures.append(fig_estimates)
+    arc_section(lines, mapping, arc, fig_arc, report_dir, fig_estimates)
     _section_reproduce(lines, info, cmd)
     add('## Appendix: full results tables')
     add('')

@@ -13,7 +13,8 @@ from .report_view import ResultsView, rel_path
 __all__ = ['ARC_PROTOTYPE', 'arc_data', 'arc_section', 'arc_summary']
 
 #: Spec 11.7 prototype values of the ARC run (not paper numbers).
-ARC_PROTOTYPE = {'peak_mrad': (3.6, 13.4, 5.2), 'late_mrad': 0.6, 'theta_hat': 19.0, 'theta_obs': 19.95}
+ARC_PROTOTYPE = {'peak_mrad': (3.6, 13.4, 5.2), 'late_mrad': 0.6, 'theta_hat': 19.0, 'theta_obs': 19.95,
+                 'u_range': (-7.0, 3.3), 'p_range_mpa': (0.0, 6.2)}
 
 
 def arc_summary(trace: Any, *, true_payload: float, late_after: float = 4.0,
@@ -82,12 +83,17 @@ def arc_data(res: ResultsView, mapping: Mapping[str, Any],
     if progress is not None:
         progress(f'reading {bag}')
     trace = trace_from_bag(bag)
-    payload = res.scenario_value(b0, 'plant', 'params', 'payload')
-    return arc_summary(trace, true_payload=float(payload) if payload is not None else 20.0)
+    from .arc_estimates import arc_estimates, arc_truth
+
+    truth = arc_truth(res.scenarios[b0].get('resolved', {}))
+    out = arc_summary(trace, true_payload=truth.payload)
+    out['estimates'] = arc_estimates(trace, truth)
+    out['truth'] = truth
+    return out
 
 
 def arc_section(lines: list[str], mapping: Mapping[str, Any], arc: dict[str, Any] | None, fig: Path | None,
-                report_dir: Path) -> None:
+                report_dir: Path, fig_estimates: Path | None = None) -> None:
     """Section 7 of the report: the ARC errors, payload estimates and figure."""
     add = lines.append
     b0 = mapping.get('arc')
@@ -111,8 +117,10 @@ def arc_section(lines: list[str], mapping: Mapping[str, Any], arc: dict[str, Any
             f'{arc["late_rms_mrad"][j]:.4f} | {proto:g} |')
     add('')
     add(f'Prototype: ≤ {ARC_PROTOTYPE["late_mrad"]:g} mrad after 4 s. Valve commands within '
-        f'{arc["u_range"][0]:.2f} … {arc["u_range"][1]:.2f} V'
-        + (f'; chamber pressures within {arc["p_range"][0] / 1e6:.2f} … {arc["p_range"][1] / 1e6:.2f} MPa'
+        f'{arc["u_range"][0]:.2f} … {arc["u_range"][1]:.2f} V (prototype {ARC_PROTOTYPE["u_range"][0]:g} … '
+        f'{ARC_PROTOTYPE["u_range"][1]:g} V, with a bulk-modulus estimate that did not adapt)'
+        + (f'; chamber pressures within {arc["p_range"][0] / 1e6:.2f} … {arc["p_range"][1] / 1e6:.2f} MPa '
+           f'(prototype {ARC_PROTOTYPE["p_range_mpa"][0]:g} … {ARC_PROTOTYPE["p_range_mpa"][1]:g} MPa)'
            if 'p_range' in arc else '') + '.')
     add('')
     add(f'Payload estimates [kg] (true {arc["true_payload"]:g} kg):')
@@ -131,3 +139,52 @@ def arc_section(lines: list[str], mapping: Mapping[str, Any], arc: dict[str, Any
         add(f'*Figure 2.* ARC on {b0}: joint tracking errors (linear and log scale) and the controller\'s and the '
             f'observer\'s payload estimates against the true {arc["true_payload"]:g} kg.')
         add('')
+    est = arc.get('estimates')
+    if est is not None:
+        _estimates_lines(lines, b0, est, arc['truth'], fig_estimates, report_dir)
+
+
+def _estimates_lines(lines: list[str], b0: str, est: Any, truth: Any, fig: Path | None, report_dir: Path) -> None:
+    from .arc_estimates import estimates_table
+
+    add = lines.append
+    add('### Every estimate against its true value')
+    add('')
+    torque = ('the scenario has no friction and no disturbance, so the true lumped torque T is 0 and every T_n '
+              'estimate is an error' if truth.lumped_torque == 0.0 else
+              'the scenario has friction or a disturbance, so T_n has no single true value')
+    add(f'True payload {truth.payload:g} kg and bulk modulus {truth.beta_e:.4e} Pa (the plant\'s); {torque}.')
+    add('')
+    lines.extend(estimates_table(est.estimates))
+    add('')
+    lo, hi = truth.beta_bounds
+    t_lo, t_hi = est.beta_time_at
+    share = est.beta_bound_in_clamp
+    add(f'The controller\'s bulk-modulus estimate moved from one projection bound to the other '
+        f'{est.beta_switches} times; it spent {t_lo:.3g} s at {lo:.3g} Pa and {t_hi:.3g} s at {hi:.3g} Pa of '
+        f'{est.duration:g} s'
+        + (f', {100 * share:.0f} % of that time while a chamber was at a pressure clamp or within '
+           f'{_lag()} s after one, where the law\'s pressure model (flow into a chamber changes its pressure '
+           'at the rate β_e / V) does not hold' if share == share else '') + '.')
+    add('')
+    add('| chamber | time at p_r [s] | time at p_s [s] |')
+    add('|---|---:|---:|')
+    for name, (a, b) in est.clamp_time.items():
+        add(f'| {name} | {a:.4g} | {b:.4g} |')
+    add('')
+    if est.clamp_intervals:
+        add('Clamp intervals [s]: ' + '; '.join(f'{n} {a:.3f}–{b:.3f}' for a, b, n in est.clamp_intervals[:12])
+            + ('; …' if len(est.clamp_intervals) > 12 else '') + '.')
+        add('')
+    if fig is not None:
+        add(f'![ARC bulk-modulus and lumped-torque estimates]({rel_path(fig, report_dir)})')
+        add('')
+        add(f'*Figure 3.* ARC on {b0}: the controller\'s β̂_e between its bounds (dotted) and the controller\'s '
+            'and observer\'s T_n estimates; shaded: a chamber at a pressure clamp.')
+        add('')
+
+
+def _lag() -> str:
+    from .arc_estimates import CLAMP_LAG
+
+    return f'{CLAMP_LAG:g}'

@@ -111,7 +111,9 @@ def test_report_with_a_real_b0_bag_has_arc_numbers_and_figure(tmp_path):
     text = out.read_text(encoding='utf-8')
     assert '## 7. Paper B' in text and 'controller θ̂₁' in text
     assert '![ARC tracking errors and payload estimates](figures/arc_b0.png)' in text
-    assert [p.name for p in paths['figures']] == ['arc_b0.png']
+    assert '### Every estimate against its true value' in text and '| controller beta_e [Pa] | 2.7148e+08 |' in text
+    assert '| observer T_n/boom [N m] | 0 |' in text and '| p1/swing |' in text
+    assert [p.name for p in paths['figures']] == ['arc_b0.png', 'arc_b0_estimates.png']
 
 
 def test_tiers_order_methods_only_where_their_intervals_separate():

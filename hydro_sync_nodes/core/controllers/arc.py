@@ -33,7 +33,11 @@ is saturated to ``±u_limit``.
 ``phi_2 = [(M_L qr_ddot + C_L qr_dot + G_L)^T; -I; 0]`` and the ``theta_3`` row of ``phi_3``
 equal to ``(J z2 - dP_Ldc/dt) / theta_3``. ``theta_3`` is adapted as the normalized
 ``beta_e / beta_scale`` (scaling note of spec 11.1; ``beta_scale = 1`` adapts in Pa), so its
-gain ``Gamma[4]`` acts on the normalized value. Projection is discontinuous: each forward-Euler
+gain ``Gamma[4]`` acts on the normalized value. Its default is 3e-4, not the paper's printed 3:
+with 3 on the normalized value (3e16 in Pa) the estimate switches between its projection bounds
+about 7,000 times in 8 s of B0; with 3e-4 it is within 1.5 % of the true value from 1 s on and
+leaves it only while a chamber sits at the 0 Pa clamp, where the pressure model does not hold
+(docs/conventions.md, "The ARC bulk-modulus gain"). Projection is discontinuous: each forward-Euler
 update is clipped into ``[theta_min, theta_max]`` (both estimates).
 
 Without a leader sample the reference becomes the current pose at rest and adaptation freezes.
@@ -70,7 +74,8 @@ class ArcParams:
         k_os: robust observer feedback ``T_os = k_os e_o2`` [N m s/rad], >= 0 (default 0).
         k_s2: constant step-1 robust gain (``P_Lds2 = -J^-1 k_s2 z2``), >= 0 (default 0).
         k_s3: constant step-2 robust gain (``Q_Lds2 = -k_s3 z3 / theta_3min``), >= 0 (default 0).
-        Gamma: adaptation gains (5,) for ``m_L``, ``T_n1..3``, ``beta_e / beta_scale``, >= 0.
+        Gamma: adaptation gains (5,) for ``m_L``, ``T_n1..3``, ``beta_e / beta_scale``, >= 0; the
+            paper's set except the last entry (3 printed, 3e-4 here: see the module notes).
         Gamma_o: observer adaptation gains (4,) for ``m_L``, ``T_n1..3``, >= 0 (the paper prints a
             fifth entry 0: the observer does not estimate ``beta_e``).
         theta0: initial estimates (5,) ``[m_L kg, T_n N m (3), beta_e Pa]``; the observer starts
@@ -93,7 +98,7 @@ class ArcParams:
     k_os: float = 0.0
     k_s2: float = 0.0
     k_s3: float = 0.0
-    Gamma: tuple[float, ...] = (1.0, 100.0, 20.0, 1.0, 3.0)
+    Gamma: tuple[float, ...] = (1.0, 100.0, 20.0, 1.0, 3.0e-4)
     Gamma_o: tuple[float, ...] = (100.0, 100.0, 100.0, 100.0)
     theta0: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 2.0e8)
     theta_min: tuple[float, ...] = (0.0, -500.0, -500.0, -500.0, 1.0e8)

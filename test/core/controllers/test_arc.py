@@ -99,8 +99,25 @@ def test_payload_estimates_move_towards_the_true_payload(arc_nominal_run) -> Non
 
 
 def test_bulk_modulus_adapted_in_pascal_barely_moves(arc_loop) -> None:
-    run = arc_loop({'beta_scale': 1.0}, horizon=0.2)
+    run = arc_loop({'beta_scale': 1.0, 'Gamma': [1.0, 100.0, 20.0, 1.0, 3.0]}, horizon=0.2)
     assert abs(run.theta_hat[-1, 4] - 2e8) < 1.0  # spec 11.1 scaling note: Gamma_55 = 3 on Pa does nothing
+
+
+def _bound_switches(beta: np.ndarray) -> int:
+    side = np.where(beta <= 1e8, -1, np.where(beta >= 5e8, 1, 0))
+    side = side[side != 0]
+    return int(np.count_nonzero(side[1:] != side[:-1]))
+
+
+def test_bulk_modulus_estimate_converges_without_chattering_between_its_bounds(arc_nominal_run, arc_loop) -> None:
+    beta = arc_nominal_run.theta_hat[:, 4]
+    t = arc_nominal_run.t
+    assert _bound_switches(beta) == 0 and np.all(beta < 5e8)
+    settled = (t >= 1.0) & (t < 2.1)  # before the second time the swing chamber reaches the 0 Pa clamp
+    assert np.all(np.abs(beta[settled] / 2.7148e8 - 1.0) < 0.02)
+    # the paper's printed Gamma_55 = 3 on the normalized estimate: bang-bang between the bounds
+    paper = arc_loop({'Gamma': [1.0, 100.0, 20.0, 1.0, 3.0]}, horizon=0.5)
+    assert _bound_switches(paper.theta_hat[:, 4]) > 100
 
 
 # ----------------------------------------------------------------------------- interface
