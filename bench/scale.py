@@ -43,10 +43,11 @@ def deliveries_per_step(topology: Any) -> dict[str, int]:
     subs: dict[str, int] = {}
     for eps in graph_spec.system_endpoints(topology).values():
         for e in eps:
-            if e.topic == graph_spec.TOPIC_NODE_STATUS:
-                continue
+            if e.topic in (graph_spec.TOPIC_NODE_STATUS, graph_spec.DIAGNOSTICS, graph_spec.VIZ):
+                continue  # not once per step
             table = pubs if e.direction == 'pub' else subs
-            table[e.topic] = table.get(e.topic, 0) + 1
+            name = '/' + e.topic  # graph_spec's names are relative to the run's namespace
+            table[name] = table.get(name, 0) + 1
     out: dict[str, int] = {}
     for topic, n_pub in pubs.items():
         kind = topic.rsplit('/', 1)[-1] if topic.startswith('/arm_') else topic

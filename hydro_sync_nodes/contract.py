@@ -3,31 +3,58 @@
 Plain data only (no ROS or rosbags import), so every layer can use it. Follower numbers in
 topic and joint names are 1-based (``/arm_1`` is follower index 0). Documented for users in
 ``interfaces_doc/topics.md``; a test keeps the two in step.
+
+Names here are the topics of a run without a namespace, as a bag of ``hydrosync sim`` holds
+them (``/arm_1/command``). The nodes use them relative (:func:`relative`: ``arm_1/command``), so
+a namespace (``-r __ns:=/cell_a``, ``hydrosync run --namespace``) moves every topic
+(``/cell_a/arm_1/command``); a bag records the resolved names and the readers strip one common
+namespace again (:func:`split_topic`).
 """
 from __future__ import annotations
+
+import re
+from collections.abc import Iterable
 
 __all__ = [
     'CONTRACT_VERSION',
     'METADATA_NAME',
+    'MSG_DIAGNOSTIC_ARRAY',
     'MSG_JOINT_STATE',
     'MSG_JOINT_TRAJECTORY',
+    'MSG_MARKER_ARRAY',
+    'TOPIC_DIAGNOSTICS',
     'TOPIC_REFERENCE',
+    'TOPIC_VIZ',
     'arm_topic',
+    'bag_namespace',
     'follower_topics',
+    'namespaced',
+    'normalize_namespace',
     'parse_arm_topic',
+    'relative',
     'run_topics',
+    'split_topic',
+    'step_topics',
 ]
 
-CONTRACT_VERSION = '1'
+CONTRACT_VERSION = '2'
+"""Version of the bag contract: 2 added ``/viz/arms`` and topics under a run's namespace."""
 METADATA_NAME = 'hydro_sync'
 """Name of the MCAP metadata record holding the resolved config (YAML) and package versions."""
 
 MSG_JOINT_STATE = 'sensor_msgs/msg/JointState'
 MSG_JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 MSG_CLOCK = 'rosgraph_msgs/msg/Clock'
+MSG_MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
+MSG_DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 
 TOPIC_REFERENCE = '/leader/reference'
 TOPIC_CLOCK = '/clock'
+TOPIC_VIZ = '/viz/arms'
+"""Markers drawing every arm (about 30 Hz, :mod:`hydro_sync_nodes.engine.viz`); in offline and distributed bags."""
+TOPIC_DIAGNOSTICS = '/diagnostics'
+"""Node health (``diagnostic_msgs``), wall-clock status data: published and recorded by the distributed system
+only, so it is not part of :func:`run_topics`."""
 
 # leaf name -> (message type, one-line meaning). Field use is documented in interfaces_doc/topics.md.
 FOLLOWER_LEAVES: dict[str, tuple[str, str]] = {
@@ -66,12 +93,80 @@ def follower_topics(index: int) -> dict[str, str]:
     return {arm_topic(index, leaf): msgtype for leaf, (msgtype, _) in FOLLOWER_LEAVES.items()}
 
 
-def run_topics(n_followers: int) -> dict[str, str]:
-    """``{topic: message type}`` of every topic a run records, in a stable order."""
+def step_topics(n_followers: int) -> dict[str, str]:
+    """``{topic: message type}`` of the topics with one message per control step, in a stable order."""
     topics = {TOPIC_REFERENCE: MSG_JOINT_TRAJECTORY}
     for i in range(n_followers):
         topics.update(follower_topics(i))
     return topics
+
+
+def run_topics(n_followers: int) -> dict[str, str]:
+    """``{topic: message type}`` of every topic a run records (offline and distributed), in a stable order:
+    the step topics, then the markers."""
+    return {**step_topics(n_followers), TOPIC_VIZ: MSG_MARKER_ARRAY}
+
+
+_NAME_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def normalize_namespace(namespace: str | None) -> str:
+    """``''`` (none) or an absolute ROS namespace without trailing slash (``'cell_a'`` -> ``'/cell_a'``).
+
+    Raises:
+        ValueError: not a valid ROS namespace (tokens of letters, digits and ``_``, not starting with a digit).
+    """
+    text = (namespace or '').strip()
+    if text in ('', '/'):
+        return ''
+    tokens = text.strip('/').split('/')
+    if text.endswith('/') or '//' in text or not all(_NAME_TOKEN.fullmatch(t) for t in tokens):
+        raise ValueError(f'namespace {namespace!r} is not a valid ROS namespace (tokens of letters, digits and '
+                         "'_' separated by '/', none starting with a digit), e.g. /cell_a")
+    return '/' + '/'.join(tokens)
+
+
+def relative(topic: str) -> str:
+    """The relative ROS name of a contract topic, resolved in the node's namespace: ``'/arm_1/command'`` ->
+    ``'arm_1/command'``."""
+    return topic.lstrip('/')
+
+
+def namespaced(topic: str, namespace: str) -> str:
+    """``topic`` (absolute, e.g. ``/arm_1/command``) under ``namespace`` (``''`` or ``/cell_a``)."""
+    return normalize_namespace(namespace) + topic
+
+
+def split_topic(topic: str) -> tuple[str, str] | None:
+    """``(namespace, contract topic)`` of a recorded topic name, ``None`` outside the contract.
+
+    ``split_topic('/cell_a/arm_1/command') == ('/cell_a', '/arm_1/command')``; the namespace of a
+    run without one is ``''``. Contract topics: the step topics of any follower and the markers.
+    """
+    for fixed in (TOPIC_REFERENCE, TOPIC_VIZ):
+        if topic.endswith(fixed):
+            head = topic[:-len(fixed)]
+            return (head, fixed) if head == '' or head.startswith('/') else None
+    at = topic.rfind('/arm_')
+    while at >= 0:
+        parsed = parse_arm_topic(topic[at:])
+        if parsed is not None and parsed[1] in FOLLOWER_LEAVES:
+            return topic[:at], topic[at:]
+        at = topic.rfind('/arm_', 0, at)
+    return None
+
+
+def bag_namespace(topics: Iterable[str]) -> str:
+    """The one namespace of the contract topics among ``topics`` (``''`` if none has one, or no contract topic).
+
+    Raises:
+        ValueError: the contract topics sit under several namespaces (several runs in one bag).
+    """
+    spaces = sorted({parts[0] for t in topics if (parts := split_topic(t)) is not None})
+    if len(spaces) > 1:
+        shown = ', '.join(s or '/' for s in spaces)
+        raise ValueError(f'holds the contract topics of several namespaces ({shown}); one run is read at a time')
+    return spaces[0] if spaces else ''
 
 
 def joint_name(index: int, joint: str) -> str:

@@ -18,10 +18,13 @@ def test_topic_table_matches_contract():
     expected = {contract.TOPIC_REFERENCE: contract.MSG_JOINT_TRAJECTORY}
     for leaf, (msgtype, _) in contract.FOLLOWER_LEAVES.items():
         expected[f'/arm_<i>/{leaf}'] = msgtype
+    expected[contract.TOPIC_VIZ] = contract.MSG_MARKER_ARRAY
     assert _documented_topics() == expected
+    assert set(contract.run_topics(1)) == {t.replace('<i>', '1') for t in expected}
 
 
 def test_every_topic_has_a_field_section():
     text = DOC.read_text()
     for topic in _documented_topics():
         assert f'### `{topic}`' in text, topic
+    assert f"### `{contract.TOPIC_DIAGNOSTICS}` ({contract.MSG_DIAGNOSTIC_ARRAY})" in text

@@ -6,7 +6,9 @@ publishes them: ``/leader/reference``, then for each follower ``joint_states``, 
 ``command``, ``controller_state``, ``plant_state``, ``plant_internals``. Field use is the one of
 ``interfaces_doc/topics.md`` (``joint_states`` carries the joints, then the measured extra states
 with NaN velocity); :mod:`hydro_sync_nodes.bag.reader` is the inverse. ``RunLog.extra`` is not
-written (it is not part of the contract).
+written (it is not part of the contract). Every :func:`~hydro_sync_nodes.engine.viz.viz_every`-th
+step also gets the ``/viz/arms`` markers of the true joint positions, after that step's other
+messages, as the plant node publishes them (:mod:`hydro_sync_nodes.bag.markers`).
 
 The run's metadata is written twice: as the MCAP metadata record ``hydro_sync`` right after the
 file header (the source of truth, it survives a crash and travels with the ``.mcap`` alone), and
@@ -25,15 +27,21 @@ from hydro_sync_nodes.contract import (
     FOLLOWER_LEAVES,
     METADATA_NAME,
     MSG_JOINT_TRAJECTORY,
+    MSG_MARKER_ARRAY,
     TOPIC_REFERENCE,
+    TOPIC_VIZ,
     arm_topic,
     joint_name,
     leader_joint_name,
+    namespaced,
+    normalize_namespace,
     seconds_to_ns,
 )
+from hydro_sync_nodes.engine.viz import arms_view, viz_every
 
 from .cdr import EncodedBatch, encode_joint_state_batch, encode_joint_trajectory_batch
 from .errors import BagFormatError
+from .markers import encode_marker_array
 from .typestore import jazzy_typestore
 from .writer import DEFAULT_CHUNK_SIZE, BagSummary, BagWriter, Compression
 
@@ -149,6 +157,7 @@ def write_run(
     typestore: Typestore | None = None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     compression: Compression = 'zstd',
+    namespace: str = '',
 ) -> BagSummary:
     """Write a run as a rosbag2 directory with MCAP storage.
 
@@ -158,6 +167,8 @@ def write_run(
         typestore: typestore for schemas and hashes; :func:`jazzy_typestore` when ``None``.
         chunk_size: uncompressed MCAP chunk size [B].
         compression: ``'zstd'``, ``'lz4'`` or ``'none'``.
+        namespace: ROS namespace put before every topic (``'/cell_a'``: ``/cell_a/arm_1/command``), as a
+            distributed run under that namespace records them; ``''`` for none.
 
     Returns:
         Counts, time range and size of the written bag.
@@ -165,8 +176,13 @@ def write_run(
     If writing fails part way (or is interrupted), the partial bag directory is removed.
 
     Raises:
-        BagFormatError: ``path`` exists, an array has the wrong shape, or a time is negative.
+        BagFormatError: ``path`` exists, an array has the wrong shape, a time is negative, or the
+            namespace is not a ROS namespace.
     """
+    try:
+        namespace = normalize_namespace(namespace)
+    except ValueError as exc:
+        raise BagFormatError(f'{exc}.') from None
     stamps = step_stamps_ns(log)
     rows = stamps.shape[0]
     _validate(log, rows)
@@ -176,12 +192,18 @@ def write_run(
         raise BagFormatError(msg)
     messages = run_messages(log)
     store = jazzy_typestore() if typestore is None else typestore
+    view = arms_view(log.metadata.get('config_yaml'), len(log.followers),
+                     log.followers[0].joint_names if log.followers else ())
+    every = viz_every(seconds_to_ns(log.dt)) if log.dt > 0 else 1
+    arms = [f.true_position for f in log.followers]
     bag = BagWriter(path, typestore=store, chunk_size=chunk_size, compression=compression)
     try:
         with bag:
             bag.set_metadata(METADATA_NAME, log.metadata)
             bag.set_custom_data(METADATA_NAME, json.dumps(log.metadata, sort_keys=True))
-            ids = [bag.add_topic(topic, msgtype) for topic, msgtype, _ in messages]
+            ids = [bag.add_topic(namespaced(topic, namespace), msgtype) for topic, msgtype, _ in messages]
+            viz_id = bag.add_topic(namespaced(TOPIC_VIZ, namespace), MSG_MARKER_ARRAY)
+            m = len(ids)
             for start in range(0, rows, BLOCK_STEPS):
                 block = slice(start, min(start + BLOCK_STEPS, rows))
                 block_stamps = stamps[block]
@@ -189,7 +211,15 @@ def write_run(
                 batches = [list(encode(block_stamps, block)) for _, _, encode in messages]
                 # step-major, topic-minor: every message of step k before any of step k + 1
                 datas = [batch[k] for k in range(n) for batch in batches]
-                bag.write_many(ids * n, np.repeat(block_stamps, len(ids)).tolist(), datas)
+                cids, times = ids * n, np.repeat(block_stamps, m).tolist()
+                # the markers of step k follow its other messages (last first, so earlier places stay put)
+                for k in reversed(range(-start % every, n, every)):
+                    stamp = int(block_stamps[k])
+                    at = (k + 1) * m
+                    datas.insert(at, encode_marker_array(stamp, view.markers([a[start + k].tolist() for a in arms])))
+                    cids.insert(at, viz_id)
+                    times.insert(at, stamp)
+                bag.write_many(cids, times, datas)
     except BaseException:
         if bag.path.is_dir():  # a half-exported run would look complete: remove it
             shutil.rmtree(bag.path, ignore_errors=True)

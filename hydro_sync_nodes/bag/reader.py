@@ -11,6 +11,10 @@ times slower than the scan plus batch decoding (figures in ``test/bag/bench_bag_
 
 A path is a bag directory (``metadata.yaml`` naming MCAP files, or without ``metadata.yaml``
 the ``*.mcap`` files in it, as a killed recorder leaves them) or one ``.mcap`` file.
+
+A run recorded under a ROS namespace (``hydrosync run --namespace /cell_a``) has its contract
+topics under it (``/cell_a/arm_1/command``); :func:`read_run` strips that one namespace and keeps it
+in :attr:`RunData.namespace`, so the scorer reads such bags unchanged.
 """
 from __future__ import annotations
 
@@ -26,10 +30,14 @@ from hydro_sync_nodes.contract import (
     FOLLOWER_LEAVES,
     METADATA_NAME,
     MSG_JOINT_TRAJECTORY,
+    MSG_MARKER_ARRAY,
     TOPIC_REFERENCE,
+    TOPIC_VIZ,
     arm_topic,
+    bag_namespace,
     ns_to_seconds,
     parse_arm_topic,
+    split_topic,
 )
 from hydro_sync_nodes.engine.runlog import FollowerLog, RunLog
 
@@ -50,6 +58,7 @@ __all__ = [
     'RunData',
     'TrajectorySeries',
     'bag_files',
+    'contract_topic_type',
     'contract_type',
     'custom_data_metadata',
     'read_run',
@@ -125,8 +134,11 @@ class RunData:
         reference: ``/leader/reference``.
         followers: one :class:`FollowerData` per follower, index 0 = ``/arm_1``.
         metadata: the ``hydro_sync`` metadata (empty if the bag has none).
-        other_topics: ``{topic: msgtype}`` of recorded topics outside the contract (not decoded).
+        other_topics: ``{topic: msgtype}`` of recorded topics not decoded here (``/viz/arms``,
+            ``/diagnostics``, anything else), with the names as recorded.
         complete: every file ended with its footer (false for a read of a killed recording).
+        namespace: the ROS namespace the contract topics were recorded under (``''`` for none,
+            e.g. ``'/cell_a'``); series keep the names as recorded in ``topic``.
     """
 
     path: Path
@@ -135,6 +147,7 @@ class RunData:
     metadata: dict[str, str]
     other_topics: dict[str, str]
     complete: bool
+    namespace: str = ''
 
     def to_runlog(self) -> RunLog:
         """The run as a :class:`RunLog` (inverse of :func:`~hydro_sync_nodes.bag.export.write_run`).
@@ -291,25 +304,38 @@ def custom_data_metadata(info: dict[str, Any] | None) -> dict[str, str]:
 
 
 def contract_type(topic: str) -> str | None:
-    """Message type the contract gives ``topic``, ``None`` outside the contract."""
-    if topic == TOPIC_REFERENCE:
+    """Message type the contract gives a step topic (``/leader/reference``, ``/arm_<i>/<leaf>``, under
+    any namespace), the topics the fast decoders read; ``None`` for any other topic."""
+    parts = split_topic(topic)
+    base = parts[1] if parts is not None else ''
+    if base == TOPIC_REFERENCE:
         return MSG_JOINT_TRAJECTORY
-    parsed = parse_arm_topic(topic)
+    parsed = parse_arm_topic(base)
     if parsed is not None and parsed[1] in FOLLOWER_LEAVES:
         return FOLLOWER_LEAVES[parsed[1]][0]
     return None
 
 
-def _required_topics(channels: dict[str, str], path: Path) -> tuple[int, dict[str, str]]:
-    arms = sorted({parsed[0] for t in channels if (parsed := parse_arm_topic(t))})
+def contract_topic_type(topic: str) -> str | None:
+    """Message type the contract gives ``topic`` (the step topics and ``/viz/arms``, any namespace), else ``None``."""
+    parts = split_topic(topic)
+    if parts is not None and parts[1] == TOPIC_VIZ:
+        return MSG_MARKER_ARRAY
+    return contract_type(topic)
+
+
+def _required_topics(channels: dict[str, str], path: Path, namespace: str) -> tuple[int, dict[str, str]]:
+    """Follower count and ``{recorded name: type}`` of the step topics a run needs."""
+    bases = {parts[1] for t in channels if (parts := split_topic(t)) is not None and parts[0] == namespace}
+    arms = sorted({parsed[0] for t in bases if (parsed := parse_arm_topic(t))})
     n = arms[-1] + 1 if arms else 0
-    required = {TOPIC_REFERENCE: MSG_JOINT_TRAJECTORY}
+    required = {namespace + TOPIC_REFERENCE: MSG_JOINT_TRAJECTORY}
     for i in range(n):
         for leaf, (msgtype, _) in FOLLOWER_LEAVES.items():
-            required[arm_topic(i, leaf)] = msgtype
+            required[namespace + arm_topic(i, leaf)] = msgtype
     missing = [t for t in required if t not in channels]
     if not arms:
-        missing.append('/arm_1/...')
+        missing.append(f'{namespace}/arm_1/...')
     if missing:
         msg = f'{path} lacks required topics: {", ".join(missing)}.'
         raise BagFormatError(msg)
@@ -321,7 +347,7 @@ def _required_topics(channels: dict[str, str], path: Path) -> tuple[int, dict[st
 
 
 class _ContractTopics:
-    """Container test for topic names of the contract (any follower number)."""
+    """Container test for the step topics of the contract (any follower number, any namespace)."""
 
     def __contains__(self, topic: object) -> bool:
         return isinstance(topic, str) and contract_type(topic) is not None
@@ -388,13 +414,18 @@ def read_run(path: Path | str, *, allow_truncated: bool = False) -> RunData:
 
     Raises:
         BagFormatError: the path is missing or not an MCAP bag; a required topic is missing or
-            has another type or encoding; a message cannot be decoded or a topic changes shape.
+            has another type or encoding; a message cannot be decoded or a topic changes shape;
+            the contract topics sit under several namespaces.
     """
     path = Path(path)
     files, info = bag_files(path)
     scans = [scan_mcap(file, topics=_ContractTopics(), allow_truncated=allow_truncated) for file in files]
     types = _channel_types(scans, path)
-    n, required = _required_topics(types, path)
+    try:
+        namespace = bag_namespace(types)
+    except ValueError as exc:
+        raise BagFormatError(f'{path} {exc}.') from None
+    n, required = _required_topics(types, path, namespace)
 
     raw: dict[str, tuple[list[int], list[bytes]]] = {t: ([], []) for t in required}
     for scan in scans:
@@ -406,10 +437,10 @@ def read_run(path: Path | str, *, allow_truncated: bool = False) -> RunData:
                 data.extend(msgs.data)
 
     def js(topic: str) -> JointStateSeries:
-        return _joint_state_series(topic, *raw.pop(topic))
+        return _joint_state_series(namespace + topic, *raw.pop(namespace + topic))
 
     def traj(topic: str) -> TrajectorySeries:
-        return _trajectory_series(topic, *raw.pop(topic))
+        return _trajectory_series(namespace + topic, *raw.pop(namespace + topic))
 
     reference = traj(TOPIC_REFERENCE)
     followers = tuple(
@@ -431,4 +462,5 @@ def read_run(path: Path | str, *, allow_truncated: bool = False) -> RunData:
         metadata=_hydro_metadata(scans, info),
         other_topics={t: m for t, m in types.items() if t not in required},
         complete=all(s.complete for s in scans),
+        namespace=namespace,
     )

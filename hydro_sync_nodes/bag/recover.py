@@ -22,7 +22,7 @@ from hydro_sync_nodes.contract import METADATA_NAME, MSG_JOINT_STATE
 
 from .cdr import decode_joint_state, decode_joint_state_batch, decode_joint_trajectory, decode_joint_trajectory_batch
 from .errors import BagFormatError
-from .reader import YAML_LOADER, contract_type, custom_data_metadata
+from .reader import YAML_LOADER, contract_topic_type, contract_type, custom_data_metadata
 from .typestore import jazzy_typestore
 from .walk import DroppedRange, FileWalk, McapFile, Problems, locate_bag
 from .writer import DEFAULT_QOS, BagWriter
@@ -113,7 +113,7 @@ class _Rebuild:
 
     def _type(self, walk: FileWalk, channel: Channel) -> tuple[str | None, str]:
         """Output type of a channel, or ``None`` and why it cannot be written."""
-        contract = contract_type(channel.topic)
+        contract = contract_topic_type(channel.topic)
         if contract is not None:
             return contract, ''  # the contract fixes the type, even when the schema is lost or damaged
         schema = walk.schema(channel.schema_id)

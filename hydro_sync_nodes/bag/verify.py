@@ -20,13 +20,15 @@ from hydro_sync_nodes.contract import (
     METADATA_NAME,
     MSG_JOINT_STATE,
     TOPIC_REFERENCE,
+    TOPIC_VIZ,
     arm_topic,
     parse_arm_topic,
+    split_topic,
 )
 
 from .cdr import decode_joint_state, decode_joint_state_batch, decode_joint_trajectory, decode_joint_trajectory_batch
 from .errors import BagFormatError
-from .reader import contract_type, custom_data_metadata
+from .reader import contract_topic_type, contract_type, custom_data_metadata
 from .records import MAGIC, opname
 from .typestore import SCHEMA_ENCODING, jazzy_typestore, msgdef_ros2
 from .walk import MAX_PROBLEMS_KEPT, FileWalk, McapFile, Problem, Problems, locate_bag
@@ -237,7 +239,7 @@ def _check_file(walk: FileWalk, typestore: Typestore) -> None:
             continue
         if channel.encoding != 'cdr':
             p(None, f'channel {channel.topic} has message encoding {channel.encoding!r}, expected cdr')
-        contract = contract_type(channel.topic)
+        contract = contract_topic_type(channel.topic)
         if contract is not None and schema.name != contract:
             p(None, f'channel {channel.topic} has type {schema.name}, the topic contract says {contract}')
         if schema.id not in bad_schemas:
@@ -387,11 +389,16 @@ def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems) -> N
         if copy and copy != record:
             problems.add('metadata.yaml', None, f'custom_data {METADATA_NAME} differs from the MCAP metadata record')
     topics = {c.topic for w in walks for c in {**w.summary_channels, **w.channels}.values()}
-    arms = sorted({parsed[0] for t in topics if (parsed := parse_arm_topic(t))})
-    if arms or TOPIC_REFERENCE in topics:
+    by_space: dict[str, set[str]] = {}
+    for t in topics:
+        parts = split_topic(t)
+        if parts is not None and parts[1] != TOPIC_VIZ:
+            by_space.setdefault(parts[0], set()).add(parts[1])
+    for space, bases in sorted(by_space.items()):
+        arms = sorted({parsed[0] for t in bases if (parsed := parse_arm_topic(t))})
         followers = arms[-1] + 1 if arms else 1
         required = [TOPIC_REFERENCE] + [arm_topic(i, leaf) for i in range(followers) for leaf in FOLLOWER_LEAVES]
-        missing = [t for t in required if t not in topics]
+        missing = [space + t for t in required if t not in bases]
         if missing:
             problems.add(where, None, f'the run lacks contract topic(s) {", ".join(missing)}')
 

@@ -90,7 +90,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description='Subscribe (serialized, no decoding) to topics of the ROS graph of this shell\'s '
         'ROS_DOMAIN_ID and write them to a new rosbag2/MCAP bag with crash-safe chunks. Stops on Ctrl-C, '
         'after --duration, or once nothing arrived for --idle seconds. Without --topics every topic that '
-        'appears is recorded except /rosout, /parameter_events and /hydro_sync/*.',
+        'appears is recorded except /rosout, /parameter_events and the hydro_sync/ status topics (of any namespace).',
     )
     rec.add_argument('out', type=Path, metavar='OUT', help='bag directory to create')
     rec.add_argument('--topics', nargs='+', metavar='TOPIC', help='record only these topics (waited for)')
@@ -100,6 +100,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help='log time: arrival (wall clock, default) or the header stamp of stamped types')
     rec.add_argument('--discovery', type=float, default=10.0, metavar='S',
                      help='how long to wait for the topics of --topics to appear (default 10)')
+    rec.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd',
+                     help='MCAP chunk compression of the bag (default zstd)')
     rec.set_defaults(func=run_record)
 
 
@@ -164,5 +166,6 @@ def run_record(args: argparse.Namespace) -> int:
     from ..nodes.player import record
 
     result = record(args.out, topics=args.topics, duration=args.duration, idle=args.idle, stamp=args.stamp,
-                    discovery=args.discovery, log=lambda m: print(m, flush=True), bounded_teardown=True)
+                    discovery=args.discovery, log=lambda m: print(m, flush=True), bounded_teardown=True,
+                    compression=args.compression)
     return EXIT_OK if result.message_count else EXIT_FAILURE

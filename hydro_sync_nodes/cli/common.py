@@ -1,11 +1,13 @@
-"""Shared CLI plumbing: exit codes, one-line errors, progress display."""
+"""Shared CLI plumbing: exit codes, one-line errors, progress bars (tqdm)."""
 from __future__ import annotations
 
 import sys
-import time
 from typing import TextIO
 
-__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_OK', 'Progress', 'error', 'warning']
+from tqdm import tqdm
+
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_OK', 'RunsProgress', 'error', 'progress_bar', 'rtf_postfix',
+           'warning']
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -24,31 +26,45 @@ def warning(message: str, stream: TextIO | None = None) -> None:
     print(f'hydrosync: warning: {text}', file=stream or sys.stderr)
 
 
-class Progress:
-    """A one-line progress bar on a terminal; silent when the stream is not a terminal."""
+def progress_bar(desc: str, total: int | None = None, *, unit: str = 'step', quiet: bool = False,
+                 stream: TextIO | None = None) -> tqdm:
+    """A tqdm bar on stderr (elapsed, ETA, rate), silent when ``quiet`` or when the stream is not a terminal."""
+    out = stream or sys.stderr
+    return tqdm(total=total, desc=desc, unit=unit, file=out, dynamic_ncols=True, mininterval=0.2, leave=True,
+                disable=quiet or not out.isatty(), unit_scale=unit == 'step')
 
-    def __init__(self, label: str, stream: TextIO | None = None, enabled: bool | None = None) -> None:
+
+def rtf_postfix(bar: tqdm, sim_time: float, extra: str = '') -> None:
+    """Show the real-time factor (sim time over the bar's elapsed wall time) as the bar's postfix."""
+    elapsed = bar.format_dict.get('elapsed') or 0.0
+    rtf = f'rtf {sim_time / elapsed:.2f}' if elapsed > 0 else 'rtf -'
+    bar.set_postfix_str(f'{rtf}{", " + extra if extra else ""}', refresh=False)
+
+
+class RunsProgress:
+    """A progress callback for the comparison library's one-line messages (``[k/N] ...`` per run).
+
+    The ``[k/N]`` messages move a tqdm bar (runs done, ETA); the last run's line is its postfix.
+    Every other message is printed above the bar (on stderr, also without a terminal).
+    """
+
+    def __init__(self, desc: str, *, quiet: bool = False, stream: TextIO | None = None) -> None:
         self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.label = label
-        self.start = time.perf_counter()
-        self._last = 0.0
+        self.quiet = quiet
+        self.bar = progress_bar(desc, None, unit='run', quiet=quiet, stream=self.stream)
 
-    def __call__(self, done: int, total: int, sim_time: float | None = None) -> None:
-        if not self.enabled:
+    def __call__(self, message: str) -> None:
+        if self.quiet:
             return
-        now = time.perf_counter()
-        if done < total and now - self._last < 0.1:
-            return
-        self._last = now
-        frac = done / total if total else 1.0
-        width = 30
-        bar = '#' * int(frac * width) + '-' * (width - int(frac * width))
-        elapsed = now - self.start
-        extra = ''
-        if sim_time is not None and elapsed > 0:
-            extra = f'  t={sim_time:7.2f} s  rtf={sim_time / elapsed:5.2f}'
-        self.stream.write(f'\r{self.label} [{bar}] {frac * 100:5.1f}%{extra}')
-        if done >= total:
-            self.stream.write('\n')
-        self.stream.flush()
+        head, sep, rest = message.partition('] ')
+        done, slash, total = head.lstrip('[').partition('/')
+        if message.startswith('[') and sep and slash and done.isdigit() and total.isdigit():
+            if self.bar.total != int(total):
+                self.bar.total = int(total)
+            self.bar.update(int(done) - self.bar.n)
+            self.bar.set_postfix_str(rest[:60], refresh=True)
+        else:
+            self.bar.write(message, file=self.stream)
+
+    def close(self) -> None:
+        self.bar.close()

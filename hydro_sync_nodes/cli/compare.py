@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import EXIT_FAILURE, EXIT_OK
+from .common import EXIT_FAILURE, EXIT_OK, RunsProgress
 
 __all__ = ['add_parser', 'run', 'run_tune']
 
@@ -55,7 +55,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='also write the paper comparison report (Markdown) and its figures')
     p.add_argument('--figures', type=Path, metavar='DIR', help='figure directory of --report (default: FILE\'s '
                    'directory/figures)')
-    p.add_argument('--quiet', action='store_true', help='no progress lines')
+    p.add_argument('--quiet', action='store_true', help='no progress bar or progress lines')
     p.set_defaults(func=run)
 
     t = sub.add_parser(
@@ -72,7 +72,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.add_argument('--budget', type=int, metavar='N', help='candidates per controller (default: tuning.budget)')
     t.add_argument('--jobs', type=int, default=_cores(), metavar='N',
                    help='parallel runs (processes); default: the number of cores (%(default)s here)')
-    t.add_argument('--quiet', action='store_true', help='no progress lines')
+    t.add_argument('--quiet', action='store_true', help='no progress bar or progress lines')
     t.set_defaults(func=run_tune)
 
 
@@ -90,8 +90,12 @@ def run(args: argparse.Namespace) -> int:
                              duration=args.duration, gains=_split(args.gains))
     command = 'hydrosync ' + ' '.join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ['compare'] else ''
     start = time.perf_counter()
-    result = run_comparison(config, args.out, jobs=args.jobs, overwrite=args.overwrite,
-                            progress=None if args.quiet else _log, command=command, batch=args.batch)
+    bar = RunsProgress('compare', quiet=args.quiet)
+    try:
+        result = run_comparison(config, args.out, jobs=args.jobs, overwrite=args.overwrite,
+                                progress=None if args.quiet else bar, command=command, batch=args.batch)
+    finally:
+        bar.close()
     wall = time.perf_counter() - start
     runs = result.runs()
     print(f'{len(runs)} runs in {wall:.1f} s ({args.jobs} job{"s" if args.jobs != 1 else ""}); '
@@ -120,8 +124,12 @@ def run_tune(args: argparse.Namespace) -> int:
         raise ConfigError(f'--jobs must be >= 1, got {args.jobs}')
     config = load_comparison([args.config], gains=['spec'])
     chosen = parse_controllers(args.controllers, '--controllers')
-    result = tune_gains(config, controllers=chosen, jobs=args.jobs, out_dir=args.out, budget=args.budget,
-                        progress=None if args.quiet else _log)
+    bar = RunsProgress('tune', quiet=args.quiet)
+    try:
+        result = tune_gains(config, controllers=chosen, jobs=args.jobs, out_dir=args.out, budget=args.budget,
+                            progress=None if args.quiet else bar)
+    finally:
+        bar.close()
     for name, r in result['controllers'].items():
         gains = ', '.join(f'{k} = {v:g}' for k, v in r['params'].items())
         print(f'{name}: {gains} (RMSE {r["rmse"]:.5f}, E {r["energy_u2"]:.3f}; {r["note"]})')

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Sequence
 
@@ -13,7 +14,7 @@ __all__ = ['build_parser', 'main']
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import bag, compare, report, run, score, sim, validate
+    from . import bag, compare, layout, report, run, score, sim, validate
 
     parser = argparse.ArgumentParser(
         prog='hydrosync',
@@ -29,14 +30,29 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_parser(sub)
     report.add_parser(sub)
     bag.add_parser(sub)
+    layout.add_parser(sub)
     return parser
+
+
+def _output_closed() -> int:
+    """The reader of stdout went away (``hydrosync bag info BAG | head -1``): stop quietly, as it asked."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush must not fail again
+    except (OSError, ValueError):
+        pass
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:
+        return _output_closed()
     except ConfigError as exc:
         error(str(exc))
         return EXIT_BAD_INPUT

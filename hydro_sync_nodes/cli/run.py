@@ -2,15 +2,15 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 from ..core.errors import ConfigError
 from ..engine.overrides import apply_overrides
 from ..engine.scenario import load_scenario
-from .common import EXIT_FAILURE, EXIT_OK, error, warning
-from .sim import add_override_arguments, overrides, prepare_out
+from .common import EXIT_FAILURE, EXIT_OK, error, progress_bar, warning
+from .sim import add_compression_argument, add_namespace_argument, add_override_arguments, namespace_of, overrides, \
+    prepare_out
 
 __all__ = ['add_arguments', 'add_parser', 'run']
 
@@ -50,34 +50,31 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--followers-per-process', type=int, default=1, metavar='K',
                    help='with --layout per_node: run the followers K to a process (default 1)')
     p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
+    add_namespace_argument(p, 'ROS namespace of every node and topic (e.g. /cell_a: /cell_a/arm_1/joint_states); '
+                              'runs under different namespaces can share one ROS domain (--domain-id)')
+    add_compression_argument(p)
     add_override_arguments(p)
-    p.add_argument('--quiet', action='store_true', help='print only the bag path')
+    p.add_argument('--quiet', action='store_true', help='print only the bag path (no progress bar)')
 
 
-def _progress_line(enabled: bool) -> Any:
-    state = {'shown': False}
+class _RunBar:
+    """The plant's progress (``status.json``) on a tqdm bar: steps, elapsed, ETA, RTF and late share as postfix."""
 
-    def show(st: dict[str, Any]) -> None:
-        if not enabled:
-            return
-        steps, total = int(st.get('steps', 0) or 0), int(st.get('n_steps', 0) or 0)
-        frac = steps / total if total else 0.0
-        bar = '#' * int(frac * 30) + '-' * (30 - int(frac * 30))
-        rtf = st.get('rtf')
-        late = ''
+    def __init__(self, total: int, quiet: bool) -> None:
+        self.bar = progress_bar('run', total, quiet=quiet)
+
+    def __call__(self, st: dict[str, Any]) -> None:
+        steps = int(st.get('steps', 0) or 0)
+        self.bar.update(max(0, steps - self.bar.n))
+        rtf, parts = st.get('rtf'), [str(st.get('state', '?'))]
+        if rtf is not None:
+            parts.append(f'rtf {rtf:.2f}')
         if st.get('mode') == 'realtime' and steps:
-            late = f'  late {st.get("late_periods", 0) / steps * 100:5.1f}%'
-        sys.stderr.write(f'\r{st.get("state", "?"):9s} [{bar}] {frac * 100:5.1f}%  t={float(st.get("sim_time", 0.0)):7.2f} s'
-                         f'  rtf={rtf if rtf is not None else "-"}{late}   ')
-        sys.stderr.flush()
-        state['shown'] = True
+            parts.append(f'late {st.get("late_periods", 0) / steps * 100:.1f}%')
+        self.bar.set_postfix_str(', '.join(parts), refresh=False)
 
-    def end() -> None:
-        if state['shown']:
-            sys.stderr.write('\n')
-
-    show.end = end  # type: ignore[attr-defined]
-    return show
+    def end(self) -> None:
+        self.bar.close()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -96,20 +93,25 @@ def run(args: argparse.Namespace) -> int:
         if value is not None and not value > 0:
             raise ConfigError(f'--{name.replace("_", "-")} must be > 0 s, got {value:g}')
     scenario = apply_overrides(load_scenario(args.config), **overrides(args))
+    namespace = namespace_of(args)
     prepare_out(args.out, args.overwrite)
-    show = _progress_line(enabled=not args.quiet and sys.stderr.isatty())
-    result = run_system(scenario, args.out, mode=args.mode, domain_id=args.domain_id, timeout=args.timeout,
-                        startup_timeout=args.startup_timeout, stall_timeout=args.stall_timeout, progress=show,
-                        layout=args.layout, followers_per_process=args.followers_per_process)
-    show.end()
+    show = _RunBar(scenario.n_steps, args.quiet)
+    try:
+        result = run_system(scenario, args.out, mode=args.mode, domain_id=args.domain_id, timeout=args.timeout,
+                            startup_timeout=args.startup_timeout, stall_timeout=args.stall_timeout, progress=show,
+                            layout=args.layout, followers_per_process=args.followers_per_process,
+                            namespace=namespace, compression=args.compression)
+    finally:
+        show.end()
     st = result.stats
     if args.quiet:
         print(result.bag)
     else:
         print(f'bag: {result.bag}')
         print(f'  logs and config: {result.run_dir}')
+        where = f' under namespace {namespace}' if namespace else ''
         print(f'  scenario {scenario.name}, controller {scenario.controller.name}, {scenario.n_followers} followers, '
-              f'{args.mode} on ROS domain {result.domain_id}; status: {result.status}')
+              f'{args.mode} on ROS domain {result.domain_id}{where}; status: {result.status}')
         if st:
             line = (f'  {st.get("steps")} of {st.get("n_steps")} steps ({st.get("sim_time")} s simulated) in '
                     f'{st.get("wall_time")} s, real-time factor {st.get("rtf")}')

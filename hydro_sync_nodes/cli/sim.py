@@ -10,9 +10,10 @@ from typing import Any
 from ..core.errors import ConfigError
 from ..engine.overrides import apply_overrides
 from ..engine.scenario import load_scenario
-from .common import EXIT_FAILURE, EXIT_OK, Progress, error
+from .common import EXIT_FAILURE, EXIT_OK, error, progress_bar, rtf_postfix
 
-__all__ = ['add_override_arguments', 'add_parser', 'overrides', 'prepare_out', 'run']
+__all__ = ['add_compression_argument', 'add_namespace_argument', 'add_override_arguments', 'add_parser',
+           'namespace_of', 'overrides', 'prepare_out', 'run']
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -26,9 +27,30 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', type=Path, required=True, metavar='DIR', help='bag directory to create')
     p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
     add_override_arguments(p)
-    p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd', help='MCAP chunk compression')
-    p.add_argument('--quiet', action='store_true', help='print only the bag path')
+    add_compression_argument(p)
+    add_namespace_argument(p, 'write every topic under this ROS namespace, as `hydrosync run --namespace` '
+                              'records it (e.g. /cell_a: /cell_a/arm_1/joint_states)')
+    p.add_argument('--quiet', action='store_true', help='print only the bag path (no progress bar)')
     p.set_defaults(func=run)
+
+
+def add_compression_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd',
+                   help='MCAP chunk compression of the bag (default zstd)')
+
+
+def add_namespace_argument(p: argparse.ArgumentParser, text: str) -> None:
+    p.add_argument('--namespace', metavar='NS', default='', help=text)
+
+
+def namespace_of(args: argparse.Namespace) -> str:
+    """``--namespace`` as an absolute ROS namespace (``''`` for none); a bad one is bad input."""
+    from ..contract import normalize_namespace
+
+    try:
+        return normalize_namespace(args.namespace)
+    except ValueError as exc:
+        raise ConfigError(f'--namespace: {exc}') from None
 
 
 def add_override_arguments(p: argparse.ArgumentParser) -> None:
@@ -59,14 +81,23 @@ def run(args: argparse.Namespace) -> int:
     from ..engine.simulate import simulate
 
     scenario = apply_overrides(load_scenario(args.config), **overrides(args))
+    namespace = namespace_of(args)
     prepare_out(args.out, args.overwrite)
-    progress = Progress(f'sim {scenario.name}/{scenario.controller.name}', enabled=None if not args.quiet else False)
     dt = scenario.dt
+    bar = progress_bar(f'sim {scenario.name}/{scenario.controller.name}', scenario.n_steps, quiet=args.quiet)
+
+    def progress(k: int, total: int) -> None:
+        bar.update(k - bar.n)
+        rtf_postfix(bar, k * dt)
+
     start = time.perf_counter()
-    log = simulate(scenario, progress=lambda k, K: progress(k, K, k * dt))
+    try:
+        log = simulate(scenario, progress=progress)
+    finally:
+        bar.close()
     sim_wall = time.perf_counter() - start
     start = time.perf_counter()
-    summary = write_run(log, args.out)
+    summary = write_run(log, args.out, compression=args.compression, namespace=namespace)
     bag_wall = time.perf_counter() - start
     status = log.metadata.get('status', 'completed')
     if args.quiet:
@@ -76,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'  scenario {scenario.name}, controller {scenario.controller.name}, {scenario.n_followers} followers, '
               f'{len(log.t)} steps of {dt * 1e3:g} ms ({len(log.t) * dt:g} s simulated)')
         print(f'  simulated in {sim_wall:.2f} s, bag written in {bag_wall:.2f} s: '
-              f'{summary.message_count} messages, {summary.size_bytes / 1e6:.1f} MB')
+              f'{summary.message_count} messages, {summary.size_bytes / 1e6:.1f} MB ({args.compression})')
     if status != 'completed':
         error(f'run {status}; the bag holds the steps before that')
         return EXIT_FAILURE

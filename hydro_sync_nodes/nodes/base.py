@@ -1,6 +1,8 @@
 """What the four nodes share: parameters, scenario, QoS, the start-up handshake, status and shutdown.
 
-Life of a node (``/hydro_sync/node_status`` carries each node's state as JSON, latched):
+Life of a node (``hydro_sync/node_status`` carries each node's state as JSON, latched, for the
+start-up handshake and the end of a run; ``diagnostics`` carries the same state for standard
+tools as ``diagnostic_msgs/DiagnosticArray``, about once a second and on every change):
 
 1. ``starting``: parameters are read, the scenario is loaded, every publisher and subscription
    of :func:`~hydro_sync_nodes.nodes.graph_spec.endpoints` is created.
@@ -27,16 +29,19 @@ from importlib import import_module
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from std_msgs.msg import String
 
+from ..contract import relative
 from ..core.errors import ConfigError
 from ..engine.scenario import Scenario, load_scenario
 from . import graph_spec, params
@@ -57,6 +62,14 @@ RUN_TERMINAL = ('completed', 'failed', 'stopped')
 
 _READY_POLL = 0.02  # start-up match check period [s]
 _WATCHDOG_PERIOD = 0.25  # watchdog period [s]
+DIAGNOSTICS_PERIOD = 1.0
+"""``diagnostics`` period [s]; a change of state is published at once as well."""
+
+OK, WARN, ERROR, STALE = (int.from_bytes(level, 'little') for level in
+                          (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE))
+_PARAM_TYPES = {'string': Parameter.Type.STRING, 'integer': Parameter.Type.INTEGER,
+                'double': Parameter.Type.DOUBLE, 'bool': Parameter.Type.BOOL}
+_KNOWN_PARAMETERS = {p.name for p in params.PARAMETERS}
 
 
 def msg_class(msgtype: str) -> type:
@@ -81,7 +94,11 @@ class RunNode(Node):
         own = None
         if self.kind == 'follower' and index is not None:
             own = [Parameter('follower', Parameter.Type.INTEGER, index + 1)]
-        super().__init__(name, start_parameter_services=False, parameter_overrides=own)
+        try:  # read-only parameter services: ros2 param list/get work, set is refused
+            super().__init__(name, parameter_overrides=own)
+        except InvalidParameterTypeException:  # use_sim_time, declared by rclpy itself
+            raise ConfigError(f'{name}: parameter use_sim_time must be true or false (bool); '
+                              'e.g. -p use_sim_time:=false') from None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.finished: Future = Future()
         self.exit_code = EXIT_FAILURE
@@ -94,13 +111,25 @@ class RunNode(Node):
         self.plant_lost_at: float | None = None  # steady time the plant's liveliness was lost (until it is back)
 
         self.param: dict[str, Any] = {}
+        given = getattr(self, '_parameter_overrides', {})
+        unknown = sorted(set(given) - _KNOWN_PARAMETERS)
+        if unknown:
+            raise ConfigError(f'{self.get_name()}: unknown parameter(s) {", ".join(unknown)}; see --help for the '
+                              'parameters of this node')
         for p in params.for_kind(self.kind):
             if p.name == 'use_sim_time':
                 continue
+            if p.name in given:  # an integer for a double is taken as that number; another type is refused
+                try:
+                    value = params.coerce(p, given[p.name].value)
+                except ConfigError as exc:
+                    raise ConfigError(f'{self.get_name()}: {exc}') from None
+                given[p.name] = Parameter(p.name, _PARAM_TYPES[p.type], value)
             desc = ParameterDescriptor(description=p.description, read_only=True)
             self.param[p.name] = self.declare_parameter(p.name, p.default, desc).value
             if p.required and self.param[p.name] in ('', 0):
-                raise ConfigError(f'{self.get_name()}: parameter {p.name!r} is required ({p.description})')
+                raise ConfigError(f'{self.get_name()}: parameter {p.name} is required ({p.description}); '
+                                  f'e.g. --ros-args -p {p.name}:={params.example(p)} (see --help)')
         self.mode: str = self.param['mode']
         if self.mode not in MODES:
             raise ConfigError(f'{self.get_name()}: parameter mode must be one of {", ".join(MODES)}, got {self.mode!r}')
@@ -125,9 +154,12 @@ class RunNode(Node):
 
         self._status_pub = self.create_publisher(String, graph_spec.TOPIC_NODE_STATUS, self.qos('status'))
         self.create_subscription(String, graph_spec.TOPIC_NODE_STATUS, self._on_status, self.qos('status_in'))
+        self._diag_pub = self.publisher(graph_spec.DIAGNOSTICS)
+        self._diag_state = ''
         self._startup_t0 = time.monotonic()
         self._ready_timer = self.create_timer(_READY_POLL, self._check_ready, clock=self.steady)
         self._watchdog = self.create_timer(_WATCHDOG_PERIOD, self._on_watchdog, clock=self.steady)
+        self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=self.steady)
 
     # ------------------------------------------------------------------ endpoints
 
@@ -140,15 +172,25 @@ class RunNode(Node):
                 return e
         raise RuntimeError(f'{self.get_name()}: {direction} {topic} is not declared in graph_spec')
 
+    @property
+    def namespace(self) -> str:
+        """The node's namespace, ``''`` for none (``/cell_a`` under ``-r __ns:=/cell_a``)."""
+        ns = self.get_namespace()
+        return '' if ns == '/' else ns
+
     def publisher(self, topic: str) -> Any:
-        """Create the declared publisher of ``topic``."""
+        """Create the declared publisher of ``topic`` (a contract name such as ``/arm_1/command``, used
+        relative to the node's namespace)."""
+        topic = relative(topic)
         e = self._declared('pub', topic)
         pub = self.create_publisher(msg_class(e.msgtype), topic, self.qos(e.qos))
         self._pubs[topic] = pub
         return pub
 
     def subscription(self, topic: str, callback: Any, *, deadline: Any = None, liveliness: Any = None) -> Any:
-        """Create the declared subscription of ``topic``; ``callback`` gets the serialized message (bytes)."""
+        """Create the declared subscription of ``topic`` (relative, as :meth:`publisher`); ``callback`` gets the
+        serialized message (bytes)."""
+        topic = relative(topic)
         e = self._declared('sub', topic)
         events = SubscriptionEventCallbacks(deadline=deadline, liveliness=liveliness)
         sub = self.create_subscription(msg_class(e.msgtype), topic, callback, self.qos(e.qos),
@@ -198,6 +240,47 @@ class RunNode(Node):
         msg = String()
         msg.data = json.dumps({'node': self.get_name(), 'state': self.state, **fields}, sort_keys=True)
         self._status_pub.publish(msg)
+        if self.state != self._diag_state:
+            self.publish_diagnostics()
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def sim_time_ns(self) -> int:
+        """Sim time this node has reached [ns]: the stamp of its diagnostics (so they sit in the run's timeline)."""
+        return 0
+
+    def diagnostics(self) -> tuple[int, str, dict[str, Any]]:
+        """``(level, message, values)`` of this node for ``diagnostics``; subclasses add their counters."""
+        if self.state == 'failed':
+            level = ERROR
+        elif self.state == 'starting' or self.plant_lost_at is not None:
+            level = STALE  # not yet producing, or its input (the plant) is gone
+        else:
+            level = OK
+        message = 'running' if self.state == 'ready' and self.plant_state == 'running' else self.state
+        if self.plant_lost_at is not None:
+            message += '; lost the plant'
+        return level, message, {'state': self.state, 'mode': self.mode, 'plant': self.plant_state}
+
+    def hardware_id(self) -> str:
+        return f'scenario {self.scenario.name}'
+
+    def publish_diagnostics(self) -> None:
+        """Publish one ``DiagnosticArray`` with this node's status (level, message, counters as key/values)."""
+        level, message, values = self.diagnostics()
+        self._diag_state = self.state
+        status = DiagnosticStatus()
+        status.level = bytes([level])
+        status.name = self.get_fully_qualified_name().lstrip('/')
+        status.message = message[:300]
+        status.hardware_id = self.hardware_id()
+        status.values = [KeyValue(key=str(k), value=v if isinstance(v, str) else json.dumps(v, sort_keys=True))
+                         for k, v in values.items()]
+        msg = DiagnosticArray()
+        sec, nanosec = divmod(max(0, int(self.sim_time_ns())), 1_000_000_000)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        msg.status = [status]
+        self._diag_pub.publish(msg)
 
     def _on_status(self, msg: String) -> None:
         try:
@@ -324,8 +407,12 @@ class RunNode(Node):
 
 
 def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
-    """Run one node until it finishes or is interrupted; returns the process exit code."""
+    """Run one node until it finishes or is interrupted; returns the process exit code (``--help``: its
+    parameters)."""
     argv = list(sys.argv if args is None else args)
+    if params.wants_help(argv):
+        print(params.help_text([cls.kind], f'hydrosync_{cls.kind}'))
+        return EXIT_OK
 
     def make() -> list[RunNode]:
         if cls.kind != 'follower':
@@ -348,7 +435,12 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
     except ConfigError as exc:
         print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: BLE001 - malformed --ros-args: one line, not a traceback
+        text = ' '.join(str(exc).split()) or type(exc).__name__
+        print(f'hydro_sync_nodes: error: bad ROS arguments: {text}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     nodes: list[RunNode] = []
     retired: set[int] = set()
     code = EXIT_FAILURE

@@ -19,8 +19,9 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 
-from .base import EXIT_BAD_INPUT, RunNode, run_nodes
-from .params import peek_parameter
+from .base import EXIT_BAD_INPUT, EXIT_OK, RunNode, run_nodes
+from .graph_spec import KINDS as NODE_KINDS
+from .params import help_text, peek_parameter, wants_help
 
 KINDS = ('leader', 'plant', 'recorder')
 
@@ -62,6 +63,9 @@ def make_nodes(names: list[str]) -> Iterator[RunNode]:
 
 def main(args: list[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
+    if wants_help(argv):
+        print(help_text(list(NODE_KINDS), 'hydrosync_composed'))
+        return EXIT_OK
     ros = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     names = parse_names(argv[1:ros])
     if isinstance(names, str):

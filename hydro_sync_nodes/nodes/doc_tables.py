@@ -15,9 +15,12 @@ _USE = {
     'stream': 'offered by every publisher of a contract topic',
     'stream_in': 'requested by followers, plant and leader',
     'record': 'requested by the recorder',
-    'clock': '/clock publisher and the leader\'s /clock subscription',
-    'status': '/hydro_sync/node_status publishers',
-    'status_in': '/hydro_sync/node_status subscriptions',
+    'clock': 'clock publisher and the leader\'s clock subscription',
+    'viz': 'viz/arms publisher (plant)',
+    'status': 'hydro_sync/node_status publishers',
+    'status_in': 'hydro_sync/node_status subscriptions',
+    'diagnostics': 'diagnostics publishers (every node)',
+    'diagnostics_in': 'the recorder\'s diagnostics subscription',
 }
 
 

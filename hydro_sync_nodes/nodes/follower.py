@@ -41,7 +41,7 @@ from ..core.errors import ConfigError
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
 from ..engine.step import NeighbourInbox, ReferenceInbox, command_row
-from .base import RunNode, main_for
+from .base import ERROR, OK, WARN, RunNode, main_for
 from .wire import joint_state_wire, stamp_ns, trajectory_wire
 
 __all__ = ['FollowerNode', 'main']
@@ -333,6 +333,27 @@ class FollowerNode(RunNode):
             self.progress()
         elif self.run_over:
             self._report_done()
+
+    def sim_time_ns(self) -> int:
+        return max(0, self.next_k - 1) * self.dt_ns
+
+    def hardware_id(self) -> str:
+        return f'arm_{self.index + 1}'
+
+    def diagnostics(self) -> tuple[int, str, dict[str, Any]]:
+        level, message, values = super().diagnostics()
+        safe = self.leader_lost_at is not None and time.monotonic() - self.leader_lost_at > self.leader_timeout
+        if level == OK and (safe or self.leader_lost_at is not None or any(self.counts.values())):
+            level = WARN
+        if safe:
+            message += '; leader lost: safe state (valve centred)'
+        elif self.leader_lost_at is not None:
+            message += '; leader lost: holding its last reference'
+        if self.state == 'failed':
+            level = ERROR
+        values.update(step=self.next_k, n_steps=self.n_steps, controller=self.scenario.controller.name,
+                      **self.counts)
+        return level, message, values
 
 
 def main(args: list[str] | None = None) -> int:

@@ -6,8 +6,10 @@ until every endpoint is matched as :func:`expected_matches` says, and
 them with :data:`DECLARATIONS`, :data:`~hydro_sync_nodes.nodes.qos.PROFILES` and
 :data:`~hydro_sync_nodes.nodes.params.PARAMETERS`).
 
-Topic templates use ``<i>`` for the follower a declaration belongs to and ``<j>`` for a graph
-neighbour of it (1-based in names). Scopes:
+Topic templates are relative ROS names (``arm_<i>/command``), resolved in the node's namespace:
+``/arm_1/command`` without one, ``/cell_a/arm_1/command`` under ``-r __ns:=/cell_a``. They use
+``<i>`` for the follower a declaration belongs to and ``<j>`` for a graph neighbour of it
+(1-based in names). Scopes:
 
 - ``one``: a single topic without placeholder;
 - ``own``: ``<i>`` is the follower node's own number;
@@ -25,20 +27,29 @@ from typing import TYPE_CHECKING
 from ..contract import (
     FOLLOWER_LEAVES,
     MSG_CLOCK,
+    MSG_DIAGNOSTIC_ARRAY,
     MSG_JOINT_STATE,
     MSG_JOINT_TRAJECTORY,
+    MSG_MARKER_ARRAY,
     TOPIC_CLOCK,
+    TOPIC_DIAGNOSTICS,
     TOPIC_REFERENCE,
+    TOPIC_VIZ,
+    relative,
 )
 
 if TYPE_CHECKING:
     from ..core.graph import Topology
 
 __all__ = [
+    'CLOCK',
     'DECLARATIONS',
+    'DIAGNOSTICS',
     'KINDS',
     'MSG_STRING',
+    'REFERENCE',
     'TOPIC_NODE_STATUS',
+    'VIZ',
     'Declaration',
     'Endpoint',
     'endpoints',
@@ -49,8 +60,10 @@ __all__ = [
 ]
 
 KINDS = ('leader', 'follower', 'plant', 'recorder')
-TOPIC_NODE_STATUS = '/hydro_sync/node_status'
+TOPIC_NODE_STATUS = 'hydro_sync/node_status'
+"""JSON start-up and shutdown states (relative name, like every topic here)."""
 MSG_STRING = 'std_msgs/msg/String'
+REFERENCE, CLOCK, VIZ, DIAGNOSTICS = (relative(t) for t in (TOPIC_REFERENCE, TOPIC_CLOCK, TOPIC_VIZ, TOPIC_DIAGNOSTICS))
 
 
 @dataclass(frozen=True)
@@ -84,25 +97,31 @@ def _leaf(leaf: str) -> str:
     return FOLLOWER_LEAVES[leaf][0]
 
 
-_RECORDED = [('/leader/reference', MSG_JOINT_TRAJECTORY, 'one')] + [
-    (f'/arm_<i>/{leaf}', _leaf(leaf), 'every') for leaf in FOLLOWER_LEAVES
-]
+_VIZ_RATE = 'every round(1/(30 dt)) steps'
+_RECORDED = [(REFERENCE, MSG_JOINT_TRAJECTORY, 'one', '1/dt')] + [
+    (f'arm_<i>/{leaf}', _leaf(leaf), 'every', '1/dt') for leaf in FOLLOWER_LEAVES
+] + [(VIZ, MSG_MARKER_ARRAY, 'one', _VIZ_RATE)]
 
 DECLARATIONS: tuple[Declaration, ...] = (
-    Declaration('leader', 'pub', TOPIC_REFERENCE, MSG_JOINT_TRAJECTORY, 'stream', 'one', '', '1/dt'),
-    Declaration('leader', 'sub', TOPIC_CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
-    Declaration('follower', 'sub', '/arm_<i>/joint_states', MSG_JOINT_STATE, 'stream_in', 'own', '', '1/dt'),
-    Declaration('follower', 'sub', '/arm_<j>/shared_state', MSG_JOINT_TRAJECTORY, 'stream_in', 'neighbours', '', '1/dt'),
-    Declaration('follower', 'sub', TOPIC_REFERENCE, MSG_JOINT_TRAJECTORY, 'stream_in', 'one', 'pinned', '1/dt'),
-    Declaration('follower', 'pub', '/arm_<i>/shared_state', MSG_JOINT_TRAJECTORY, 'stream', 'own', '', '1/dt'),
-    Declaration('follower', 'pub', '/arm_<i>/command', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
-    Declaration('follower', 'pub', '/arm_<i>/controller_state', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
-    Declaration('plant', 'sub', '/arm_<i>/command', MSG_JOINT_STATE, 'stream_in', 'every', '', '1/dt'),
-    Declaration('plant', 'pub', '/arm_<i>/joint_states', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
-    Declaration('plant', 'pub', '/arm_<i>/plant_state', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
-    Declaration('plant', 'pub', '/arm_<i>/plant_internals', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
-    Declaration('plant', 'pub', TOPIC_CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
-    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, '', '1/dt') for topic, msgtype, scope in _RECORDED),
+    Declaration('leader', 'pub', REFERENCE, MSG_JOINT_TRAJECTORY, 'stream', 'one', '', '1/dt'),
+    Declaration('leader', 'sub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
+    Declaration('follower', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream_in', 'own', '', '1/dt'),
+    Declaration('follower', 'sub', 'arm_<j>/shared_state', MSG_JOINT_TRAJECTORY, 'stream_in', 'neighbours', '', '1/dt'),
+    Declaration('follower', 'sub', REFERENCE, MSG_JOINT_TRAJECTORY, 'stream_in', 'one', 'pinned', '1/dt'),
+    Declaration('follower', 'pub', 'arm_<i>/shared_state', MSG_JOINT_TRAJECTORY, 'stream', 'own', '', '1/dt'),
+    Declaration('follower', 'pub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
+    Declaration('follower', 'pub', 'arm_<i>/controller_state', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
+    Declaration('plant', 'sub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream_in', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', 'arm_<i>/plant_state', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', 'arm_<i>/plant_internals', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
+    Declaration('plant', 'pub', VIZ, MSG_MARKER_ARRAY, 'viz', 'one', '', _VIZ_RATE),
+    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, '', rate)
+      for topic, msgtype, scope, rate in _RECORDED),
+    Declaration('recorder', 'sub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics_in', 'one', '', '1 Hz per node'),
+    *(Declaration(kind, 'pub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics', 'one', '', '1 Hz and on change')
+      for kind in KINDS),
     *(Declaration(kind, 'pub', TOPIC_NODE_STATUS, MSG_STRING, 'status', 'one', '', 'on change, plant 4 Hz')
       for kind in KINDS),
     *(Declaration(kind, 'sub', TOPIC_NODE_STATUS, MSG_STRING, 'status_in', 'one', '', 'on change, plant 4 Hz')

@@ -73,6 +73,17 @@ class LeaderNode(RunNode):
     def on_ready(self) -> None:
         self.publish_upto(self.lookahead)
 
+    def sim_time_ns(self) -> int:
+        return max(0, self.next_step - 1) * self.dt_ns
+
+    def hardware_id(self) -> str:
+        return 'leader'
+
+    def diagnostics(self) -> tuple[int, str, dict[str, Any]]:
+        level, message, values = super().diagnostics()
+        values.update(published=self.next_step, n_steps=self.n_steps)
+        return level, message, values
+
 
 
 def main(args: list[str] | None = None) -> int:

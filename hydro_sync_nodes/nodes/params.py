@@ -1,15 +1,21 @@
-"""ROS parameters of the nodes (``--ros-args -p name:=value``): one table for nodes, docs and tests.
+"""ROS parameters of the nodes (``--ros-args -p name:=value``): one table for nodes, docs, ``--help`` and tests.
 
-Every parameter is read once at start-up and is read-only afterwards. The scenario itself
-reaches every node as the path of a resolved scenario YAML (``scenario``), so all nodes of a
-run see the same validated :class:`~hydro_sync_nodes.engine.scenario.Scenario`.
+Every parameter is read once at start-up and is read-only afterwards (``ros2 param get`` reads
+it, ``ros2 param set`` is refused). The scenario itself reaches every node as the path of a
+resolved scenario YAML (``scenario``), so all nodes of a run see the same validated
+:class:`~hydro_sync_nodes.engine.scenario.Scenario`. An integer given for a double
+(``-p startup_timeout:=2``) is taken as that number; any other type, a missing required
+parameter or an unknown name is refused with one line (exit 2).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ['PARAMETERS', 'ParamDecl', 'for_kind', 'peek_parameter']
+from ..core.errors import ConfigError
+
+__all__ = ['KIND_SUMMARIES', 'PARAMETERS', 'ParamDecl', 'coerce', 'example', 'for_kind', 'help_text',
+           'peek_parameter', 'wants_help']
 
 
 @dataclass(frozen=True)
@@ -74,6 +80,74 @@ PARAMETERS: tuple[ParamDecl, ...] = (
     ParamDecl(('recorder',), 'flush_period', 'double', 1.0, False,
               'close the open chunk at least this often, so a slow run is on disk too [s]'),
 )
+
+
+KIND_SUMMARIES = {
+    'leader': 'publishes the leader reference (leader/reference) of every step',
+    'follower': "one follower's controller: reads its joint_states, its neighbours' shared_state and, if "
+                'pinned, the reference; publishes its command',
+    'plant': "every follower's simulated arm, clock and the viz/arms markers; starts and ends the run",
+    'recorder': 'records every contract topic and diagnostics into the rosbag2/MCAP bag of the run',
+}
+"""One line per node kind, for ``--help``."""
+
+_TYPES: dict[str, tuple[type, str]] = {'string': (str, 'a string'), 'integer': (int, 'an integer'),
+                                       'double': (float, 'a number (double)'), 'bool': (bool, 'true or false (bool)')}
+
+
+def coerce(decl: ParamDecl, value: Any) -> Any:
+    """``value`` (as rclpy parsed it) as a value of ``decl``'s type: an integer for a double becomes a float.
+
+    Raises:
+        ConfigError: another type, in one line naming the parameter and what it got.
+    """
+    cls, wanted = _TYPES[decl.type]
+    if decl.type == 'double' and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, cls) and (cls is bool or not isinstance(value, bool)):
+        return value
+    got = {bool: 'boolean', int: 'integer', float: 'double', str: 'string'}.get(type(value), type(value).__name__)
+    raise ConfigError(f'parameter {decl.name} must be {wanted}, got {got} {value!r}; '
+                      f'e.g. -p {decl.name}:={example(decl)}')
+
+
+def example(decl: ParamDecl) -> str:
+    """A value to show in messages and ``--help`` (the default, or a placeholder for a required one)."""
+    if decl.required:
+        return {'scenario': 'CONFIG.yaml', 'follower': '1', 'out': 'runs/bag'}.get(decl.name, 'VALUE')
+    return str(decl.default).lower() if isinstance(decl.default, bool) else str(decl.default or "''")
+
+
+def wants_help(argv: list[str] | None) -> bool:
+    """``-h``/``--help`` among the arguments before ``--ros-args``."""
+    args = list(argv or [])[1:]
+    if '--ros-args' in args:
+        args = args[:args.index('--ros-args')]
+    return '-h' in args or '--help' in args
+
+
+def help_text(kinds: list[str], prog: str) -> str:
+    """``--help`` of a node executable: usage and the parameters of ``kinds`` from :data:`PARAMETERS`."""
+    composed = len(kinds) > 1
+    names = 'NODE... ' if composed else ''
+    required = [p for p in PARAMETERS if p.required and any(k in p.kinds for k in kinds)
+                and not (composed and p.name == 'follower')]
+    need = ' '.join(f'-p {p.name}:={example(p)}' for p in required)
+    lines = [f'usage: {prog} {names}--ros-args {need} [-p NAME:=VALUE ...] [-r __ns:=/NAMESPACE]', '']
+    if composed:
+        lines += ['Runs several nodes of a run in one process; NODE is leader, plant, recorder or follower_<i>.', '']
+    else:
+        lines += [f'The {kinds[0]} node of a hydro_sync_nodes run: {KIND_SUMMARIES[kinds[0]]}.', '']
+    lines += ['Parameters (read-only; `ros2 param list` and `get` see them):']
+    shown = [p for p in PARAMETERS if any(k in p.kinds for k in kinds) and not (composed and p.name == 'follower')]
+    width = max(len(p.name) for p in shown)
+    for p in shown:
+        default = 'required' if p.required else (str(p.default).lower() if isinstance(p.default, bool)
+                                                 else repr(p.default))
+        lines.append(f'  {p.name:<{width}}  {p.type:<7}  {default:<10}  {p.description}')
+    lines += ['', 'Every node of a run needs the same scenario file and mode; `hydrosync run` and '
+              '`ros2 launch hydro_sync_nodes hydro_sync.launch.py` start them all.']
+    return '\n'.join(lines)
 
 
 def for_kind(kind: str) -> list[ParamDecl]:

@@ -1,8 +1,10 @@
 """Plant node: every follower's simulated arm, a thin adapter around :class:`~hydro_sync_nodes.engine.agents.PlantSimulator`.
 
 Publishes ``/arm_<i>/joint_states`` (the sensor output of step k), ``/arm_<i>/plant_state`` and
-``/arm_<i>/plant_internals`` (true state, applied input and internals over step k) and
-``/clock`` (sim time t_k); subscribes every ``/arm_<i>/command``. Disturbances, perturbations,
+``/arm_<i>/plant_internals`` (true state, applied input and internals over step k),
+``/clock`` (sim time t_k) and, every :func:`~hydro_sync_nodes.engine.viz.viz_every`-th step,
+``/viz/arms`` (the markers of the true state, the bytes the offline export writes);
+subscribes every ``/arm_<i>/command``. Topic names are relative to the node's namespace. Disturbances, perturbations,
 sensor delay and noise, saturation and rate limit are all inside ``PlantSimulator``.
 
 Per step k:
@@ -40,11 +42,13 @@ from typing import Any
 
 import numpy as np
 
-from ..contract import TOPIC_CLOCK, arm_topic, joint_name
+from ..bag.markers import encode_marker_array
+from ..contract import TOPIC_CLOCK, TOPIC_VIZ, arm_topic, joint_name
 from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
 from ..engine.step import diverged_status, final_status, step_time
-from .base import EXIT_FAILURE, EXIT_OK, RUN_TERMINAL, RunNode, main_for
+from ..engine.viz import arms_view, viz_every
+from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for
 from .qos import LIVELINESS_LEASE
 from .wire import clock_bytes, joint_state_wire, stamp_ns
 
@@ -93,6 +97,10 @@ class PlantNode(RunNode):
         self.pub_ps = [self.publisher(arm_topic(i, 'plant_state')) for i in range(n)]
         self.pub_pi = [self.publisher(arm_topic(i, 'plant_internals')) for i in range(n)]
         self.pub_clock = self.publisher(TOPIC_CLOCK)
+        self.pub_viz = self.publisher(TOPIC_VIZ)
+        self.viz = arms_view(sc.resolved_yaml(), n, self.sim.plants[0].joint_names)
+        self.viz_every = viz_every(self.dt_ns)
+        self.n_viz = 0
         for i in range(n):
             self.subscription(arm_topic(i, 'command'), lambda data, i=i: self._on_command(i, data),
                               deadline=lambda ev, i=i: self._on_deadline(i, ev),
@@ -210,6 +218,10 @@ class PlantNode(RunNode):
             w.fields['position'][nj:] = st.internals
             w.set_stamp(stamp)
             self.pub_pi[i].publish(w.pack())
+        if k % self.viz_every == 0:
+            self.pub_viz.publish(encode_marker_array(stamp, self.viz.markers([st.true_position.tolist()
+                                                                              for st in steps])))
+            self.n_viz += 1
         self.progress()
         if (diverged is not None or self.k >= self.n_steps) and not any('rejected' in f for f in self.faults):
             self.faults.extend(self.sim.rejection_faults())  # listed as the offline engine lists them
@@ -369,6 +381,7 @@ class PlantNode(RunNode):
         }
         out['published'] = {arm_topic(i, leaf): (self.n_measured if leaf == 'joint_states' else self.k)
                             for i in range(self.n) for leaf in ('joint_states', 'plant_state', 'plant_internals')}
+        out['published'][TOPIC_VIZ] = self.n_viz
         if self.mode == 'realtime':
             out['late_period_share'] = round(self.counts['late_periods'] / self.k, 6) if self.k else None
             out['tick_lateness_ms'] = _percentiles_ms(np.array(ticks, dtype=float))
@@ -427,6 +440,32 @@ class PlantNode(RunNode):
 
     def code_after_run(self) -> int:
         return EXIT_OK if self.state == 'completed' else EXIT_FAILURE
+
+    def sim_time_ns(self) -> int:
+        return min(self.k, self.n_steps - 1) * self.dt_ns  # the last step's stamp once the run is over
+
+    def hardware_id(self) -> str:
+        return f'arms 1-{self.n} ({self.scenario.plant.kind})'
+
+    def diagnostics(self) -> tuple[int, str, dict[str, Any]]:
+        level, message, values = super().diagnostics()
+        if self.state in ('running', *RUN_TERMINAL):
+            st = self.stats()
+            c = self.counts
+            trouble = (sum(c['late']) + sum(c['centred']) + c['bad_messages'] + c['slipped_steps']
+                       + sum(self.sim.rejected))
+            if self.state in ('failed', 'stopped'):
+                level = ERROR
+            elif trouble or any(self.dead) or self.run_status.startswith(('degraded', 'incomplete')):
+                level = WARN
+            else:
+                level = OK
+            message = self.run_status or f'running: step {self.k} of {self.n_steps}'
+            keep = ('steps', 'n_steps', 'sim_time', 'wall_time', 'rtf', 'latency_ms', 'late', 'late_arrivals',
+                    'centred', 'deadline_missed', 'late_periods', 'slipped_steps', 'bad_messages',
+                    'rejected_commands', 'late_period_share')
+            values.update({key: st[key] for key in keep if key in st})
+        return level, message, values
 
     def on_interrupt(self) -> int:
         return EXIT_OK if self.state == 'completed' else 130

@@ -26,11 +26,11 @@ from ..bag.errors import BagFormatError
 from ..bag.reader import bag_files
 from ..bag.scan import scan_mcap
 from ..bag.typestore import jazzy_typestore
-from ..contract import TOPIC_CLOCK
+from ..contract import MSG_MARKER_ARRAY, TOPIC_CLOCK
 from ..core.errors import ConfigError
 from .security import refuse_secure_mode
 from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
-from .wire import stamp_ns
+from .wire import marker_array_stamp_ns, stamp_ns
 
 __all__ = ['PlayResult', 'Playlist', 'RecordResult', 'load_playlist', 'play', 'record']
 
@@ -356,20 +356,23 @@ def record(
     queue_depth: int = 1000,
     log: Callable[[str], None] | None = None,
     bounded_teardown: bool = False,
+    compression: str = 'zstd',
 ) -> RecordResult:
     """Record topics of the live graph into a new bag until interrupted or a stop condition.
 
     Args:
         out: bag directory to create (must not exist).
-        topics: topics to record (default: every topic that appears, except ``/rosout`` and
-            ``/parameter_events``); listed topics are waited for up to ``discovery`` seconds.
+        topics: topics to record (default: every topic that appears, except ``/rosout``,
+            ``/parameter_events`` and the ``hydro_sync/`` status topics of any namespace); listed
+            topics are waited for up to ``discovery`` seconds.
         duration: stop after this many seconds [s].
         idle: stop once no message has arrived for this long, after the first one [s].
         stamp: log time of each message: ``'receive'`` (wall clock at arrival) or ``'header'``
-            (the message's header stamp, for types that start with a header or a time; others
-            keep the arrival time).
+            (the message's header stamp, for types that start with a header or a time, and a MarkerArray's
+            first marker's; others keep the arrival time).
         bounded_teardown: end the process (code 0 if anything was recorded, else 1) if the
             middleware teardown hangs once the bag is closed; for the CLI.
+        compression: MCAP chunk compression, ``zstd``, ``lz4`` or ``none``.
 
     Raises:
         ConfigError: bad options, ``out`` exists, or a listed topic never appeared.
@@ -378,6 +381,8 @@ def record(
 
     if stamp not in ('receive', 'header'):
         raise ConfigError(f'--stamp must be receive or header, got {stamp!r}')
+    if compression not in ('zstd', 'lz4', 'none'):
+        raise ConfigError(f'--compression must be zstd, lz4 or none, got {compression!r}')
     for name, value in (('--duration', duration), ('--idle', idle), ('--discovery', discovery)):
         check_seconds(name, value, zero_ok=False)
     refuse_secure_mode()
@@ -395,7 +400,7 @@ def record(
     lock = threading.Lock()
     last_arrival = [0.0]
     reason = 'interrupted'
-    bag = BagWriter(out, typestore=store)
+    bag = BagWriter(out, typestore=store, compression=compression)  # type: ignore[arg-type]
     executor = None
     try:
         with _StopFlag() as stop, bag:
@@ -403,8 +408,8 @@ def record(
             skipped: set[str] = set()
             qos = _default_qos(queue_depth)
 
-            def on_message(cid: int, topic: str, by_header: bool, data: bytes) -> None:
-                t = stamp_ns(data) if by_header else time.time_ns()
+            def on_message(cid: int, topic: str, by_header: Any, data: bytes) -> None:
+                t = by_header(data) if by_header else time.time_ns()
                 with lock:
                     bag.write(cid, t, data)
                     counts[topic] += 1
@@ -415,7 +420,7 @@ def record(
                 for name, types in node.get_topic_names_and_types():
                     if name in subscribed or name in skipped or (topics is not None and name not in topics):
                         continue
-                    if topics is None and (name in _SKIP_TOPICS or name.startswith('/hydro_sync/')):
+                    if topics is None and (name in _SKIP_TOPICS or '/hydro_sync/' in name):
                         continue
                     msgtype = types[0]
                     try:
@@ -430,7 +435,11 @@ def record(
                     with lock:
                         cid = bag.add_topic(name, msgtype)
                         counts[name] = 0
-                    by_header = stamp == 'header' and _stamped_by_header(msgtype, store)
+                    by_header: Any = None  # how to read the header stamp, for --stamp header
+                    if stamp == 'header' and msgtype == MSG_MARKER_ARRAY:
+                        by_header = marker_array_stamp_ns  # the first marker's header, as the run recorder does
+                    elif stamp == 'header' and _stamped_by_header(msgtype, store):
+                        by_header = stamp_ns
                     subscribed[name] = node.create_subscription(
                         cls, name, lambda data, c=cid, n=name, h=by_header: on_message(c, n, h, data), qos, raw=True)
                     added.append(name)

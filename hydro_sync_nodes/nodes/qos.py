@@ -95,9 +95,14 @@ PROFILES: dict[str, QosSpec] = {
     'record': replace(_STREAM, deadline=None),
     # /clock from the plant, and the leader's own subscription that drives the reference
     'clock': QosSpec('reliable', 'keep_last', CONTROL_DEPTH, 'volatile', None, 'automatic', LIVELINESS_LEASE),
-    # /hydro_sync/node_status: latched so that late joiners see every node's last state
+    # viz/arms from the plant, about 30 Hz: no deadline (a period is many steps)
+    'viz': QosSpec('reliable', 'keep_last', 100, 'volatile', None, 'automatic', LIVELINESS_LEASE),
+    # hydro_sync/node_status: latched so that late joiners see every node's last state
     'status': QosSpec('reliable', 'keep_last', 1, 'transient_local', None, 'automatic', None),
     'status_in': QosSpec('reliable', 'keep_last', 50, 'transient_local', None, 'automatic', None),
+    # diagnostics: what diagnostic_updater offers (reliable, volatile, depth 10), so standard tools match
+    'diagnostics': QosSpec('reliable', 'keep_last', 10, 'volatile', None, 'automatic', None),
+    'diagnostics_in': QosSpec('reliable', 'keep_last', 100, 'volatile', None, 'automatic', None),
 }
 """Named profiles. ``deadline`` of the ``stream*`` profiles is filled per mode by :func:`profile`."""
 

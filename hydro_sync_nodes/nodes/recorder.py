@@ -4,7 +4,11 @@ It subscribes raw (serialized bytes, no deserialization) to every topic of
 :func:`hydro_sync_nodes.contract.run_topics` and writes each message with its header stamp
 (sim time, parsed from the CDR bytes) as MCAP log time and publish time, so bags of the
 offline engine and of the distributed system compare directly (``read_run`` of both). Topics
-are registered in the contract order with the QoS their publishers offer.
+are registered in the contract order with the QoS their publishers offer, under their resolved
+names (``/cell_a/arm_1/command`` in namespace ``/cell_a``). It also records ``diagnostics``
+(every node's ``DiagnosticArray``, stamped with that node's sim time; the log time is the stamp,
+held back from going backwards, so it stays in the run's timeline); that topic is status data
+of the distributed system and not part of the offline bag.
 
 Crash safety comes from :class:`~hydro_sync_nodes.bag.writer.BagWriter`: small chunks
 (``chunk_size``), each handed to the OS when complete, and a flush at least every
@@ -34,13 +38,13 @@ from typing import Any
 
 from ..bag.typestore import jazzy_typestore
 from ..bag.writer import BagWriter
-from ..contract import METADATA_NAME, TOPIC_REFERENCE, run_topics
+from ..contract import METADATA_NAME, MSG_DIAGNOSTIC_ARRAY, TOPIC_DIAGNOSTICS, TOPIC_REFERENCE, TOPIC_VIZ, run_topics
 from ..core.errors import ConfigError
 from ..engine.simulate import run_metadata
 from . import graph_spec
-from .base import EXIT_FAILURE, EXIT_OK, RUN_TERMINAL, RunNode, main_for
+from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for
 from .qos import profile, to_rosbags
-from .wire import stamp_ns
+from .wire import marker_array_stamp_ns, stamp_ns
 
 __all__ = ['RecorderNode', 'main']
 
@@ -69,15 +73,24 @@ class RecorderNode(RunNode):
         provisional.update(status='unknown: the recorder did not close the bag', mode=self.mode)
         self.bag.set_metadata(METADATA_NAME, provisional)
         self.bag.flush()
-        offered = to_rosbags(profile('stream', self.mode, sc.dt))
         self.topics = list(run_topics(sc.n_followers).items())
         self.counts = [0] * len(self.topics)
+        self._per_step = [topic != TOPIC_VIZ for topic, _ in self.topics]
         self._write = self.bag.write
-        plant_topics = {f'/arm_{i + 1}/plant_state' for i in range(sc.n_followers)}
+        plant_topics = {f'/arm_{i + 1}/plant_state' for i in range(sc.n_followers)} | {TOPIC_VIZ}
+        ns = self.namespace
         for pos, (topic, msgtype) in enumerate(self.topics):
-            cid = self.bag.add_topic(topic, msgtype, offered)
+            qos = to_rosbags(profile('viz' if topic == TOPIC_VIZ else 'stream', self.mode, sc.dt))
+            cid = self.bag.add_topic(ns + topic, msgtype, qos)
             live = partial(self._on_liveliness, topic in plant_topics, topic)
-            self.subscription(topic, partial(self._on_message, cid, pos), liveliness=live)
+            stamp = marker_array_stamp_ns if topic == TOPIC_VIZ else stamp_ns
+            self.subscription(topic, partial(self._on_message, cid, pos, stamp), liveliness=live)
+        self._diag_cid = self.bag.add_topic(ns + TOPIC_DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY,
+                                            to_rosbags(profile('diagnostics', self.mode, sc.dt)))
+        self._diag_log = 0
+        self.n_diagnostics = 0
+        self._latest = 0
+        self.subscription(TOPIC_DIAGNOSTICS, self._on_diagnostics)
         self.endpoints_done()
         self.reason = ''  # why the recorder itself ended the run, if it did
         self.final_status = ''
@@ -94,10 +107,19 @@ class RecorderNode(RunNode):
         self.create_timer(_STATUS_PERIOD, self._on_status_timer, clock=self.steady)
         self.get_logger().info(f'recording {len(self.topics)} topics to {self.out}')
 
-    def _on_message(self, cid: int, pos: int, data: bytes) -> None:
+    def _on_message(self, cid: int, pos: int, stamp_of: Any, data: bytes) -> None:
         self.counts[pos] += 1
-        self._write(cid, stamp_ns(data), data)
+        stamp = stamp_of(data)
+        self._write(cid, stamp, data)
+        self._latest = stamp if stamp > self._latest else self._latest
         self._written_since_flush = True
+
+    def _on_diagnostics(self, data: bytes) -> None:
+        if not self._bag_open:  # a node's last diagnostics may come after the bag is closed
+            return
+        self._diag_log = max(self._diag_log, stamp_ns(data))
+        self._write(self._diag_cid, self._diag_log, data)
+        self.n_diagnostics += 1
 
     def _on_liveliness(self, is_plant: bool, topic: str, ev: Any) -> None:
         if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state in ('running', *RUN_TERMINAL):
@@ -127,8 +149,9 @@ class RecorderNode(RunNode):
     def steps(self) -> int:
         """Complete steps recorded: the fewest messages of a topic whose publisher was not lost (a dead
         leader's or follower's topics stop; the lockstep plant must not wait for them)."""
-        live = [n for (topic, _), n in zip(self.topics, self.counts) if topic not in self._dead_topics]
-        return min(live) if live else min(self.counts)
+        per_step = [(topic, n) for (topic, _), n, step in zip(self.topics, self.counts, self._per_step) if step]
+        live = [n for topic, n in per_step if topic not in self._dead_topics]
+        return min(live) if live else min(n for _, n in per_step)
 
     def _on_status_timer(self) -> None:
         if self.bag.summary is not None:
@@ -266,6 +289,25 @@ class RecorderNode(RunNode):
 
     def close(self) -> None:
         self._close_bag()
+
+    def sim_time_ns(self) -> int:
+        return self._latest
+
+    def hardware_id(self) -> str:
+        return f'bag {self.out}'
+
+    def diagnostics(self) -> tuple[int, str, dict[str, Any]]:
+        level, message, values = super().diagnostics()
+        if self.reason.startswith('failed'):
+            level, message = ERROR, self.reason
+        elif self.final_status:
+            level = OK if self.final_status == 'completed' else WARN
+            message = f'{self.state}: {self.final_status}'
+        elif level == OK and (self.gaps or self._dead_topics):
+            level = WARN
+        values.update(steps=self.steps, messages=sum(self.counts), diagnostics=self.n_diagnostics, bag=str(self.out),
+                      dead_topics=sorted(self._dead_topics))
+        return level, message, values
 
     def code_after_run(self) -> int:
         return EXIT_FAILURE if self.state == 'failed' else EXIT_OK

@@ -2,7 +2,8 @@
 
 One run is: a recorder, a plant, a leader and one follower process per follower, each
 ``python -m hydro_sync_nodes.nodes.<kind> --ros-args -p scenario:=... -p mode:=...``, on one
-``ROS_DOMAIN_ID`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. The scenario reaches
+``ROS_DOMAIN_ID`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``; the processes and their
+arguments are :func:`~hydro_sync_nodes.nodes.node_set.node_set`'s, which the launch file uses too. The scenario reaches
 every node as the resolved YAML written to ``<out>.run/config.yaml``; each node's output goes
 to ``<out>.run/<node>.log``, the plant's progress to ``<out>.run/status.json``, and the Fast
 DDS profile of the run (:data:`FASTDDS_PROFILES`) to ``<out>.run/fastdds.xml``.
@@ -30,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from ..engine.scenario import Scenario
+from .node_set import LAYOUTS, node_set, prepare_run, process_groups, process_name
 
 __all__ = [
     'FASTDDS_PROFILES',
@@ -219,8 +221,9 @@ def ros_env(domain_id: int, base: dict[str, str] | None = None, profiles: Path |
 def node_command(kind: str, scenario_yaml: Path, mode: str, *, follower: int | None = None,
                  params: dict[str, Any] | None = None, python: str | None = None,
                  names: Sequence[str] = ()) -> list[str]:
-    """Command line of one node process; ``follower`` is 1-based; kind ``composed`` runs the
-    nodes ``names`` in one process (:mod:`hydro_sync_nodes.nodes.composed`)."""
+    """Command line of one node process started by hand (tests, tools); ``follower`` is 1-based; kind
+    ``composed`` runs the nodes ``names`` in one process (:mod:`hydro_sync_nodes.nodes.composed`). A run's
+    processes come from :func:`~hydro_sync_nodes.nodes.node_set.node_set`."""
     argv = [python or sys.executable, '-m', f'hydro_sync_nodes.nodes.{kind}', *names,
             '--ros-args', '-p', f'scenario:={scenario_yaml}', '-p', f'mode:={mode}']
     if follower is not None:
@@ -385,43 +388,6 @@ def _bag_metadata(bag: Path) -> dict[str, str]:
     return data if isinstance(data, dict) else {}
 
 
-LAYOUTS = ('per_node', 'followers', 'control')
-"""Process layouts of a run: a process per node; every follower in one process; plant, leader and
-followers in one process. The recorder always has a process of its own, so that the bag
-survives a crash of any other process."""
-
-
-def process_groups(n_followers: int, layout: str = 'per_node', followers_per_process: int = 1) -> list[list[str]]:
-    """The node names of each process of a run (``followers_per_process`` groups the followers of
-    ``per_node``, K consecutive ones to a process)."""
-    if layout not in LAYOUTS:
-        raise ValueError(f'unknown layout {layout!r}; expected one of {", ".join(LAYOUTS)}')
-    per = int(followers_per_process)
-    if per < 1:
-        raise ValueError(f'followers_per_process must be >= 1, got {followers_per_process}')
-    followers = [f'follower_{i + 1}' for i in range(n_followers)]
-    if layout == 'control':
-        if per != 1:
-            raise ValueError('followers_per_process applies to the per_node layout only')
-        return [['recorder'], ['plant', 'leader', *followers]]
-    if layout == 'followers':
-        per = max(n_followers, 1)
-    return [['recorder'], ['plant'], ['leader']] + [followers[a:a + per] for a in range(0, n_followers, per)]
-
-
-def process_name(names: Sequence[str]) -> str:
-    """Name of the process of ``names`` (log file, exit codes, launch prefix): the node's own name;
-    ``followers_<a>-<b>`` for consecutive followers; ``control`` for the plant with others."""
-    if len(names) == 1:
-        return names[0]
-    if 'plant' in names:
-        return 'control'
-    numbers = [int(n.split('_')[1]) for n in names if n.startswith('follower_')]
-    if len(numbers) == len(names) and numbers == list(range(numbers[0], numbers[0] + len(numbers))):
-        return f'followers_{numbers[0]}-{numbers[-1]}'
-    return 'group_' + '_'.join(n.replace('follower_', 'f') for n in names)
-
-
 def default_timeout(scenario: Scenario, mode: str, startup_timeout: float) -> float:
     """Wall-clock bound of a whole run [s]: start-up, the run at a real-time factor of 0.05 (lockstep)
     or about 1 (realtime), and shutdown."""
@@ -446,6 +412,8 @@ def run_system(
     udp_only: bool = False,
     layout: str = 'per_node',
     followers_per_process: int = 1,
+    namespace: str = '',
+    compression: str = 'zstd',
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -468,6 +436,9 @@ def run_system(
         layout, followers_per_process: which nodes share a process (:func:`process_groups`,
             :mod:`hydro_sync_nodes.nodes.composed`); the processes are named by
             :func:`process_name` (``follower_<i>``, ``followers_<a>-<b>``, ``control``).
+        namespace: ROS namespace of every node and topic (``'/cell_a'``: ``/cell_a/arm_1/command``,
+            recorded under those names); runs under different namespaces can share a domain.
+        compression: the bag's chunk compression (``zstd``, ``lz4`` or ``none``).
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -478,6 +449,8 @@ def run_system(
 
     if mode not in MODES:
         raise ValueError(f'unknown mode {mode!r}; expected one of {", ".join(MODES)}')
+    if compression not in ('zstd', 'lz4', 'none'):
+        raise ValueError(f'unknown compression {compression!r}; expected zstd, lz4 or none')
     refuse_secure_mode()
     out = Path(out).absolute()
     if out.exists():
@@ -487,36 +460,18 @@ def run_system(
     unknown = sorted(set(prefixes) - {process_name(g) for g in groups})
     if unknown:
         raise ValueError(f'launch_prefix names no process of this run: {", ".join(unknown)}')
-    run_dir = out.parent / f'{out.name}.run'
-    run_dir.mkdir(parents=True, exist_ok=True)
-    config = run_dir / 'config.yaml'
-    config.write_text(scenario.resolved_yaml())
-    status_file = run_dir / 'status.json'
-    status_file.unlink(missing_ok=True)
+    from ..contract import normalize_namespace
+
+    normalize_namespace(namespace)  # a bad namespace is refused before anything is written
+    files = prepare_run(scenario, out)
+    run_dir, status_file = files.run_dir, files.status_file
+    specs = node_set(scenario.n_followers, files, mode=mode, namespace=namespace, layout=layout,
+                     followers_per_process=followers_per_process, startup_timeout=startup_timeout,
+                     stall_timeout=stall_timeout, compression=compression, node_params=node_params)
     domain = free_domain_id() if domain_id is None else int(domain_id)
-    profiles = run_dir / 'fastdds.xml'
-    profiles.write_text(FASTDDS_PROFILES)
-    env = ros_env(domain, profiles=profiles, discovery_range=discovery_range, udp_only=udp_only)
+    env = ros_env(domain, profiles=files.profiles, discovery_range=discovery_range, udp_only=udp_only)
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)
-    common = {'startup_timeout': float(startup_timeout), 'stall_timeout': float(stall_timeout)}
-    extra = node_params or {}
-    own = {'recorder': {'out': str(out)}, 'plant': {'status_file': str(status_file)}}
-
-    def command(names: list[str]) -> list[str]:
-        kinds = list(dict.fromkeys(name.split('_')[0] for name in names))
-        merged: dict[str, Any] = dict(common)
-        for kind in kinds:  # -p reaches every node of the process: the kinds' values must agree
-            for key, value in {**own.get(kind, {}), **extra.get(kind, {})}.items():
-                if key in merged and merged[key] != value and key not in common:
-                    raise ValueError(f'parameter {key} differs between the nodes of process {process_name(names)}')
-                merged[key] = value
-        if len(names) == 1:
-            kind = kinds[0]
-            number = int(names[0].split('_')[1]) if kind == 'follower' else None
-            return node_command(kind, config, mode, follower=number, params=merged)
-        return node_command('composed', config, mode, names=names, params=merged)
-
-    commands = [(process_name(g), command(g)) for g in groups]
+    commands = [(spec.name, spec.argv(sys.executable)) for spec in specs]
 
     problems: list[str] = []
     interrupted = False

@@ -24,7 +24,8 @@ import numpy as np
 
 from ..bag.cdr import Plan, joint_state_plan, trajectory_plan
 
-__all__ = ['CLOCK_SIZE', 'Wire', 'clock_bytes', 'joint_state_wire', 'stamp_ns', 'trajectory_wire']
+__all__ = ['CLOCK_SIZE', 'Wire', 'clock_bytes', 'joint_state_wire', 'marker_array_stamp_ns', 'stamp_ns',
+           'trajectory_wire']
 
 _ENCAP_LE = b'\x00\x01\x00\x00'
 _TIME = struct.Struct('<iI')
@@ -39,6 +40,14 @@ def stamp_ns(data: bytes) -> int:
     the 4-byte encapsulation header.
     """
     sec, nanosec = _TIME.unpack_from(data, 4)
+    return sec * _NS + nanosec
+
+
+def marker_array_stamp_ns(data: bytes) -> int:
+    """Header stamp [ns] of the first marker of a ``MarkerArray`` (after its 4-byte count); 0 when it is empty."""
+    if len(data) < 16 or not int.from_bytes(data[4:8], 'little'):
+        return 0
+    sec, nanosec = _TIME.unpack_from(data, 8)
     return sec * _NS + nanosec
 
 

@@ -26,10 +26,13 @@ from hydro_sync_nodes.bag import (
     read_run,
     write_run,
 )
-from hydro_sync_nodes.contract import METADATA_NAME, run_topics
+from hydro_sync_nodes.contract import METADATA_NAME, MSG_MARKER_ARRAY, TOPIC_VIZ, run_topics, step_topics
 
 JS = 'sensor_msgs/msg/JointState'
 JT = 'trajectory_msgs/msg/JointTrajectory'
+VIZ_STEPS = (0, 33)  # markers every round(1 / (30 dt)) = 33 steps of the 50 at 1 ms
+COUNTS = {**{t: 50 for t in step_topics(2)}, TOPIC_VIZ: len(VIZ_STEPS)}
+MESSAGES = 50 * 13 + len(VIZ_STEPS)
 
 
 def same(a, b) -> bool:
@@ -94,7 +97,7 @@ def check_message(msg, want) -> None:
 def bag(tmp_path, runlog, typestore):
     path = tmp_path / 'run'
     summary = write_run(runlog, path, typestore=typestore, chunk_size=8192)
-    assert summary.message_count == 50 * 13
+    assert summary.message_count == MESSAGES
     return path
 
 
@@ -102,9 +105,9 @@ def bag(tmp_path, runlog, typestore):
 def test_a_run_reads_back_unchanged(tmp_path, runlog, compression):
     summary = write_run(runlog, tmp_path / 'run', compression=compression, chunk_size=4096)
     assert summary.compression == compression
-    assert summary.topic_message_counts == {t: 50 for t in run_topics(2)}
+    assert summary.topic_message_counts == COUNTS
     data = read_run(tmp_path / 'run')
-    assert data.complete and data.other_topics == {}
+    assert data.complete and data.other_topics == {TOPIC_VIZ: MSG_MARKER_ARRAY} and data.namespace == ''
     assert data.metadata == runlog.metadata
     assert len(data.followers) == 2
     back = data.to_runlog()
@@ -132,7 +135,10 @@ def test_messages_are_interleaved_per_step_with_log_and_publish_time_equal_to_th
     order = list(run_topics(2))
     with next(bag.glob('*.mcap')).open('rb') as fh:
         got = [(c.topic, m.log_time, m.publish_time) for _, c, m in make_reader(fh).iter_messages(log_time_order=False)]
-    assert got == [(t, k * 1_000_000, k * 1_000_000) for k in range(50) for t in order]
+    want = []
+    for k in range(50):  # the markers of a step come after its other messages
+        want += [(t, k * 1_000_000, k * 1_000_000) for t in order if t != TOPIC_VIZ or k in VIZ_STEPS]
+    assert got == want
 
 
 def test_every_message_deserializes_in_rosbags_to_the_run_values(bag, runlog, typestore):
@@ -141,12 +147,15 @@ def test_every_message_deserializes_in_rosbags_to_the_run_values(bag, runlog, ty
         assert {c.topic: c.msgtype for c in reader.connections} == run_topics(2)
         assert all(c.digest == typestore.hash_rihs01(c.msgtype) for c in reader.connections)
         assert all(c.ext.offered_qos_profiles[0].depth == 10 for c in reader.connections)
-        assert reader.message_count == 650 and reader.duration == 49_000_001
+        assert reader.message_count == MESSAGES and reader.duration == 49_000_001
         assert reader.ros_distro == 'jazzy'
         assert json.loads(reader.storage.metadata.custom[METADATA_NAME]) == runlog.metadata
         seen = {t: 0 for t in want}
         for connection, timestamp, raw in reader.messages():
             msg = typestore.deserialize_cdr(raw, connection.msgtype)
+            if connection.topic == TOPIC_VIZ:  # the markers: test/bag/test_markers.py
+                assert timestamp in [k * 1_000_000 for k in VIZ_STEPS] and len(msg.markers) == 8
+                continue
             expected = want[connection.topic][seen[connection.topic]]
             assert timestamp == expected['stamp']
             check_message(msg, expected)
@@ -157,7 +166,7 @@ def test_every_message_deserializes_in_rosbags_to_the_run_values(bag, runlog, ty
         for connection, _, raw in reader.messages():
             reader.deserialize(raw, connection.msgtype)
             count += 1
-    assert count == 650
+    assert count == MESSAGES
 
 
 def test_mcap_ros2_decodes_every_message_from_the_embedded_schemas(bag, runlog):
@@ -168,6 +177,9 @@ def test_mcap_ros2_decodes_every_message_from_the_embedded_schemas(bag, runlog):
         assert reader.get_header().profile == 'ros2'
         for schema, channel, _, msg in reader.iter_decoded_messages(log_time_order=False):
             assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr'
+            if channel.topic == TOPIC_VIZ:
+                assert msg.markers[0].header.frame_id == 'world'
+                continue
             check_message(msg, want[channel.topic][seen[channel.topic]])
             seen[channel.topic] += 1
     assert seen == {t: 50 for t in want}
@@ -180,17 +192,16 @@ def test_run_metadata_is_an_mcap_record_and_in_custom_data(bag, runlog):
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert yaml.safe_load(records['rosbag2']['serialized_metadata']) == info
     assert json.loads(info['custom_data'][METADATA_NAME]) == runlog.metadata
-    assert info['message_count'] == 650
-    assert {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']} == {
-        t: 50 for t in run_topics(2)}
+    assert info['message_count'] == MESSAGES
+    assert {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']} == COUNTS
     assert info['duration']['nanoseconds'] == 49_000_000
 
 
 def test_metadata_falls_back_to_custom_data_without_the_record(tmp_path, runlog, typestore):
     with BagWriter(tmp_path / 'bag', typestore=typestore) as bag:
         bag.set_custom_data(METADATA_NAME, json.dumps({'seed': '7'}))
-        ids = {t: bag.add_topic(t, m) for t, m in run_topics(1).items()}
-        for t, m in run_topics(1).items():
+        ids = {t: bag.add_topic(t, m) for t, m in step_topics(1).items()}
+        for t, m in step_topics(1).items():
             enc = encode_joint_trajectory if m == JT else encode_joint_state
             bag.write(ids[t], 0, enc(0, ['arm_1/j'], [1.0], [2.0]) if m == JT else enc(0, ['arm_1/j'], [1.0]))
     assert read_run(tmp_path / 'bag').metadata == {'seed': '7'}
@@ -199,9 +210,10 @@ def test_metadata_falls_back_to_custom_data_without_the_record(tmp_path, runlog,
 def test_bag_info_reports_topics_counts_and_time_range(bag):
     info = bag_info(bag)
     assert info.complete and info.profile == 'ros2' and info.ros_distro == 'jazzy'
-    assert info.message_count == 650 and (info.start_ns, info.end_ns, info.duration_ns) == (0, 49_000_000, 49_000_000)
+    assert info.message_count == MESSAGES and (info.start_ns, info.end_ns, info.duration_ns) == (0, 49_000_000,
+                                                                                                49_000_000)
     assert {t.name: (t.msgtype, t.message_count, t.message_encoding) for t in info.topics} == {
-        t: (m, 50, 'cdr') for t, m in run_topics(2).items()}
+        t: (m, COUNTS[t], 'cdr') for t, m in run_topics(2).items()}
     assert info.metadata_names == (METADATA_NAME, 'rosbag2')
     assert info.size_bytes == next(bag.glob('*.mcap')).stat().st_size
 
@@ -272,7 +284,7 @@ def test_reader_errors_are_one_line_and_name_the_problem(tmp_path, bag, typestor
     assert 'lacks required topics: /arm_1/shared_state, /arm_1/controller_state' in text
 
     with BagWriter(tmp_path / 'wrongtype', typestore=typestore) as wrong:
-        for topic, msgtype in run_topics(1).items():
+        for topic, msgtype in step_topics(1).items():
             wrong.add_topic(topic, JT if topic == '/arm_1/command' else msgtype)
     text = error(tmp_path / 'wrongtype')
     assert 'records /arm_1/command as trajectory_msgs/msg/JointTrajectory, expected sensor_msgs/msg/JointState' in text
@@ -282,9 +294,9 @@ def test_reader_errors_are_one_line_and_name_the_problem(tmp_path, bag, typestor
     assert 'lacks required topics: /arm_1/...' in error(tmp_path / 'noarms')
 
     with BagWriter(tmp_path / 'changing', typestore=typestore) as changing:
-        ids = {t: changing.add_topic(t, m) for t, m in run_topics(1).items()}
+        ids = {t: changing.add_topic(t, m) for t, m in step_topics(1).items()}
         for k in range(3):
-            for t, m in run_topics(1).items():
+            for t, m in step_topics(1).items():
                 names = ['arm_1/j'] if not (t == '/arm_1/plant_state' and k == 2) else ['arm_1/j', 'arm_1/q']
                 data = encode_joint_trajectory(k, names, [1.0]) if m == JT else encode_joint_state(k, names, [1.0])
                 changing.write(ids[t], k, data)
@@ -294,9 +306,9 @@ def test_reader_errors_are_one_line_and_name_the_problem(tmp_path, bag, typestor
 
 def test_to_runlog_refuses_topics_without_a_common_time_base(tmp_path, typestore):
     with BagWriter(tmp_path / 'bag', typestore=typestore) as bag:
-        ids = {t: bag.add_topic(t, m) for t, m in run_topics(1).items()}
+        ids = {t: bag.add_topic(t, m) for t, m in step_topics(1).items()}
         for k in range(3):
-            for t, m in run_topics(1).items():
+            for t, m in step_topics(1).items():
                 if t == '/arm_1/command' and k == 1:
                     continue
                 data = encode_joint_trajectory(k, ['arm_1/j'], [1.0]) if m == JT else encode_joint_state(

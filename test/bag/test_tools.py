@@ -29,7 +29,7 @@ from hydro_sync_nodes.bag import BagFormatError, BagWriter, encode_joint_state, 
 from hydro_sync_nodes.bag.info import bag_report, format_report
 from hydro_sync_nodes.bag.recover import RecoverError, format_recover, recover_bag
 from hydro_sync_nodes.bag.verify import format_problems, verify_bag
-from hydro_sync_nodes.contract import METADATA_NAME, run_topics
+from hydro_sync_nodes.contract import METADATA_NAME, TOPIC_VIZ, run_topics
 
 
 def _load_conftest():
@@ -49,6 +49,9 @@ S0 = REPO / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
 MAGIC = b'\x89MCAP0\r\n'
 JS = 'sensor_msgs/msg/JointState'
 HANG_GUARD_S = 20.0  # only catches a hang; each call takes well under a second here
+S0_VIZ = 46  # /viz/arms every 33 steps of 1500
+S0_MESSAGES = 19 * 1500 + S0_VIZ
+SMALL = 13 * 150 + 5  # small_bag: 13 step topics of 150 messages and 5 marker messages
 
 
 # --------------------------------------------------------------------------- fixtures and shared functions
@@ -56,7 +59,7 @@ HANG_GUARD_S = 20.0  # only catches a hang; each call takes well under a second 
 
 @pytest.fixture(scope='module')
 def s0_log():
-    """1.5 s of scenario S0 (3 followers, 1 kHz): 19 topics of 1500 messages."""
+    """1.5 s of scenario S0 (3 followers, 1 kHz): 19 step topics of 1500 messages, 46 markers."""
     from hydro_sync_nodes.engine.scenario import load_scenario, scenario_from_dict
     from hydro_sync_nodes.engine.simulate import simulate
 
@@ -80,7 +83,7 @@ def s0_small_chunks(tmp_path_factory, s0_log) -> Path:
 
 @pytest.fixture(scope='module')
 def small_bag(tmp_path_factory) -> Path:
-    """150 steps of 2 followers (1950 messages) in chunks of 4 KiB: about 70 chunks."""
+    """150 steps of 2 followers (1950 step messages, 5 markers) in chunks of 4 KiB: about 70 chunks."""
     path = tmp_path_factory.mktemp('tools') / 'small'
     write_run(make_runlog(steps=150), path, chunk_size=4096)
     return path
@@ -156,11 +159,12 @@ def test_info_lists_every_topic_with_counts_rates_and_the_scenario(s0_bag):
     report = bag_report(s0_bag)
     assert report.complete and report.source == 'summary' and report.storage == 'mcap'
     assert report.ros_distro == 'jazzy' and report.profile == 'ros2'
-    assert report.message_count == 19 * 1500 and report.chunk_count >= 1
+    assert report.message_count == S0_MESSAGES and report.chunk_count >= 1
     assert (report.start_ns, report.end_ns) == (0, 1_499_000_000)
     assert {t.name: (t.msgtype, t.message_count) for t in report.topics} == {
-        t: (m, 1500) for t, m in run_topics(3).items()}
-    assert all(t.rate_hz == pytest.approx(1000.0) and t.serialization == 'cdr' for t in report.topics)
+        t: (m, S0_VIZ if t == TOPIC_VIZ else 1500) for t, m in run_topics(3).items()}
+    assert all(t.rate_hz == pytest.approx(30.0 if t.name == TOPIC_VIZ else 1000.0, rel=0.02)
+               and t.serialization == 'cdr' for t in report.topics)
     assert report.metadata['scenario'] == 'S0' and report.metadata['controller']
     assert report.metadata_names == (METADATA_NAME, 'rosbag2')
     text = format_report(report)
@@ -195,7 +199,7 @@ def test_verify_passes_on_fresh_bags(s0_bag, s0_small_chunks, small_bag, plain_b
         assert result.ok, problems_text(result)
     result = verify_bag(s0_bag)
     assert result.ok, problems_text(result)
-    assert result.message_count == 28500 and result.topic_count == 19 and result.complete
+    assert result.message_count == S0_MESSAGES and result.topic_count == 20 and result.complete
 
 
 def test_verify_names_a_crc_mismatch_inside_a_chunk(plain_bag, tmp_path):
@@ -240,7 +244,7 @@ def test_verify_fails_when_metadata_yaml_counts_disagree(small_bag, tmp_path):
     result = verify_bag(bag)
     topic = info['topics_with_message_count'][2]['topic_metadata']['name']
     assert [p.where for p in result.problems] == ['metadata.yaml', 'metadata.yaml']
-    assert 'message_count is 1951, the bag holds 1950' in problems_text(result)
+    assert f'message_count is {SMALL + 1}, the bag holds {SMALL}' in problems_text(result)
     assert f'counts 7 messages on {topic}, the bag holds 150' in problems_text(result)
 
 
@@ -268,7 +272,7 @@ def test_verify_checks_counts_against_the_statistics_record(small_bag, tmp_path)
     bag = copy_bag(small_bag, tmp_path / 'stats', _patch_summary_record(mcap_of(small_bag), Opcode.STATISTICS,
                                                                          one_more))
     result = verify_bag(bag)
-    assert [p.text for p in result.problems] == ['the statistics record counts 1951 messages, the file holds 1950']
+    assert [p.text for p in result.problems] == [f'the statistics record counts {SMALL + 1} messages, the file holds {SMALL}']
 
 
 def test_verify_checks_the_chunk_index_against_the_chunk(small_bag, tmp_path):
@@ -348,10 +352,11 @@ def test_recover_of_cuts_at_40_offsets_saves_exactly_the_complete_chunks(small_b
         check = verify_bag(result.out)
         assert check.ok, (cut, problems_text(check))
         run = read_run(result.out)
+        markers = sum(t.message_count for t in bag_report(result.out).topics if t.name == TOPIC_VIZ)
         assert len(run.reference.stamps_ns) + sum(
             len(getattr(f, leaf).stamps_ns) for f in run.followers for leaf in (
                 'joint_states', 'shared_state', 'command', 'controller_state', 'plant_state', 'plant_internals',
-            )) == expected
+            )) + markers == expected
         recovered_from = json.loads(run.metadata['recovered_from'])
         assert recovered_from['messages'] == expected and recovered_from['damage_offset'] == result.damage_offset
         assert {k: v for k, v in run.metadata.items() if k != 'recovered_from'} == make_runlog().metadata
@@ -393,7 +398,7 @@ def test_recover_keeps_the_chunks_after_a_damaged_one(plain_bag, tmp_path):
     data[(start + end) // 2] ^= 0x01
     bag = copy_mcap(plain_bag, tmp_path / 'flip', bytes(data))
     result = recover_bag(bag)
-    assert result.messages == 1950 - lost
+    assert result.messages == SMALL - lost
     [dropped] = result.dropped
     assert (dropped.offset, dropped.end, dropped.messages) == (start, end, lost)
     assert 'fails its CRC check' in dropped.reason
@@ -409,7 +414,7 @@ def test_recover_resynchronizes_after_a_damaged_length_field(small_bag, tmp_path
     struct.pack_into('<Q', data, start + 1, length)
     bag = copy_mcap(small_bag, tmp_path / 'len', bytes(data))
     result = recover_bag(bag)
-    assert result.messages == 1950 - lost
+    assert result.messages == SMALL - lost
     assert result.dropped[0].offset == start and result.dropped[-1].end == table[4][0]
     assert verify_bag(result.out).ok
     check = verify_bag(bag)
@@ -422,7 +427,7 @@ def test_recover_uses_the_summary_when_the_first_chunk_held_the_channels(small_b
     data = bytearray(mcap.read_bytes())
     data[end - 20] ^= 0x40  # the first chunk carries every schema and channel record
     result = recover_bag(copy_mcap(small_bag, tmp_path / 'first', bytes(data)))
-    assert result.messages == 1950 - lost and len(result.topics) == 13
+    assert result.messages == SMALL - lost and len(result.topics) == 14
     assert verify_bag(result.out).ok
 
 
@@ -430,7 +435,7 @@ def test_recover_refuses_an_existing_output_and_handles_a_bare_file(small_bag, t
     mcap = shutil.copy(mcap_of(small_bag), tmp_path / 'run.mcap')
     result = recover_bag(mcap)
     assert result.out == tmp_path / 'run.mcap.recovered' and result.damage_offset is None
-    assert result.messages == 1950 and not result.dropped
+    assert result.messages == SMALL and not result.dropped
     with pytest.raises(BagFormatError, match='exists already'):
         recover_bag(mcap)
 
@@ -491,10 +496,10 @@ def test_a_garbage_metadata_yaml_is_reported_not_fatal(small_bag, tmp_path, text
     bag = shutil.copytree(small_bag, tmp_path / 'garbage')
     (bag / 'metadata.yaml').write_text(text, encoding='latin-1')
     report = bag_report(bag)
-    assert report.message_count == 1950 and report.notes
+    assert report.message_count == SMALL and report.notes
     result = verify_bag(bag)
     assert not result.ok and all('metadata.yaml' in str(p) for p in result.problems), problems_text(result)
-    assert recover_bag(bag).messages == 1950
+    assert recover_bag(bag).messages == SMALL
     with pytest.raises(BagFormatError):
         read_run(bag)
     (bag / mcap_of(bag).name).unlink()

@@ -68,15 +68,17 @@ def test_every_bag_command_has_help():
     assert results[4]['code'] == 2 and 'SUBCOMMAND' in results[4]['stderr']
 
 
-def test_info_lists_the_19_topics_with_counts_and_the_scenario(s0_bag):
+def test_info_lists_the_20_topics_with_counts_and_the_scenario(s0_bag):
     proc = hydrosync('bag', 'info', str(s0_bag))
     assert proc.returncode == 0, proc.stderr
     topics = [line for line in proc.stdout.splitlines() if 'Topic: ' in line]
-    assert len(topics) == 19 and all('Count: 1500 | Rate: 1000.0 Hz' in line for line in topics)
+    steps = [line for line in topics if '/viz/arms' not in line]
+    assert len(steps) == 19 and all('Count: 1500 | Rate: 1000.0 Hz' in line for line in steps)
+    assert len(topics) == 20 and 'Topic: /viz/arms | Type: visualization_msgs/msg/MarkerArray | Count: 46' in proc.stdout
     assert 'scenario S0' in proc.stdout and 'Complete:          yes' in proc.stdout
     proc = hydrosync('bag', 'info', str(s0_bag), '--json')
     report = json.loads(proc.stdout)
-    assert len(report['topics']) == 19 and report['message_count'] == 28500
+    assert len(report['topics']) == 20 and report['message_count'] == 28546
     assert report['hydro_sync']['scenario'] == 'S0' and report['complete'] is True
 
 
@@ -93,7 +95,7 @@ def test_verify_says_ok_and_recover_rebuilds_a_killed_recording(s0_bag, tmp_path
         ['bag', 'verify', str(tmp_path / 'killed.recovered')],
         ['score', str(tmp_path / 'killed.recovered')],
     ])
-    assert ok['code'] == 0 and ok['stdout'].startswith(f'ok: {s0_bag}: 28500 messages on 19 topics'), ok
+    assert ok['code'] == 0 and ok['stdout'].startswith(f'ok: {s0_bag}: 28546 messages on 20 topics'), ok
     assert bad['code'] == 1 and 'ends before its footer' in bad['stdout']
     assert bad['stderr'].count('\n') == 1 and 'failed verification' in bad['stderr']
     assert rec['code'] == 0, rec
@@ -158,4 +160,4 @@ def test_hostile_inputs_give_one_line_errors_and_the_documented_exit_codes(s0_ba
     assert 'no intact message' in by_case['recover', 'huge.mcap']['stderr']
     assert 'metadata.yaml is not a rosbag2 metadata file' in by_case['verify', 'garbage']['stdout']
     inside = by_case['recover', 'inside']['stdout']
-    assert 'damage starts at byte' in inside and 'on 19 topics' in inside
+    assert 'damage starts at byte' in inside and 'on 20 topics' in inside

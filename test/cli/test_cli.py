@@ -45,9 +45,11 @@ def test_sim_bag_opens_with_rosbags_and_every_message_deserializes(s0_bag):
     with AnyReader([s0_bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         for conn, timestamp, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
-            assert msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec == timestamp
+            header = msg.markers[0].header if conn.topic == '/viz/arms' else msg.header
+            assert header.stamp.sec * 1_000_000_000 + header.stamp.nanosec == timestamp
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
-    assert len(counts) == 1 + 3 * 6
+    assert len(counts) == 1 + 3 * 6 + 1
+    assert counts.pop('/viz/arms') == 137  # every 33 steps of 4500
     assert set(counts.values()) == {4500}
 
 

@@ -18,7 +18,9 @@ import numpy as np
 import pytest
 
 from hydro_sync_nodes.bag import read_run, write_run
-from hydro_sync_nodes.bag.reader import RunData
+from hydro_sync_nodes.bag.reader import RunData, bag_files, contract_type
+from hydro_sync_nodes.bag.scan import scan_mcap
+from hydro_sync_nodes.contract import TOPIC_DIAGNOSTICS, split_topic
 from hydro_sync_nodes.engine.scenario import Scenario, _load_with_bases, scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate
 from hydro_sync_nodes.nodes.system import RunResult, run_system
@@ -82,17 +84,54 @@ def _series(run: RunData) -> dict[str, Any]:
     return out
 
 
+def raw_messages(bag: Path, *, allow_truncated: bool = False) -> dict[str, list[tuple[int, bytes]]]:
+    """``{topic: [(log time, bytes), ...]}`` of every topic of a bag, in file order."""
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    for file in bag_files(bag)[0]:
+        scan = scan_mcap(file, allow_truncated=allow_truncated)
+        for cid, channel in scan.channels.items():
+            msgs = scan.messages.get(cid)
+            rows = out.setdefault(channel.topic, [])
+            if msgs is not None:
+                rows.extend(zip(msgs.log_times, (bytes(d) for d in msgs.data)))
+    return out
+
+
+def _other_contract_topics(expected: Path, actual: Path, allow_truncated: bool, prefix_only: bool) -> int:
+    """The contract topics outside the step topics (``/viz/arms``) are the same bytes at the same log times;
+    beyond the offline topics ``actual`` may hold ``/diagnostics`` (under its namespace) and ``/clock`` only."""
+    a, b = raw_messages(expected), raw_messages(actual, allow_truncated=allow_truncated)
+    space = read_run(actual, allow_truncated=allow_truncated).namespace
+    mine = {space + t for t in a}
+    assert mine <= set(b) and set(b) - mine <= {space + TOPIC_DIAGNOSTICS, '/clock'}, sorted(set(b) ^ mine)
+    compared = 0
+    for topic, rows in a.items():
+        if contract_type(topic) is not None:
+            continue  # compared field by field above
+        assert split_topic(topic) is not None, topic
+        got = b[space + topic]
+        if prefix_only:
+            assert got == rows[:len(got)], topic
+        else:
+            assert len(got) == len(rows), f'{topic}: {len(got)} messages, expected {len(rows)}'
+            assert got == rows, f'{topic}: the messages differ from the offline ones'
+        compared += len(got)
+    return compared
+
+
 def assert_same_messages(expected: Path, actual: Path, *, allow_truncated: bool = False,
                          prefix_only: bool = False) -> int:
-    """Every contract topic of ``actual`` equals that of ``expected``: stamps, names, values (bit for bit).
+    """Every contract topic of ``actual`` equals that of ``expected``: stamps, names, values (bit for bit);
+    ``/viz/arms`` byte for byte, with the same log times. ``actual`` may be recorded under a namespace and
+    holds ``/diagnostics`` besides (status data of the distributed system, not in offline bags).
 
     With ``prefix_only``, ``actual`` may hold fewer messages per topic (a killed recording): the
     messages it has must equal the first ones of ``expected``. Returns the message count compared.
     """
     a, b = read_run(expected), read_run(actual, allow_truncated=allow_truncated)
+    compared = _other_contract_topics(expected, actual, allow_truncated, prefix_only)
     sa, sb = _series(a), _series(b)
     assert sa.keys() == sb.keys()
-    compared = 0
     for topic, x in sa.items():
         y = sb[topic]
         n = y.stamps_ns.shape[0]
@@ -104,6 +143,7 @@ def assert_same_messages(expected: Path, actual: Path, *, allow_truncated: bool 
         for name in x.__dataclass_fields__:
             u, v = getattr(x, name), getattr(y, name)
             if name == 'topic':
+                assert v == b.namespace + u, f'{v}: recorded as {u} under namespace {b.namespace!r}'
                 continue
             if isinstance(u, np.ndarray):
                 if n == 0 and prefix_only:
@@ -123,4 +163,4 @@ def kit() -> SimpleNamespace:
     """The functions of this module (test directories are not packages, so tests get them as a fixture)."""
     return SimpleNamespace(REPO=REPO, scenario=scenario, distributed=distributed, log_tail=log_tail,
                            offline_bag=offline_bag, assert_same_messages=assert_same_messages,
-                           topic_counts=topic_counts)
+                           topic_counts=topic_counts, raw_messages=raw_messages)

@@ -9,7 +9,7 @@ import pytest
 from hydro_sync_nodes.nodes import graph_spec
 from hydro_sync_nodes.nodes.system import ProcessGroup, free_domain_id, node_command, ros_env
 
-CONTROL_PLANE = {'/clock', graph_spec.TOPIC_NODE_STATUS, '/parameter_events', '/rosout'}
+CONTROL_PLANE = {'/clock', '/' + graph_spec.TOPIC_NODE_STATUS, '/diagnostics', '/parameter_events', '/rosout'}
 
 
 def _contract(names_and_types):
@@ -89,8 +89,8 @@ def test_followers_subscribe_to_their_neighbours_only(kit, tmp_path, probe, topo
             assert pubs == {f'/arm_{i + 1}/shared_state': ('trajectory_msgs/msg/JointTrajectory',),
                             f'/arm_{i + 1}/command': ('sensor_msgs/msg/JointState',),
                             f'/arm_{i + 1}/controller_state': ('sensor_msgs/msg/JointState',)}
-            declared = {e.topic for e in graph_spec.endpoints('follower', sc.topology, i)
-                        if e.direction == 'sub' and e.topic not in CONTROL_PLANE}
+            declared = {'/' + e.topic for e in graph_spec.endpoints('follower', sc.topology, i)  # relative names
+                        if e.direction == 'sub' and '/' + e.topic not in CONTROL_PLANE}
             assert declared == set(expected)
         assert all(p.running for p in group.procs), 'a follower exited early'
     assert not any(p.running for p in group.procs)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import threading
 
+from hydro_sync_nodes.engine.viz import viz_steps
 from hydro_sync_nodes.nodes.system import free_domain_id
 
 
@@ -34,5 +35,6 @@ def test_two_simultaneous_runs_do_not_cross_talk(kit, tmp_path):
         assert result.ok, f'{name}: {result.status}\n{kit.log_tail(result)}'
         assert result.domain_id == domains[name]
         offline = kit.offline_bag(sc, tmp_path / f'{name}_offline')
-        assert kit.assert_same_messages(offline, result.bag) == sc.n_steps * (1 + 6 * sc.n_followers)
+        markers = len(viz_steps(sc.n_steps, sc.dt_ns))
+        assert kit.assert_same_messages(offline, result.bag) == sc.n_steps * (1 + 6 * sc.n_followers) + markers
         assert result.metadata['controller'] == sc.controller.name

@@ -5,6 +5,8 @@ both bags (``read_run``): stamps, names and values, exactly (NaN where the offli
 has NaN). Every position-stage controller of the registry runs S0; A0 (angle stage), S3
 (noise, delay, saturation, rate limit), a chain with ``neighbour_data: same_step`` and B0
 (3-DOF arm, ARC, dt 0.1 ms, RK4; started through the ``hydrosync run`` command) cover the rest.
+The ``/viz/arms`` markers are compared byte for byte too; the distributed bags hold ``/diagnostics``
+besides, which offline bags do not (conftest ``assert_same_messages``).
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import pytest
 from hydro_sync_nodes.core.controllers import CONTROLLERS
 from hydro_sync_nodes.engine.scenario import load_scenario
 from hydro_sync_nodes.engine.simulate import run_metadata
+from hydro_sync_nodes.engine.viz import viz_steps
 
 POSITION_CONTROLLERS = sorted(name for name, cls in CONTROLLERS.items() if 'position' in cls.stages)
 
@@ -26,7 +29,7 @@ def _check_run(kit, sc, tmp_path, **kwargs):
     assert result.ok, f'{result.status}; {result.problems}\n{kit.log_tail(result)}'
     offline = kit.offline_bag(sc, tmp_path / 'offline')
     n = kit.assert_same_messages(offline, result.bag)
-    assert n == sc.n_steps * (1 + 6 * sc.n_followers)
+    assert n == sc.n_steps * (1 + 6 * sc.n_followers) + len(viz_steps(sc.n_steps, sc.dt_ns))  # markers too
     md = result.metadata
     assert md['engine'] == 'distributed' and md['mode'] == 'lockstep' and md['status'] == 'completed'
     expected = run_metadata(sc, 'distributed')
@@ -117,4 +120,5 @@ def test_the_run_command_takes_a_process_layout(kit, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (out.parent / 's0.run' / 'followers_1-3.log').exists()
     sc = load_scenario(out.parent / 's0.run' / 'config.yaml')
-    assert kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), out) == sc.n_steps * 19
+    assert kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), out) == sc.n_steps * 19 + len(
+        viz_steps(sc.n_steps, sc.dt_ns))

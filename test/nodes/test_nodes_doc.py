@@ -4,7 +4,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from hydro_sync_nodes.contract import run_topics
+from hydro_sync_nodes.contract import TOPIC_DIAGNOSTICS, relative, run_topics
 from hydro_sync_nodes.core.graph import preset
 from hydro_sync_nodes.nodes import doc_tables, graph_spec, params, qos
 
@@ -40,23 +40,29 @@ def test_the_recorder_subscribes_every_recorded_topic_and_someone_publishes_each
     topo = preset('chain', 4, 'first')
     system = graph_spec.system_endpoints(topo)
     recorded = {e.topic for e in system['recorder'] if e.direction == 'sub' and e.qos == 'record'}
-    assert recorded == set(run_topics(4))
+    assert recorded == {relative(t) for t in run_topics(4)}  # relative names: a namespace moves them all
     published = {e.topic for eps in system.values() for e in eps if e.direction == 'pub'}
     assert recorded <= published
+    # every node publishes diagnostics; the recorder waits for each of them before it is ready
+    diagnostics = relative(TOPIC_DIAGNOSTICS)
+    assert {name for name, eps in system.items() if any(e.topic == diagnostics and e.direction == 'pub'
+                                                        for e in eps)} == set(system)
+    assert graph_spec.expected_matches(topo, 'recorder')[('sub', diagnostics)] == len(system)
 
 
 def test_expected_matches_follow_the_graph():
     topo = preset('chain', 3, 'first')
     # follower 2 (middle of the chain) hears 1 and 3; its shared state goes to 1, 3 and the recorder
     m = graph_spec.expected_matches(topo, 'follower_2')
-    assert m[('pub', '/arm_2/shared_state')] == 3
-    assert m[('sub', '/arm_1/shared_state')] == 1 and m[('sub', '/arm_3/shared_state')] == 1
-    assert ('sub', '/leader/reference') not in m
+    assert m[('pub', 'arm_2/shared_state')] == 3
+    assert m[('sub', 'arm_1/shared_state')] == 1 and m[('sub', 'arm_3/shared_state')] == 1
+    assert ('sub', 'leader/reference') not in m
     m1 = graph_spec.expected_matches(topo, 'follower_1')
-    assert m1[('pub', '/arm_1/shared_state')] == 2 and ('sub', '/leader/reference') in m1
-    # the reference reaches the pinned follower and the recorder; /clock only the leader (no node uses sim time)
-    assert graph_spec.expected_matches(topo, 'leader')[('pub', '/leader/reference')] == 2
-    assert graph_spec.expected_matches(topo, 'plant')[('pub', '/clock')] == 1
+    assert m1[('pub', 'arm_1/shared_state')] == 2 and ('sub', 'leader/reference') in m1
+    # the reference reaches the pinned follower and the recorder; clock only the leader (no node uses sim time)
+    assert graph_spec.expected_matches(topo, 'leader')[('pub', 'leader/reference')] == 2
+    assert graph_spec.expected_matches(topo, 'plant')[('pub', 'clock')] == 1
+    assert graph_spec.expected_matches(topo, 'plant')[('pub', 'viz/arms')] == 1  # the recorder
 
 
 def test_peek_parameter_reads_ros_args():

@@ -27,7 +27,7 @@ def test_replayed_bag_rerecorded_holds_the_same_messages_and_clock(kit, tmp_path
     rerecorded = tmp_path / 'replayed'
     recorder = subprocess.Popen(
         [*HYDROSYNC, 'bag', 'record', str(rerecorded), '--topics', *topics, '/clock', '--stamp', 'header',
-         '--idle', '3', '--discovery', '40'],
+         '--idle', '3', '--discovery', '40', '--compression', 'lz4'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     try:
         rate = 2.0
@@ -40,8 +40,12 @@ def test_replayed_bag_rerecorded_holds_the_same_messages_and_clock(kit, tmp_path
             recorder.kill()
             recorder.wait()
     assert recorder.returncode == 0, out
-    # same messages per topic: bytes and header stamps, bit for bit
+    # same messages per topic: bytes and header stamps, bit for bit (the markers too)
     assert kit.assert_same_messages(original, rerecorded) == len(load_playlist(original))
+    from mcap.reader import make_reader
+
+    with next(rerecorded.glob('*.mcap')).open('rb') as fh:  # --compression reached the writer
+        assert {c.compression for c in make_reader(fh).get_summary().chunk_indexes} == {'lz4'}
     # /clock carried every recorded instant once, in order
     replay = load_playlist(rerecorded, topics=['/clock'])
     expected = np.unique(load_playlist(original).times_ns)
