@@ -63,8 +63,20 @@ def finite_time_record(controllers: list[Any]) -> str | None:
     and the nominal bound, for laws with a finite-time reaching bound; None for the others."""
     if not all(callable(getattr(c, 'reaching', None)) for c in controllers):
         return None
-    rows = [{k: (v if math.isfinite(v) else None) for k, v in c.reaching().items()} for c in controllers]
-    return json.dumps({'per_follower': rows}, sort_keys=True)
+    return finite_time_json([reaching_entry(c) for c in controllers])
+
+
+def reaching_entry(controller: Any) -> dict[str, float | None] | None:
+    """One follower's entry of the ``finite_time`` record (NaN as None; JSON-safe), None for a law without
+    a finite-time bound. The follower node reports the same in its final status."""
+    if not callable(getattr(controller, 'reaching', None)):
+        return None
+    return {k: (v if math.isfinite(v) else None) for k, v in controller.reaching().items()}
+
+
+def finite_time_json(entries: list[dict[str, float | None]]) -> str:
+    """The ``finite_time`` metadata entry of the followers' :func:`reaching_entry` s, in follower order."""
+    return json.dumps({'per_follower': entries}, sort_keys=True)
 
 
 def run_metadata(scenario: Scenario, engine: str) -> dict[str, str]:

@@ -40,6 +40,7 @@ from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_joint_name
 from ..core.errors import ConfigError
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
+from ..engine.simulate import reaching_entry
 from ..engine.step import NeighbourInbox, ReferenceInbox, command_row
 from .base import ERROR, OK, WARN, RunNode, main_for
 from .wire import joint_state_wire, stamp_ns, trajectory_wire
@@ -319,7 +320,9 @@ class FollowerNode(RunNode):
         me = self.index
         published = {arm_topic(me, 'shared_state'): self.n_shared, arm_topic(me, 'command'): self.steps_done,
                      arm_topic(me, 'controller_state'): self.steps_done}
-        self.publish_status('done', steps=self.steps_done, counts=self.counts, published=published)
+        reaching = reaching_entry(self.agent.controller)
+        extra = {} if reaching is None else {'reaching': reaching}
+        self.publish_status('done', steps=self.steps_done, counts=self.counts, published=published, **extra)
         if self.mode == 'realtime':
             self.get_logger().info(f'realtime counts: {self.counts}')
 

@@ -40,7 +40,7 @@ from ..bag.typestore import jazzy_typestore
 from ..bag.writer import BagWriter
 from ..contract import METADATA_NAME, MSG_DIAGNOSTIC_ARRAY, TOPIC_DIAGNOSTICS, TOPIC_REFERENCE, TOPIC_VIZ, run_topics
 from ..core.errors import ConfigError
-from ..engine.simulate import run_metadata
+from ..engine.simulate import finite_time_json, run_metadata
 from . import graph_spec
 from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for
 from .qos import profile, to_rosbags
@@ -249,6 +249,9 @@ class RecorderNode(RunNode):
                  'recorded': {topic: n for (topic, _), n in zip(self.topics, self.counts)}}
         md['run_stats'] = json.dumps(stats, sort_keys=True)
         md['faults'] = json.dumps(self.peers.get('plant', {}).get('faults', []))
+        reaching = [self.peers.get(f'follower_{i + 1}', {}).get('reaching') for i in range(self.scenario.n_followers)]
+        if all(r is not None for r in reaching):  # the record of the offline engine, from the followers' final states
+            md['finite_time'] = finite_time_json(reaching)
         return md
 
     def _close_bag(self) -> None:

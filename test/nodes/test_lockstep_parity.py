@@ -18,6 +18,7 @@ import pytest
 
 from hydro_sync_nodes.core.controllers import CONTROLLERS
 from hydro_sync_nodes.engine.scenario import load_scenario
+from hydro_sync_nodes.bag import read_run
 from hydro_sync_nodes.engine.simulate import run_metadata
 from hydro_sync_nodes.engine.viz import viz_steps
 
@@ -38,6 +39,9 @@ def _check_run(kit, sc, tmp_path, **kwargs):
         assert md[key] == expected[key], key
     stats = json.loads(md['run_stats'])
     assert stats['plant']['steps'] == sc.n_steps and stats['plant']['rtf'] > 0
+    # the finite-time record (laws with a reaching bound) comes from the followers' final states
+    assert md.get('finite_time') == read_run(offline).metadata.get('finite_time')
+    assert ('finite_time' in md) == (sc.controller.name == 'ftsmc')
     return result
 
 
