@@ -57,6 +57,12 @@ class Controller(ABC):
         self.model = model
         self.diagnostic_names: tuple[str, ...] = ()
 
+    def applied_input(self, u: Any, dt: float) -> Any:
+        """The input the plant receives for command ``u`` held ``dt`` seconds: ``u`` through the law's copy
+        of the follower's actuator (saturation, rate limit), or ``u`` itself where the law has none.
+        The copy keeps its own state: call once per step."""
+        return u if self.actuator is None else self.actuator.apply(u, dt)
+
     @classmethod
     def leader_required(cls, params: Any, stage: str) -> bool:
         """True if a follower running these parameters on ``stage`` must be pinned."""

@@ -182,9 +182,7 @@ class DobcController(BaselineController):
 
     def _applied(self, u: np.ndarray, dt: float) -> np.ndarray:
         """The input the observer integrates: ``u`` through the actuator model, or ``u`` itself."""
-        if self.params.observer_input == 'applied' and self.actuator is not None:
-            return self.actuator.apply(u, dt)
-        return u
+        return self.applied_input(u, dt) if self.params.observer_input == 'applied' else u
 
     def step(self, inp: ControlInput) -> ControlOutput:
         dt = check_dt(inp.dt)

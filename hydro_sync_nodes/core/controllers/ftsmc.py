@@ -43,7 +43,7 @@ from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, SWITCHES, check_dt, local_errors, make_switch
-from .dobc import ElDisturbanceObserver, ScalarDisturbanceObserver
+from .dobc import OBSERVER_INPUTS, ElDisturbanceObserver, ScalarDisturbanceObserver
 
 __all__ = ['FtsmcController', 'FtsmcParams', 'fractional_term', 'reaching_time_bound']
 
@@ -71,6 +71,8 @@ class FtsmcParams:
         switch: ``'tanh'`` (spec default), ``'sat'`` or ``'sign'`` for the reaching term.
         use_do: subtract a disturbance-observer estimate (spec 4.6 observer of the stage).
         L_do: observer gain [1/s], > 0.
+        observer_input: what the observer integrates, ``'applied'`` (the command through the law's copy of
+            the actuator, as the plant receives it: DOBC's default) or ``'commanded'``.
         accel_source: neighbours' accelerations: ``'leader'`` (spec default) (``a_0`` where the follower is
             pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
 
@@ -98,6 +100,7 @@ class FtsmcParams:
     switch: str = 'tanh'
     use_do: bool = False
     L_do: float = 20.0
+    observer_input: str = 'applied'
     accel_source: str = 'leader'
     angle_lam: float = 5.0
     angle_k0: float = 2.0
@@ -128,6 +131,8 @@ class FtsmcParams:
             raise ConfigError(f'K1_0 must be in [K_min, K_max] = [{self.K_min}, {self.K_max}], got {self.K1_0}')
         if self.switch not in SWITCHES:
             raise ConfigError(f'switch must be one of {SWITCHES}, got {self.switch!r}')
+        if self.observer_input not in OBSERVER_INPUTS:
+            raise ConfigError(f'observer_input must be one of {OBSERVER_INPUTS}, got {self.observer_input!r}')
         if self.accel_source not in ACCEL_SOURCES:
             raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {self.accel_source!r}')
 
@@ -227,6 +232,12 @@ class FtsmcController(Controller):
         self.t0: float | None = None
         if self.observer is not None:
             self.observer.reset()
+        if self.actuator is not None:
+            self.actuator.reset()
+
+    def _observed(self, u: np.ndarray, dt: float) -> np.ndarray:
+        """The input the disturbance observer integrates (``observer_input``)."""
+        return self.applied_input(u, dt) if self.params.observer_input == 'applied' else u
 
     def reaching_time_bound(self) -> float:
         """Spec 3.4 bound for this follower without residual uncertainty, from ``s(0)`` at the first step
@@ -276,7 +287,7 @@ class FtsmcController(Controller):
         if obs is not None:
             d_hat = obs.estimate(v)
             u -= d_hat / self._b
-            obs.update(v, u, dt)
+            obs.update(v, lanes.rows(self._observed(np.array((u,)), dt))[0], dt)
             values.append(d_hat)
         if degree > 0.0:
             rate = p.gamma_a * abs(s)
@@ -325,7 +336,7 @@ class FtsmcController(Controller):
         if obs is not None:
             d_hat = obs.estimate(q, qd, mm)
             tau = tau - d_hat
-            obs.update(q, qd, tau, dt, cc, g)
+            obs.update(q, qd, self._observed(tau, dt), dt, cc, g)
             values += d_hat.tolist()
         if degree > 0.0:
             self.theta_hat = theta + dt * (p.angle_gamma_theta * s_norm * phi_r - p.angle_sigma_theta * theta)

@@ -75,9 +75,10 @@ def test_dobc_rejects_a_step_disturbance_better_than_without_observer(position_l
     assert np.abs(with_do.error[late]).max() < 0.2 * np.abs(without.error[late]).max()
 
 
-def test_the_observer_integrates_the_input_the_plant_received():
+@pytest.mark.parametrize(('law', 'extra'), [('dobc', {}), ('ftsmc', {'use_do': True})])
+def test_the_observer_integrates_the_input_the_plant_received(law, extra):
     """A disturbance beyond the saturation: with the applied input the estimate is the disturbance,
-    with the commanded one it winds up (it absorbs the saturation)."""
+    with the commanded one it winds up (it absorbs the saturation); DOBC and FTSMC's observer alike."""
     import copy
     from pathlib import Path
 
@@ -91,7 +92,7 @@ def test_the_observer_integrates_the_input_the_plant_received():
     d['plant'].update(initial_positions=[0.0], initial_velocities=[0.0])
     d_hat = {}
     for source in ('applied', 'commanded'):
-        d['controller'] = {'name': 'dobc', 'params': {'observer_input': source}}
+        d['controller'] = {'name': law, 'params': {'observer_input': source, **extra}}
         f = simulate(scenario_from_dict(d, source)).followers[0]
         d_hat[source] = f.diagnostics[-1, f.diagnostic_names.index('d_hat/cylinder')]
         assert np.all(np.abs(f.applied_input) <= 1.0)
