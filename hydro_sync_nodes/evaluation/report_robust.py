@@ -24,6 +24,8 @@ ORDER_KEYS = (('rmse_transient', 'RMSE before t_d (the start)'), ('rmse_recovery
 
 
 def _f(v: float, digits: int = 4) -> str:
+    if isinstance(v, float) and math.isinf(v):
+        return 'inf' if v > 0 else '-inf'
     return 'NaN' if not is_finite(v) else f'{v:.{digits}g}'
 
 
