@@ -196,9 +196,20 @@ def explanations(res: ResultsView, mapping: Mapping[str, Any], gains: Sequence[s
                    f'({label(lo_c)}) to {e3[hi_c]:.1f} ({label(hi_c)}), mean over followers and draws; the paper '
                    'reports no numbers for this test.')
     if tuned:
-        out.append(f'**Tuned gains.** The `{tuned}` gains were chosen on {s0} itself (the tuning objective, '
-                   'section 3), so their columns on that scenario measure the search, not a finding; only the '
-                   'other scenarios test them on runs they were not chosen on.')
+        tuning = res.result.info.get('tuning') or {}
+        draws = res.result.info.get('draws') or {}
+        train, start = tuning.get('train_draws'), tuning.get('train_seed')
+        if isinstance(train, int) and isinstance(start, int) and draws.get('count'):
+            held_out = start >= int(draws['count'])
+            out.append(f'**Tuned gains.** The `{tuned}` gains were chosen on {tuning.get("scenario")} draws '
+                       f'{start}-{start + train - 1} (section 3); the tables show draws 0-{int(draws["count"]) - 1}'
+                       + (', so every tuned figure, on that scenario too, is on draws the tuner never saw.'
+                          if held_out else ', which overlap the training draws: their figures on that scenario '
+                          'measure the search, not a finding.'))
+        else:
+            out.append(f'**Tuned gains.** The `{tuned}` gains were chosen on {s0} itself (the tuning objective, '
+                       'section 3), so their columns on that scenario measure the search, not a finding; only the '
+                       'other scenarios test them on runs they were not chosen on.')
     return out
 
 

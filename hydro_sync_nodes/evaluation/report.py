@@ -337,6 +337,28 @@ def _tuning_meta(info: Mapping[str, Any]) -> tuple[dict[str, dict[str, Any]], fl
     return notes, wall, n
 
 
+def _tuning_paragraph(tuning: Mapping[str, Any], notes: Mapping[str, Mapping[str, Any]], wall: float, n_cand: int,
+                      draws: Mapping[str, Any] | None) -> str:
+    """How the `tuned` gains were chosen, in the words of their gain files (the same for every controller)."""
+    note = next(iter(notes.values()), {})
+    text = '**Equal-budget tuning** (`tuned`, `hydrosync tune`): the same procedure and budget for every controller.'
+    for key, lead in (('procedure', ''), ('objective', 'Objective: '), ('constraint', 'Constraint: ')):
+        value = note.get(key)
+        if isinstance(value, str) and value:
+            text += f' {lead}{value if lead else value[0].upper() + value[1:]}.'
+    train = note.get('train_draws')
+    if isinstance(train, Mapping) and draws:
+        text += (f' The training runs are draws {train.get("draws")} of the draws section; every table of this '
+                 f'report runs draws 0-{int(draws.get("count", 0)) - 1}, so the `tuned` figures here are held '
+                 'out: no gain was chosen on them.')
+    text += (f' The chosen gains then run, unchanged, on the scenarios of the `tuned` set (section 1). Gain files: '
+             f'`{display_path(str(tuning.get("out", "")))}` (with `tuning.csv`, every trial, and `pareto.csv` / '
+             '`pareto.png`, the fronts).')
+    if n_cand:
+        text += f' Tuning took {wall:.0f} s of summed simulation time for {n_cand} trials.'
+    return text
+
+
 def _section_gains(lines: list[str], res: ResultsView, info: Mapping[str, Any]) -> None:
     add = lines.append
     add('## 3. Gains: one procedure for every controller')
@@ -351,22 +373,10 @@ def _section_gains(lines: list[str], res: ResultsView, info: Mapping[str, Any]) 
     sets = {g['name']: g for g in info.get('gain_sets', [])}
     notes, wall, n_cand = _tuning_meta(info)
     if tuning:
-        box = tuning.get('box', [0.25, 4.0])
-        add(f'**Equal-budget tuning** (`tuned`, `hydrosync tune`): for every controller the same procedure and '
-            f'budget. Its {min(len(v) for v in tuning["gains"].values())}-'
-            f'{max(len(v) for v in tuning["gains"].values())} main gains are searched over '
-            f'[{box[0]:g}, {box[1]:g}] × the spec default (log-uniform) with {tuning.get("budget")} candidates: '
-            f'the spec default plus the same {int(tuning.get("budget", 1)) - 1} Latin-hypercube points '
-            f'(seed {tuning.get("sample_seed")}) for every controller. Objective: RMSE of follower 1 on '
-            f'{tuning.get("scenario")} (seed {tuning.get("seed")}). A candidate counts only if its run completes '
-            f'with ∫u²dt ≤ {tuning.get("energy_cap"):g}, twice the energy that following the leader alone needs, '
-            'so that no law buys accuracy with chattering; ties go to the lower energy. The chosen gains are '
-            'then run, unchanged, on the scenarios of the `tuned` set (section 1). Gain files: '
-            f'`{display_path(str(tuning.get("out", "")))}` (with `tuning.csv`, every candidate).'
-            + (f' Tuning took {wall:.0f} s of summed simulation time for {n_cand} candidates.' if n_cand else ''))
+        add(_tuning_paragraph(tuning, notes, wall, n_cand, info.get('draws')))
         add('')
     tuned = sets.get('tuned')
-    add('| controller | main gains | spec value | tuned value | RMSE on the tuning run (spec → tuned) | '
+    add('| controller | main gains | spec value | tuned value | RMSE on the training runs (spec → tuned) | '
         '∫u²dt (spec → tuned) |')
     add('|---|---|---|---|---|---|')
     spec_set = sets.get(SPEC_GAINS, {})
