@@ -21,8 +21,9 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
-  <!-- Python libraries with a rosdep key. rosbags, mcap, zstandard and lz4 have none: they come from pip
-       (requirements.txt, or `pip install .` of this package, whose install_requires lists them) -->
+  <!-- Python libraries with a rosdep key. rosbags, mcap, zstandard, lz4, optuna, dask and distributed have
+       none: they come from pip (requirements.txt, or `pip install .` of this package, whose install_requires
+       lists them) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

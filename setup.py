@@ -3,7 +3,7 @@
 - In a ROS 2 Jazzy workspace: ``colcon build`` (package.xml names the ROS dependencies, rosdep
   installs them); the Python libraries below without a rosdep key come from pip.
 - Without a system ROS: ``pip install .[ros]`` brings ROS 2 Jazzy from its PyPI wheels too;
-  ``pip install .`` alone gives the offline commands (sim, score, bag tools, compare).
+  ``pip install .`` alone gives the offline commands (sim, score, bag tools, compare, tune, study).
 
 Version ranges here, exact pins in requirements.txt (``test/test_packaging.py`` keeps the two in step).
 """
@@ -23,6 +23,9 @@ INSTALL_REQUIRES = [
     'PyYAML>=6.0,<7',
     'matplotlib>=3.8,<4',
     'tqdm>=4.66,<5',
+    'optuna>=5.0,<6',
+    'dask>=2024.8',
+    'distributed>=2024.8',
 ]
 
 EXTRAS_REQUIRE = {

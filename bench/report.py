@@ -448,6 +448,26 @@ def render(data: dict[str, Any]) -> str:
     else:
         L += [why, '']
 
+    # 8 studies
+    L += ['## 8. Study throughput (`bench/study_throughput.py`)', '']
+    st, why = section_state(data, 'study')
+    if st:
+        pool, dask, tun = st.get('process') or {}, st.get('dask') or {}, st.get('tuning') or {}
+        L += [f'A Monte Carlo study of {fmt(st.get("runs"))} runs of {fmt(st.get("duration_s"), 0)} s (S0, no bags), '
+              f'on {fmt(st.get("workers"))} processes and on a Dask LocalCluster of as many workers, one after the '
+              'other in this run.', '']
+        L += table(('executor', 'wall [s]', 'runs/s'), [
+            ('process pool', fmt(pool.get('wall_s'), 1), fmt(pool.get('runs_per_s'))),
+            (f'Dask LocalCluster (start-up {fmt(dask.get("startup_s"), 1)} s included)', fmt(dask.get('wall_s'), 1),
+             fmt(dask.get('runs_per_s')))])
+        L += [f'Ratio Dask / process pool (runs/s): {fmt(st.get("ratio_dask_to_process"))}; Dask\'s overhead '
+              f'{fmt(st.get("dask_overhead_per_run_ms"), 1)} ms per run; the same rows: {st.get("same_rows")}.'
+              + (f' Tuner: {fmt(tun.get("trials"))} trials ({fmt(tun.get("runs"))} runs) in '
+                 f'{fmt(tun.get("wall_s"), 1)} s, {fmt(tun.get("trials_per_s"))} trials/s.' if tun else ''), '']
+        L += [phase_note(data, 'study'), '']
+    else:
+        L += [why, '']
+
     L += where_the_time_goes(data)
     return '\n'.join(L).rstrip() + '\n'
 

@@ -10,8 +10,9 @@ the ratio to the ceiling is taken side by side; then with the followers in one p
 plant, leader and followers in one process), realtime mode at 1 kHz (the three process layouts)
 and at 200 Hz x 5, the
 offline engine, the recorder, the scorer (``bench/bench_scorer.py --json``), a profiled lockstep
-run, and last the scale runs (N = 3, 10 and, within the time budget, 30; chain and all-to-all;
-a process per node and the control layout:
+run, the study throughput (a 1,000-run study on the process pool and on a Dask LocalCluster, and
+tuner trials/s: ``bench/study_throughput.py``), and last the scale runs (N = 3, 10 and, within the
+time budget, 30; chain and all-to-all; a process per node and the control layout:
 the N = 30 runs load the machine for a while after they end, so nothing is measured after them).
 Each benchmark records its wall time, the load average and the CPU busy/steal shares while it
 ran; a benchmark that fails is recorded as failed and the others still run. Nothing here
@@ -35,7 +36,8 @@ sys.path.insert(0, str(HERE))
 import _common  # noqa: E402
 import report  # noqa: E402
 
-BENCHMARKS = ('echo', 'echo_timed', 'lockstep', 'realtime', 'engine', 'recorder', 'scorer', 'profile', 'scale')
+BENCHMARKS = ('echo', 'echo_timed', 'lockstep', 'realtime', 'engine', 'recorder', 'scorer', 'profile', 'study',
+              'scale')
 BUDGET_S = 14 * 60.0
 N30_START_BEFORE_S = 9 * 60.0  # the N = 30 scale runs start only if this much time has not passed yet
 
@@ -143,9 +145,14 @@ def main() -> int:
 
         return profile_nodes.run(2.0 if quick else 3.0, ('plant', 'follower_1'), 15, out / 'profile')
 
+    def study() -> dict[str, Any]:
+        import study_throughput
+
+        return study_throughput.run(100 if quick else 1000, 2, 2.0, 4 if quick else 8)
+
     steps: dict[str, Callable[[], dict[str, Any]]] = {
         'echo': echo, 'echo_timed': echo_timed, 'lockstep': lockstep, 'realtime': realtime, 'scale': scale,
-        'engine': engine, 'recorder': recorder, 'scorer': scorer, 'profile': profile}
+        'engine': engine, 'recorder': recorder, 'scorer': scorer, 'profile': profile, 'study': study}
     interrupted = False
     with _common.measured_phase() as whole:
         for name in BENCHMARKS:

@@ -48,15 +48,24 @@ comparison:
       # position-stage gains, run on the scenarios the paper reports numbers for (not S3: its 10
       # seeds would add 70 runs to the regeneration time)
       scenarios: [S0, S0-L, S1, S2-P1, S2-P2, S2-P3]
-  # Equal-budget tuning: for every controller the same Latin-hypercube design (same points) of
-  # factors in [1/4, 4] around the spec default of its 2-3 main gains, the spec default as
-  # candidate 0; objective RMSE of follower 1 on S0 (seed 0); a candidate counts only if its run
-  # completes with control energy at most energy_cap = 25, twice the ∫u²dt ≈ 12.5 that following
-  # the leader alone needs (spec 3.2), so that no law buys accuracy with chattering.
+  # Equal-budget tuning on Optuna (`hydrosync tune config/comparison.yaml`, evaluation/tuning.py): one
+  # study per controller in controllers/tuned/tuning.db, the same sampler (TPE, seed 0) and budget for
+  # every one; each of its 2-3 main gains log-uniform in [1/4, 4] x its spec default, trial 0 the spec
+  # default. Objectives on S0, each the mean over the followers and 4 training draws: the tracking error
+  # (RMSE + RMSE after t_d) / 2 and the energy ∫u²dt (Pareto front: controllers/tuned/pareto.png). The
+  # training draws are draws 1000-1003 of the draws section above; the comparison runs draws 0-19, so
+  # its results for the tuned gains are held out. Chosen: the front's lowest error with energy at most
+  # energy_cap = 25, twice the ∫u²dt ≈ 12.5 that following the leader alone needs (spec 3.2), so that
+  # no law buys accuracy with chattering; a trial with a run that does not complete is infeasible.
+  # 1,680 runs in batches: about 3.5 min on 2 cores (`--jobs 2`; the gain files' header gives the time).
   tuning:
     scenario: S0
-    seed: 0
-    budget: 16
+    budget: 60
+    train_draws: 4
+    train_seed: 1000
+    sampler: tpe
+    objective: pareto
+    batch_trials: 6
     box: [0.25, 4.0]
     sample_seed: 0
     energy_cap: 25.0

@@ -68,7 +68,7 @@ ROS_PACKAGES = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'se
                 'rosgraph_msgs', 'diagnostic_msgs', 'visualization_msgs', 'launch', 'launch_ros'}
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
                'tqdm': 'python3-tqdm'}
-PIP_ONLY = {'rosbags', 'mcap', 'zstandard', 'lz4'}  # no rosdep key: setup.py's install_requires brings them
+PIP_ONLY = {'rosbags', 'mcap', 'zstandard', 'lz4', 'optuna', 'dask', 'distributed'}  # no rosdep key: install_requires
 
 
 def test_package_xml_declares_every_ros_and_python_dependency():

@@ -14,7 +14,7 @@ __all__ = ['build_parser', 'main']
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import bag, compare, layout, report, run, score, sim, validate
+    from . import bag, compare, layout, report, run, score, sim, study, validate
 
     parser = argparse.ArgumentParser(
         prog='hydrosync',
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_parser(sub)
     run.add_parser(sub)
     compare.add_parser(sub)
+    study.add_parser(sub)
     report.add_parser(sub)
     bag.add_parser(sub)
     layout.add_parser(sub)

@@ -5,7 +5,7 @@ of a :class:`~.config.ComparisonConfig` (:func:`~.config.load_comparison`) in th
 (:mod:`.runs`), writes each run as a bag under ``DIR/bags/`` and the results into ``DIR``
 (:mod:`.formats`). Noise-driven scenarios run several seeds; each seed group's rows are followed
 by its ``mean`` and ``std`` rows (:mod:`.summary`). :func:`~.tuning.tune_gains` is the equal-budget
-tuning of the comparison config's ``tuning`` section.
+tuning of the comparison config's ``tuning`` section (Optuna studies).
 
 This module is the public face of the comparison: it re-exports the names of those modules.
 """
@@ -23,21 +23,22 @@ from ..core.controllers import make_params
 from ..core.errors import ConfigError
 from .config import (DEFAULT_CONTROLLERS, DEFAULT_SEEDS, SPEC_GAINS, ComparisonConfig, GainSet, ScenarioEntry,
                      TuningSpec, display_path, gain_set_from_dir, load_comparison, parse_controllers, read_gain_file)
+from .executors import Executor, ProcessExecutor
 from .formats import (COLUMN_HELP, COLUMN_LABELS, CSV_FIELDS, RESULTS_FORMAT, format_csv, format_json, format_markdown,
                       read_results, write_results)
 from .rows import METRIC_FIELDS, Row
 from .runs import (BATCH_MAX_RUNS, ProgressFn, RunTask, bag_name, batches, estimated_cost, execute, execute_batch,
                    plan_runs, run_tasks, score_run)
 from .summary import ComparisonResult, merge_results, summarize
-from .tuning import latin_hypercube, tune_gains, tuning_candidates
+from .tuning import tune_gains
 
 __all__ = [
     'BATCH_MAX_RUNS', 'COLUMN_HELP', 'COLUMN_LABELS', 'CSV_FIELDS', 'DEFAULT_CONTROLLERS', 'DEFAULT_SEEDS',
     'METRIC_FIELDS', 'RESULTS_FORMAT', 'SPEC_GAINS', 'ComparisonConfig', 'ComparisonResult', 'GainSet', 'Row',
     'RunTask', 'ScenarioEntry', 'TuningSpec', 'bag_name', 'batches', 'display_path', 'estimated_cost', 'execute',
-    'execute_batch', 'format_csv', 'format_json', 'format_markdown', 'gain_set_from_dir', 'latin_hypercube',
+    'execute_batch', 'format_csv', 'format_json', 'format_markdown', 'gain_set_from_dir',
     'load_comparison', 'merge_results', 'parse_controllers', 'plan_runs', 'read_gain_file', 'read_results',
-    'run_comparison', 'run_tasks', 'score_run', 'summarize', 'tune_gains', 'tuning_candidates', 'write_results',
+    'run_comparison', 'run_tasks', 'score_run', 'summarize', 'tune_gains', 'write_results',
 ]
 
 
@@ -51,8 +52,13 @@ def run_comparison(
     progress: ProgressFn | None = None,
     command: str = '',
     batch: bool = True,
+    executor: Executor | None = None,
 ) -> ComparisonResult:
     """Run the whole comparison and write its results into ``out_dir`` (see :func:`write_results`).
+
+    ``executor`` (:mod:`.executors`) runs the runs; default: a local pool of ``jobs`` processes.
+    With ``bags`` its workers write the bags into ``out_dir/bags`` (with Dask: a path every worker
+    can write); without, only rows come back.
 
     Raises:
         ConfigError: ``out_dir`` already holds results or bags and ``overwrite`` is False.
@@ -64,13 +70,18 @@ def run_comparison(
         raise ConfigError(f'output {out} already holds {existing[0].name}; choose another --out or pass --overwrite')
     for p in existing:
         shutil.rmtree(p) if p.is_dir() else p.unlink()
-    (out / 'bags').mkdir(parents=True, exist_ok=True)
+    (out / 'bags' if bags else out).mkdir(parents=True, exist_ok=True)
+    if executor is None:
+        executor = ProcessExecutor(jobs)
+    workers = executor.describe()
     if progress is not None:
         for s in skipped:
             progress(f'skipped: {s["controller"]} on {s["scenario"]} ({s["gains"]}): {s["reason"]}')
-        progress(f'{len(tasks)} runs, {jobs} job{"s" if jobs != 1 else ""}')
+        progress(f'{len(tasks)} runs, ' + (f'{jobs} job{"s" if jobs != 1 else ""}' if executor.name == 'process'
+                                           else f'{executor.name} executor, {workers.get("workers")} workers'))
     start, cpu0, load0 = time.perf_counter(), _cpu_seconds(), _load()
-    rows = run_tasks(tasks, str(out), jobs, progress, batch=batch)
+    # absolute: a worker of a cluster may run in another directory (a shared path for --executor dask)
+    rows = run_tasks(tasks, str(out.absolute()), jobs, progress, batch=batch, executor=executor)
     wall, cpu, load1 = time.perf_counter() - start, _cpu_seconds() - cpu0, _load()
     info = {
         'name': config.name,
@@ -78,7 +89,8 @@ def run_comparison(
         'config': config.source,
         'out_dir': display_path(out),
         'command': command,
-        'jobs': jobs,
+        'jobs': workers.get('jobs', workers.get('workers')),
+        'executor': workers,
         'batch': batch,
         'cpu_count': os.cpu_count(),
         'n_runs': len(tasks),
@@ -99,10 +111,11 @@ def run_comparison(
                          'disturbance_scale': list(config.draws.disturbance_scale)}
     if config.tuning is not None:
         t = config.tuning
-        info['tuning'] = {'scenario': t.scenario, 'seed': t.seed, 'budget': t.budget, 'box': list(t.box),
-                          'sample_seed': t.sample_seed, 'energy_cap': t.energy_cap,
-                          'gains': {c: list(v) for c, v in t.gains.items()}, 'out': display_path(t.out),
-                          'digits': t.digits}
+        info['tuning'] = {'scenario': t.scenario, 'seed': t.train_seed, 'train_seed': t.train_seed,
+                          'train_draws': t.train_draws, 'budget': t.budget, 'box': list(t.box),
+                          'sample_seed': t.sample_seed, 'sampler': t.sampler, 'objective': t.objective,
+                          'energy_cap': t.energy_cap, 'gains': {c: list(v) for c, v in t.gains.items()},
+                          'out': display_path(t.out), 'digits': t.digits}
     result = ComparisonResult(summarize(rows), skipped, info)
     write_results(result, out)
     return result

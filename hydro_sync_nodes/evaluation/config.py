@@ -33,12 +33,15 @@ from ..engine.yamlio import load_yaml_file
 __all__ = [
     'DEFAULT_CONTROLLERS',
     'DEFAULT_SEEDS',
+    'DEFAULT_TUNED_GAINS',
     'DrawSpec',
     'apply_draw',
     'SPEC_GAINS',
     'ComparisonConfig',
     'GainSet',
     'ScenarioEntry',
+    'TUNING_OBJECTIVES',
+    'TUNING_SAMPLERS',
     'TuningSpec',
     'display_path',
     'gain_set_from_dir',
@@ -145,24 +148,40 @@ class GainSet:
     missing: tuple[str, ...] = ()
 
 
+#: Tuned gains of every position-stage law when a config names none (a scenario file given to ``tune``).
+DEFAULT_TUNED_GAINS: dict[str, tuple[str, ...]] = {
+    'ftsmc': ('lambda1', 'K2', 'gamma_a'), 'smc': ('K', 'lam'), 'etasmc': ('K0', 'gamma_K', 'lam'),
+    'pid': ('Kp', 'Ki', 'Kd'), 'fixed_time_smc': ('k1', 'k2', 'lam'), 'dobc': ('lam', 'k_s', 'L'),
+    'asmc': ('K0', 'gamma_K', 'lam'),
+}
+#: Samplers of the tuning studies: Optuna's TPE, and random search as the baseline.
+TUNING_SAMPLERS = ('tpe', 'random')
+#: Tuning objectives: ``pareto`` (tracking error and energy, two objectives), ``single`` (error, energy capped).
+TUNING_OBJECTIVES = ('pareto', 'single')
+
+
 @dataclass(frozen=True)
 class TuningSpec:
-    """The equal-budget tuning procedure (comparison config ``tuning`` section).
+    """The equal-budget tuning procedure (comparison config ``tuning`` section; :mod:`.tuning`).
 
     Attributes:
-        scenario: name of the scenario entry whose RMSE is the objective.
-        seed: seed of the objective run.
-        budget: candidates per controller, the spec default included (>= 1).
+        scenario: name of the scenario entry the objective runs on.
+        budget: trials per controller, the spec default (trial 0) included (>= 1).
         box: ``(low, high)`` multiplicative range around each spec default (log-uniform).
-        sample_seed: seed of the Latin-hypercube design shared by every controller.
-        energy_cap: a candidate is feasible only if ``∫u²dt <= energy_cap`` on the objective run.
+        sample_seed: seed of the sampler, the same for every controller.
+        energy_cap: chosen gains must have ``∫u²dt <= energy_cap`` (mean over the training draws).
         gains: controller -> names of the tuned parameters (2-3 main gains).
-        out: directory the gain files are written to.
-        digits: significant digits of a candidate gain (the file holds exactly what was run).
+        out: directory the study database and the gain files are written to.
+        digits: significant digits of a tried gain (the file holds exactly what was run).
+        train_draws: training draws every trial runs (the objective is their mean).
+        train_seed: number of the first training draw: draws ``train_seed, train_seed + 1, ...``
+            of the comparison's draw spec, disjoint from the comparison's draws ``0 .. count - 1``.
+        sampler: ``'tpe'`` or ``'random'`` (:data:`TUNING_SAMPLERS`).
+        objective: ``'pareto'`` or ``'single'`` (:data:`TUNING_OBJECTIVES`).
+        batch_trials: trials asked of each study at once and run as one batch.
     """
 
     scenario: str
-    seed: int
     budget: int
     box: tuple[float, float]
     sample_seed: int
@@ -170,6 +189,11 @@ class TuningSpec:
     gains: Mapping[str, tuple[str, ...]]
     out: Path
     digits: int = 3
+    train_draws: int = 4
+    train_seed: int = 1000
+    sampler: str = 'tpe'
+    objective: str = 'pareto'
+    batch_trials: int = 4
 
 
 @dataclass(frozen=True)
@@ -311,7 +335,10 @@ def gain_set_from_dir(name: str, directory: Path, controllers: Sequence[str],
 def _tuning(raw: Any, where: str, base_dir: Path) -> TuningSpec:
     if not isinstance(raw, Mapping):
         raise ConfigError(f'{where}: must be a mapping')
-    allowed = {'scenario', 'seed', 'budget', 'box', 'sample_seed', 'energy_cap', 'gains', 'out', 'digits'}
+    allowed = {'scenario', 'budget', 'box', 'sample_seed', 'energy_cap', 'gains', 'out', 'digits', 'train_draws',
+               'train_seed', 'sampler', 'objective', 'batch_trials'}
+    if 'seed' in raw:
+        raise ConfigError(f'{where}.seed: unknown key (the objective runs on training draws: train_seed, train_draws)')
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise ConfigError(f'{where}.{unknown[0]}: unknown key')
@@ -353,11 +380,18 @@ def _tuning(raw: Any, where: str, base_dir: Path) -> TuningSpec:
     out = raw.get('out', 'controllers/tuned')
     if not isinstance(out, str):
         raise ConfigError(f'{where}.out: must be a directory path, got {out!r}')
+    for key, choices, default in (('sampler', TUNING_SAMPLERS, 'tpe'), ('objective', TUNING_OBJECTIVES, 'pareto')):
+        if raw.get(key, default) not in choices:
+            raise ConfigError(f'{where}.{key}: must be one of {", ".join(choices)}, got {raw.get(key)!r}')
     return TuningSpec(
-        scenario=scenario, seed=number('seed', 0, integer=True, low=0), budget=number('budget', 16, integer=True, low=1),
+        scenario=scenario, budget=number('budget', 16, integer=True, low=1),
         box=(float(box[0]), float(box[1])), sample_seed=number('sample_seed', 0, integer=True, low=0),
         energy_cap=float(number('energy_cap', low=0.0)) if raw.get('energy_cap') is not None else math.inf,
         gains=checked, out=(base_dir / out), digits=number('digits', 3, integer=True, low=1),
+        train_draws=number('train_draws', 4, integer=True, low=1), train_seed=number('train_seed', 1000, integer=True,
+                                                                                     low=0),
+        sampler=raw.get('sampler', 'tpe'), objective=raw.get('objective', 'pareto'),
+        batch_trials=number('batch_trials', 4, integer=True, low=1),
     )
 
 
@@ -506,6 +540,9 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
     tuning = _tuning(raw['tuning'], f'{where}.tuning', base_dir) if raw.get('tuning') is not None else None
     if tuning is not None and tuning.scenario not in {e.name for e in entries}:
         raise ConfigError(f'{where}.tuning.scenario: no scenario named {tuning.scenario!r}')
+    if tuning is not None and draw_spec is not None and tuning.train_seed < draw_spec.count:
+        raise ConfigError(f'{where}.tuning.train_seed: {tuning.train_seed} < draws.count {draw_spec.count}: the '
+                          f'training draws must not be the comparison\'s draws 0-{draw_spec.count - 1}')
     report = raw.get('report') or {}
     if not isinstance(report, Mapping):
         raise ConfigError(f'{where}.report: must be a mapping')

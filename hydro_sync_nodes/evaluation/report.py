@@ -630,7 +630,7 @@ def _section_reproduce(lines: list[str], info: Mapping[str, Any], cmd: str) -> N
     add('## 8. Reproduce')
     add('')
     add('```')
-    add('nice -n 19 hydrosync tune config/comparison.yaml            # optional: rewrites config/controllers/tuned/')
+    add('nice -n 19 hydrosync tune config/comparison.yaml --overwrite   # optional: rewrites config/controllers/tuned/')
     add(f'nice -n 19 {cmd}')
     add('hydrosync report runs/comparison --out docs/paper_comparison.md   # report only, from saved results')
     add('```')

@@ -1,17 +1,17 @@
-"""The runs of a comparison: planning, batches, running them (a process pool) and scoring each one.
+"""The runs of a comparison: planning, batches, running them (an executor) and scoring each one.
 
 :func:`plan_runs` turns a :class:`~.config.ComparisonConfig` into :class:`RunTask` s in row order
 (gain set, scenario, controller as configured, then seed) and the skipped combinations: a
 controller whose ``stages`` do not include the scenario's plant stage, or without a gain file.
-:func:`run_tasks` simulates them in the offline engine, writes each run as a bag and scores it in
-memory with :func:`~hydro_sync_nodes.evaluation.score.score_trace` (the numbers ``hydrosync
-score`` gives for the bag).
+:func:`run_tasks` simulates them in the offline engine on an executor (:mod:`.executors`: the local
+process pool or Dask), writes each run as a bag and scores it in memory with
+:func:`~hydro_sync_nodes.evaluation.score.score_trace` (the numbers ``hydrosync score`` gives for
+the bag).
 """
 from __future__ import annotations
 
 import copy
 import math
-import multiprocessing
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,10 +25,11 @@ from ..core.plants import plant_class
 from ..engine.scenario import Scenario, scenario_from_dict
 from .cells import sig
 from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
+from .executors import Executor, ProcessExecutor
 from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, Row
 
 __all__ = ['BATCH_MAX_RUNS', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'estimated_cost', 'execute',
-           'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'score_run']
+           'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'score_run', 'task_from_data']
 
 ProgressFn = Callable[[str], None]
 
@@ -68,10 +69,19 @@ def make_task(index: int, entry: ScenarioEntry, controller: str, params: Mapping
               bag: str | None, context: str) -> RunTask:
     """The task of ``controller`` with parameter overrides ``params`` on ``entry`` with ``seed``,
     validated (``context`` names it in an error)."""
-    data = copy.deepcopy(entry.run_data(seed))
+    return task_from_data(index, entry.run_data(seed), entry.name, controller, params, seed, gains, bag,
+                          f'{entry.source} ({entry.name}, {controller}, {context})')
+
+
+def task_from_data(index: int, data: Mapping[str, Any], label: str, controller: str, params: Mapping[str, Any],
+                   seed: int, gains: str, bag: str | None, context: str) -> RunTask:
+    """The task of ``controller`` with overrides ``params`` on the resolved scenario ``data`` (its
+    seed set to ``seed``), validated (``context`` names it in an error); ``label`` is its row's scenario."""
+    data = copy.deepcopy(dict(data))
+    data['seed'] = seed
     data['controller'] = {'name': controller, 'params': copy.deepcopy(dict(params))}
-    sc = scenario_from_dict(data, f'{entry.source} ({entry.name}, {controller}, {context})')
-    return RunTask(index, gains, entry.name, controller, seed, data, bag, _batch_of(sc))
+    sc = scenario_from_dict(data, context)
+    return RunTask(index, gains, label, controller, seed, data, bag, _batch_of(sc))
 
 
 def plan_runs(config: ComparisonConfig, *, bags: bool = True) -> tuple[list[RunTask], list[dict[str, str]]]:
@@ -209,14 +219,17 @@ def _execute_item(args: tuple[list[RunTask], str | None]) -> list[tuple[int, Row
 
 
 def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
-              progress: ProgressFn | None = None, *, batch: bool = True) -> list[Row]:
-    """Run tasks (``jobs > 1``: a process pool, longest work first); rows come back in plan order.
+              progress: ProgressFn | None = None, *, batch: bool = True,
+              executor: Executor | None = None) -> list[Row]:
+    """Run tasks on ``executor`` (default: a :class:`~.executors.ProcessExecutor` of ``jobs``
+    processes; ``jobs`` is then ignored), largest work first; rows come back in plan order.
 
     With ``batch`` the tasks that can share a batch run as one (same rows, bit for bit: each
-    batch lane equals its run alone), the others one by one.
+    batch lane equals its run alone), the others one by one. Bags go to ``out_dir`` (``None``: no
+    bags, only rows), which the executor's workers must be able to write.
     """
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ConfigError(f'--jobs must be an integer >= 1, got {jobs!r}')
+    if executor is None:
+        executor = ProcessExecutor(jobs)
     total = len(tasks)
     reported = 0
 
@@ -229,24 +242,16 @@ def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
                      f'E {sig(row["energy_u2"])} ({row["wall_s"]:.1f} s, {row.status})')
 
     items = batches(tasks) if batch else [[t] for t in tasks]
+    # a batch of B runs costs about 0.65 + B / 35 runs alone (docs/performance.md, section 5)
+    costs = [estimated_cost(item[0]) * (1.0 if len(item) == 1 else 0.65 + len(item) / 35.0) for item in items]
     done: list[tuple[int, Row]] = []
-    if jobs == 1 or len(items) <= 1:
-        for item in items:
-            for index, row in _execute_item((item, out_dir)):
-                done.append((index, row))
-                report(row)
-    else:
-        # longest work first, so that no long item starts last and leaves the other workers idle
-        # (a batch of B runs costs about 0.65 + B / 35 runs alone: docs/performance.md, section 5)
-        order = sorted(items, key=lambda item: -estimated_cost(item[0]) * (1.0 if len(item) == 1
-                                                                            else 0.65 + len(item) / 35.0))
-        ctx = multiprocessing.get_context('spawn')
-        with ctx.Pool(processes=min(jobs, len(items))) as pool:
-            for rows in pool.imap_unordered(_execute_item, [(item, out_dir) for item in order], chunksize=1):
-                for index, row in rows:
-                    done.append((index, row))
-                    report(row)
+    for rows in executor.map_unordered(_execute_item, [(item, out_dir) for item in items], costs):
+        for index, row in rows:
+            done.append((index, row))
+            report(row)
     done.sort(key=lambda item: item[0])
+    if len(done) != total:
+        raise RuntimeError(f'{total - len(done)} of {total} runs gave no row')
     return [row for _, row in done]
 
 

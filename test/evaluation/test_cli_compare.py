@@ -60,7 +60,8 @@ def test_compare_batches_by_default_and_no_batch_runs_each_alone(tmp_path):
     (['compare', str(S0), '--jobs', '0', '--out', 'x'], 'jobs'),
     (['compare', str(S0), '--gains', 'no_such_set', '--out', 'x'], 'no_such_set'),
     (['report', 'no/such/results', '--out', 'x.md'], 'results file not found'),
-    (['tune', str(S0)], 'no tuning section'),
+    (['tune', str(REPO / 'config' / 'comparison.yaml'), '--budget', '0', '--out', 'x'], '--budget must be'),
+    (['tune', str(S0), '--workers', '2', '--out', 'x'], '--workers needs --executor dask'),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, args, needle):
     args = [a if a != 'x' else str(tmp_path / 'x') for a in args]

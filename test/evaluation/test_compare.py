@@ -1,4 +1,4 @@
-"""Controller comparison: bags and results tables, seed statistics, skips, stable output, tuning."""
+"""Controller comparison: bags and results tables, seed statistics, skips, stable output (tuning: test_optuna_tuning.py)."""
 from __future__ import annotations
 
 import csv
@@ -9,18 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydro_sync_nodes.core.controllers import make_params
 from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.evaluation.compare import (
     CSV_FIELDS,
     batches,
-    latin_hypercube,
     load_comparison,
     plan_runs,
     read_results,
     run_comparison,
-    tune_gains,
-    tuning_candidates,
 )
 
 REPO = Path(__file__).resolve().parents[2]
@@ -230,49 +226,6 @@ def test_bad_arguments_raise_one_line_config_errors(kwargs, match):
 def test_missing_config_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match='file not found'):
         load_comparison([tmp_path / 'nope.yaml'])
-
-
-def test_every_controller_gets_the_same_tuning_design(tmp_path):
-    path = _comparison_file(tmp_path, extra=(
-        '  tuning:\n    scenario: S0-L\n    budget: 5\n    energy_cap: 1000\n    out: tuned\n'
-        '    gains: {pid: [Kp, Kd], smc: [K, lam]}\n'))
-    config = load_comparison([path])
-    spec = config.tuning
-    pid, smc = tuning_candidates(spec, 'pid'), tuning_candidates(spec, 'smc')
-    assert len(pid) == len(smc) == 5
-    assert pid[0] == {'Kp': 40.0, 'Kd': 12.0} and smc[0] == {'K': 1.2, 'lam': 0.8}  # spec defaults first
-    d_pid, d_smc = make_params('pid', {}), make_params('smc', {})
-    f_pid = np.array([[c['Kp'] / d_pid.Kp, c['Kd'] / d_pid.Kd] for c in pid[1:]])
-    f_smc = np.array([[c['K'] / d_smc.K, c['lam'] / d_smc.lam] for c in smc[1:]])
-    np.testing.assert_allclose(f_pid, f_smc, rtol=1e-2)  # same factors up to 3-digit rounding
-    assert np.all((f_pid >= 0.25 * 0.99) & (f_pid <= 4.0 * 1.01))
-    u = latin_hypercube(4, 2, 0)
-    assert sorted(np.floor(u[:, 0] * 4).astype(int).tolist()) == [0, 1, 2, 3]  # one point per stratum
-
-
-def test_tuning_writes_gain_files_that_load_as_a_gain_set(tmp_path):
-    path = _comparison_file(tmp_path, extra=(
-        '  tuning:\n    scenario: S0-L\n    budget: 3\n    energy_cap: 1000\n    out: tuned\n'
-        '    gains: {pid: [Kp, Kd], smc: [K, lam]}\n'))
-    result = tune_gains(load_comparison([path]))
-    out = tmp_path / 'tuned'
-    assert set(result['controllers']) == {'pid', 'smc'}
-    assert (out / 'pid.yaml').is_file() and (out / 'smc.yaml').is_file()
-    table = _csv_rows(out / 'tuning.csv')
-    assert len(table) == 6 and sum(r['chosen'] == 'true' for r in table) == 2
-    best = min((r for r in table if r['controller'] == 'pid'), key=lambda r: float(r['rmse']))
-    assert best['chosen'] == 'true'
-    config = load_comparison([_comparison_file(tmp_path, 'tuned')])
-    assert config.gain_sets[1].params['pid'] == result['controllers']['pid']['params']
-
-
-def test_energy_cap_excludes_candidates(tmp_path):
-    path = _comparison_file(tmp_path, extra=(
-        '  tuning:\n    scenario: S0-L\n    budget: 3\n    energy_cap: 0.0\n    out: tuned\n'
-        '    gains: {pid: [Kp, Kd]}\n'))
-    result = tune_gains(load_comparison([path]), controllers=['pid'])
-    assert result['controllers']['pid']['params'] == {'Kp': 40.0, 'Kd': 12.0}
-    assert 'spec default is kept' in result['controllers']['pid']['note']
 
 
 def test_shipped_comparison_config_plans_every_run():
