@@ -1,17 +1,28 @@
-# Gains of 'asmc' from `hydrosync tune` (generated; rerun the command instead of editing).
+# Gains of 'asmc' from `hydrosync tune config/comparison.yaml --jobs 2` (generated; rerun the command instead of editing).
+# That tuning (7 controllers) took 210 s of wall time on 2 processes.
 controller: asmc
 gain_set: tuned
-params: {K0: 1.02, gamma_K: 3.7, lam: 2.64}
+params: {K0: 2.59, gamma_K: 5.58, lam: 3.02}
 tuning:
-  procedure: equal-budget Latin-hypercube search around the spec defaults
-  objective: RMSE of follower 1 on S0 (seed 0)
-  constraint: run completed and energy E = integral of u^2 dt <= 25
-  budget: 16
-  box: '[0.25, 4] x spec default, log-uniform'
+  procedure: 'Optuna study, tpe sampler (seed 0), the same for every controller: 60 trials, trial 0 the
+    spec default, each gain log-uniform in [0.25, 4] x spec default'
+  objective: mean over the followers and the 4 training draws on S0 of the error (RMSE + RMSE after t_d)
+    / 2, and of the energy E = integral of u^2 dt (two objectives; Pareto front in pareto.csv)
+  constraint: 'every training run completes; chosen gains: energy <= 25'
+  train_draws: {count: 4, draws: 1000-1003, held_out: 'the comparison runs draws 0 to count - 1, never
+      used here; its results for these gains are held out'}
+  budget: 60
+  sampler: tpe
   sample_seed: 0
+  box: '[0.25, 4] x spec default, log-uniform'
+  study: tuning.db, study 'asmc'
+  trial: 7
   spec_default: {K0: 1.2, gamma_K: 2.0, lam: 0.8}
-  chosen: 'candidate 11 of 16 (0 = spec default): lowest RMSE among 16 feasible'
-  rmse: 0.015097
-  energy_u2: 14.3359
-  spec_default_rmse: 0.0215559
-  spec_default_energy_u2: 13.4084
+  chosen: 'trial 7 of 60 (trial 0 = spec default): lowest error on the Pareto front (37 trials) with energy
+    <= 25'
+  error: 0.0115833
+  rmse: 0.0194782
+  energy_u2: 18.0618
+  spec_default_error: 0.0390476
+  spec_default_rmse: 0.0602165
+  spec_default_energy_u2: 13.879

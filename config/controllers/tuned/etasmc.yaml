@@ -1,17 +1,28 @@
-# Gains of 'etasmc' from `hydrosync tune` (generated; rerun the command instead of editing).
+# Gains of 'etasmc' from `hydrosync tune config/comparison.yaml --jobs 2` (generated; rerun the command instead of editing).
+# That tuning (7 controllers) took 210 s of wall time on 2 processes.
 controller: etasmc
 gain_set: tuned
-params: {K0: 1.18, gamma_K: 3.11, lam: 2.71}
+params: {K0: 1.87, gamma_K: 1.26, lam: 3.19}
 tuning:
-  procedure: equal-budget Latin-hypercube search around the spec defaults
-  objective: RMSE of follower 1 on S0 (seed 0)
-  constraint: run completed and energy E = integral of u^2 dt <= 25
-  budget: 16
-  box: '[0.25, 4] x spec default, log-uniform'
+  procedure: 'Optuna study, tpe sampler (seed 0), the same for every controller: 60 trials, trial 0 the
+    spec default, each gain log-uniform in [0.25, 4] x spec default'
+  objective: mean over the followers and the 4 training draws on S0 of the error (RMSE + RMSE after t_d)
+    / 2, and of the energy E = integral of u^2 dt (two objectives; Pareto front in pareto.csv)
+  constraint: 'every training run completes; chosen gains: energy <= 25'
+  train_draws: {count: 4, draws: 1000-1003, held_out: 'the comparison runs draws 0 to count - 1, never
+      used here; its results for these gains are held out'}
+  budget: 60
+  sampler: tpe
   sample_seed: 0
+  box: '[0.25, 4] x spec default, log-uniform'
+  study: tuning.db, study 'etasmc'
+  trial: 21
   spec_default: {K0: 1.2, gamma_K: 2.0, lam: 0.8}
-  chosen: 'candidate 7 of 16 (0 = spec default): lowest RMSE among 13 feasible'
-  rmse: 0.0152302
-  energy_u2: 17.0968
-  spec_default_rmse: 0.0211065
-  spec_default_energy_u2: 16.0027
+  chosen: 'trial 21 of 60 (trial 0 = spec default): lowest error on the Pareto front (22 trials) with
+    energy <= 25'
+  error: 0.0148559
+  rmse: 0.0244573
+  energy_u2: 19.9569
+  spec_default_error: 0.0386671
+  spec_default_rmse: 0.0600803
+  spec_default_energy_u2: 15.6133

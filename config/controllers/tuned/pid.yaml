@@ -1,17 +1,28 @@
-# Gains of 'pid' from `hydrosync tune` (generated; rerun the command instead of editing).
+# Gains of 'pid' from `hydrosync tune config/comparison.yaml --jobs 2` (generated; rerun the command instead of editing).
+# That tuning (7 controllers) took 210 s of wall time on 2 processes.
 controller: pid
 gain_set: tuned
-params: {Kp: 119.0, Ki: 7.92, Kd: 14.2}
+params: {Kp: 59.9, Ki: 6.38, Kd: 7.95}
 tuning:
-  procedure: equal-budget Latin-hypercube search around the spec defaults
-  objective: RMSE of follower 1 on S0 (seed 0)
-  constraint: run completed and energy E = integral of u^2 dt <= 25
-  budget: 16
-  box: '[0.25, 4] x spec default, log-uniform'
+  procedure: 'Optuna study, tpe sampler (seed 0), the same for every controller: 60 trials, trial 0 the
+    spec default, each gain log-uniform in [0.25, 4] x spec default'
+  objective: mean over the followers and the 4 training draws on S0 of the error (RMSE + RMSE after t_d)
+    / 2, and of the energy E = integral of u^2 dt (two objectives; Pareto front in pareto.csv)
+  constraint: 'every training run completes; chosen gains: energy <= 25'
+  train_draws: {count: 4, draws: 1000-1003, held_out: 'the comparison runs draws 0 to count - 1, never
+      used here; its results for these gains are held out'}
+  budget: 60
+  sampler: tpe
   sample_seed: 0
+  box: '[0.25, 4] x spec default, log-uniform'
+  study: tuning.db, study 'pid'
+  trial: 36
   spec_default: {Kp: 40.0, Ki: 10.0, Kd: 12.0}
-  chosen: 'candidate 13 of 16 (0 = spec default): lowest RMSE among 14 feasible'
-  rmse: 0.0126849
-  energy_u2: 19.7039
-  spec_default_rmse: 0.0222367
-  spec_default_energy_u2: 14.6988
+  chosen: 'trial 36 of 60 (trial 0 = spec default): lowest error on the Pareto front (23 trials) with
+    energy <= 25'
+  error: 0.0150409
+  rmse: 0.0172544
+  energy_u2: 24.0913
+  spec_default_error: 0.0206252
+  spec_default_rmse: 0.0227544
+  spec_default_energy_u2: 21.8261
