@@ -86,6 +86,11 @@ def fixed_time_offset(params: Mapping[str, Any], d: float) -> float:
     return 0.5 * (lo + hi) / lam
 
 
+def _st2_text(value: float) -> str:
+    """A mean ST2 in prose: its value, or why there is none."""
+    return f'= {value:.2f} s' if is_finite(value) else 'is NaN (a follower never settles into the band)'
+
+
 def _paper(table: str, controller: str) -> PaperValue:
     return PAPER[table][controller]
 
@@ -145,13 +150,13 @@ def explanations(res: ResultsView, mapping: Mapping[str, Any], gains: Sequence[s
                 f'variable rests where k1 |s|^α + k2 |s|^β = |d|, i.e. at a tracking offset e = s/λ ≈ {off:.3f} for '
                 f'the first step d = {d1:g} with the [A] gains k1 = {ft.get("k1"):g}, k2 = {ft.get("k2"):g} and the '
                 f'shared λ = {ft.get("lam"):g}. That is {"outside" if off > eps else "inside"} the band, hence '
-                f'our ST2 of {res.value(g, s0, "fixed_time_smc", "st2"):.2f} s on {s0} against the paper\'s '
+                f'our ST2 {_st2_text(res.value(g, s0, "fixed_time_smc", "st2"))} on {s0} against the paper\'s '
                 f'{_paper("dual_stage_st2", "fixed_time_smc").text} s')
         if tuned and res.row(tuned, s0, 'fixed_time_smc') is not None:
             ftt = res.params(tuned, 'fixed_time_smc')
             off_t = fixed_time_offset(ftt, d1)
             text += (f'; with the tuned gains (k1 = {ftt.get("k1"):g}, λ = {ftt.get("lam"):g}) the offset is '
-                     f'{off_t:.3f} and ST2 = {res.value(tuned, s0, "fixed_time_smc", "st2"):.2f} s')
+                     f'{off_t:.3f} and ST2 {_st2_text(res.value(tuned, s0, "fixed_time_smc", "st2"))}')
         out.append(text + '. The paper\'s Fixed-Time gains are lost; they were evidently stiffer than our [A] '
                    'values.')
     e_eta, e_as = res.value(g, s0, 'etasmc', 'rmse'), res.value(g, s0, 'asmc', 'rmse')
