@@ -543,6 +543,13 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
     if tuning is not None and draw_spec is not None and tuning.train_seed < draw_spec.count:
         raise ConfigError(f'{where}.tuning.train_seed: {tuning.train_seed} < draws.count {draw_spec.count}: the '
                           f'training draws must not be the comparison\'s draws 0-{draw_spec.count - 1}')
+    if tuning is not None:  # the same for noise seeds: what the comparison runs is held out
+        entry = next(e for e in entries if e.name == tuning.scenario)
+        shared = sorted(set(range(tuning.train_seed, tuning.train_seed + tuning.train_draws)) & set(entry.seeds))
+        if shared and entry.noisy:
+            raise ConfigError(f'{where}.tuning.train_seed: the training seeds {tuning.train_seed}-'
+                              f'{tuning.train_seed + tuning.train_draws - 1} include seed {shared[0]} of the '
+                              f'comparison\'s {entry.name}; start them at {max(entry.seeds) + 1} or above')
     report = raw.get('report') or {}
     if not isinstance(report, Mapping):
         raise ConfigError(f'{where}.report: must be a mapping')

@@ -50,14 +50,14 @@ class Executor:
         """Plain data for a results file's ``info``."""
         return {'executor': self.name, 'workers': self.workers}
 
-    def close(self) -> None:
-        """Release what this executor started (idempotent)."""
+    def close(self, *, abort: bool = False) -> None:
+        """Release what this executor started (idempotent); ``abort``: stop the work still queued."""
 
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
+    def __exit__(self, exc_type: Any, *exc: Any) -> None:
+        self.close(abort=exc_type is not None)  # an error or Ctrl-C does not wait for the queued runs
 
 
 def _largest_first(items: Sequence[Any], costs: Sequence[float] | None) -> list[int]:
@@ -108,9 +108,12 @@ class ProcessExecutor(Executor):
         with multiprocessing.get_context('spawn').Pool(processes=min(self.jobs, len(items))) as pool:
             yield from pool.imap_unordered(fn, ordered, chunksize=1)
 
-    def close(self) -> None:
+    def close(self, *, abort: bool = False) -> None:
         if self._pool is not None:
-            self._pool.close()
+            if abort:
+                self._pool.terminate()
+            else:
+                self._pool.close()
             self._pool.join()
             self._pool = None
         self._keep = False
@@ -195,7 +198,7 @@ class DaskExecutor(Executor):
             for future in futures:
                 future.release()
 
-    def close(self) -> None:
+    def close(self, *, abort: bool = False) -> None:
         if self._client is not None:
             self._client.close()
             self._client = None

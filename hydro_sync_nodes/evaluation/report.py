@@ -348,9 +348,16 @@ def _tuning_paragraph(tuning: Mapping[str, Any], notes: Mapping[str, Mapping[str
             text += f' {lead}{value if lead else value[0].upper() + value[1:]}.'
     train = note.get('train_draws')
     if isinstance(train, Mapping) and draws:
+        count = int(draws.get('count', 0))
+        try:
+            first = int(str(train.get('draws')).split('-')[0])
+        except ValueError:
+            first = -1
         text += (f' The training runs are draws {train.get("draws")} of the draws section; every table of this '
-                 f'report runs draws 0-{int(draws.get("count", 0)) - 1}, so the `tuned` figures here are held '
-                 'out: no gain was chosen on them.')
+                 f'report runs draws 0-{count - 1}'
+                 + (', so the `tuned` figures here are held out: no gain was chosen on them.' if first >= count
+                    else ', which the training draws overlap: the `tuned` figures on the tuning scenario are not '
+                    'held out.'))
     text += (f' The chosen gains then run, unchanged, on the scenarios of the `tuned` set (section 1). Gain files: '
              f'`{display_path(str(tuning.get("out", "")))}` (with `tuning.csv`, every trial, and `pareto.csv` / '
              '`pareto.png`, the fronts).')

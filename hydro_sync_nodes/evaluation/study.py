@@ -207,11 +207,9 @@ def _topologies(raw: Any, where: str, base_dir: Path, base: Mapping[str, Any],
             topo = load_topology({'file': item}, file, base_dir)
             label = Path(item).stem
         elif isinstance(item, Mapping):
-            topo = load_topology(dict(item), f'{where}[{k}]', base_dir)
+            topo = load_topology({x: y for x, y in item.items() if x != 'name'}, f'{where}[{k}]', base_dir)
             label = str(item.get('name') or f'{item.get("preset", "graph")}{item.get("n", "")}-'
                         f'{item.get("pinned", "all")}')
-            if 'name' in item:
-                topo = load_topology({x: y for x, y in item.items() if x != 'name'}, f'{where}[{k}]', base_dir)
         else:
             raise ConfigError(f'{where}[{k}]: must be a topology file or a {{preset, n, pinned}} mapping, got {item!r}')
         if topo.n != n:

@@ -169,14 +169,22 @@ def open_studies(path: Path, spec: TuningSpec, entry: ScenarioEntry, controllers
                                       f'not {value!r}')
             for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
                 study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+            kept = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.WAITING)
+            if not any(t.user_attrs.get('spec_default') for t in study.get_trials(deepcopy=False, states=kept)):
+                _enqueue_default(study, spec, c)  # its first run was interrupted
         else:
             study = optuna.create_study(storage=url, study_name=c, directions=directions, sampler=_sampler(spec))
             study.set_user_attr('procedure', procedure)
-            defaults = make_params(c, {})
-            study.enqueue_trial({n: float(getattr(defaults, n)) for n in spec.gains[c]},
-                                user_attrs={'spec_default': True})
+            _enqueue_default(study, spec, c)
         studies[c] = study
     return studies
+
+
+def _enqueue_default(study: Any, spec: TuningSpec, controller: str) -> None:
+    """The spec default as the next trial of ``study``."""
+    defaults = make_params(controller, {})
+    study.enqueue_trial({n: float(getattr(defaults, n)) for n in spec.gains[controller]},
+                        user_attrs={'spec_default': True})
 
 
 def _complete(study: Any) -> list[Any]:
@@ -371,6 +379,11 @@ def tune_gains(
                                  executor=executor)
                 for c, trial, idx in asked:
                     _tell(studies[c], trial, spec, trial_values([rows[i] for i in idx]))
+        except BaseException:
+            if own:  # an error or Ctrl-C: the queued runs are not waited for
+                executor.close(abort=True)
+                own = False
+            raise
         finally:
             if own:
                 executor.close()
@@ -399,9 +412,11 @@ def _write_outputs(out: Path, storage: Path, spec: TuningSpec, train: ScenarioEn
         c_spec = dataclasses.replace(spec, objective=proc.get('objective', spec.objective),
                                      energy_cap=proc['energy_cap'] if proc.get('energy_cap') is not None else math.inf)
         trials = _complete(study)
+        default = next((t for t in trials if t.user_attrs.get('spec_default')), None)
+        if default is None:  # a study whose first round never finished (another controller's, not resumed now)
+            continue
         best, note, front = _selection(study, c_spec)
         front_ids = {t.number for t in front}
-        default = next(t for t in trials if t.user_attrs.get('spec_default'))
         for t in trials:
             a = t.user_attrs
             table.append(Row('', proc.get('scenario', ''), c, f'{draws[0]}-{draws[-1]}', a.get('status', ''), values={

@@ -94,6 +94,39 @@ def test_process_executor_runs_largest_first_and_keeps_its_pool_in_a_with_block(
     assert list(ProcessExecutor(1).map_unordered(abs, [-1, -2], costs=[1.0, 2.0])) == [1, 2]  # inline, in order
 
 
+SLOW = """
+import os, time
+
+
+def fail_first(item):
+    # item 0 (the largest, started first) fails at once; the others leave a marker, then take 0.5 s
+    k, folder = item
+    if k == 0:
+        raise RuntimeError('run 0 failed')
+    open(os.path.join(folder, f'started_{k}'), 'w').close()
+    time.sleep(0.5)
+    return k
+"""
+
+
+def test_an_error_in_a_run_stops_the_kept_pool_without_running_the_queue(tmp_path):
+    (tmp_path / 'lib').mkdir()
+    (tmp_path / 'lib' / 'slow_task.py').write_text(SLOW, encoding='utf-8')
+    sys.path.insert(0, str(tmp_path / 'lib'))
+    try:
+        import slow_task
+
+        items = [(k, str(tmp_path)) for k in range(12)]
+        with pytest.raises(RuntimeError, match='run 0 failed'):
+            with ProcessExecutor(2) as ex:
+                list(ex.map_unordered(slow_task.fail_first, items, costs=[12.0 - k for k in range(12)]))
+    finally:
+        sys.path.remove(str(tmp_path / 'lib'))
+        sys.modules.pop('slow_task', None)
+    assert ex._pool is None
+    assert len(list(tmp_path.glob('started_*'))) < 11  # the queued runs were dropped, not all run to the end
+
+
 @pytest.mark.parametrize('kwargs, match', [
     ({'kind': 'spark'}, '--executor must be one of process, dask'),
     ({'kind': 'process', 'scheduler': 'tcp://h:1'}, '--scheduler needs --executor dask'),

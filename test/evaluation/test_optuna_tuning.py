@@ -123,3 +123,20 @@ def test_an_existing_study_needs_resume_which_continues_it_to_the_budget(tmp_pat
     tune_gains(config, controllers=['pid'], overwrite=True)  # deleted and made again: the budget of 2 trials
     study = optuna.load_study(study_name='pid', storage=f'sqlite:///{tmp_path / "tuned" / "tuning.db"}')
     assert len(study.trials) == 2
+
+
+def test_a_tuning_interrupted_in_its_first_round_resumes_to_gain_files(tmp_path):
+    """The spec default (trial 0) was running when the tuning stopped: --resume runs it again."""
+    from hydro_sync_nodes.evaluation.tuning import _ask, open_studies
+
+    config = load_comparison([_config(tmp_path, '    budget: 3\n    train_draws: 1\n')])
+    spec = config.tuning
+    storage = tmp_path / 'tuned' / 'tuning.db'
+    storage.parent.mkdir()
+    studies = open_studies(storage, spec, training_entry(config, spec), ['pid'], resume=False)
+    _ask(studies['pid'], spec, 'pid')  # trial 0 left running, as by Ctrl-C in round 1
+    result = tune_gains(config, controllers=['pid'], resume=True)
+    study = optuna.load_study(study_name='pid', storage=f'sqlite:///{storage}')
+    complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(complete) == 3 and [t.user_attrs.get('spec_default', False) for t in complete] == [True, False, False]
+    assert result['controllers']['pid']['params'] and (tmp_path / 'tuned' / 'pid.yaml').is_file()

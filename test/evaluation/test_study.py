@@ -54,6 +54,12 @@ def test_factorial_design_runs_the_product_of_the_levels(tmp_path):
         (a, b) for a in (0.5, 1.5) for b in (0, 1, 2)]
 
 
+
+def test_a_topology_mapping_may_name_itself(tmp_path):
+    config = load_study(_study(tmp_path, '  controllers: [pid]\n  samples: 1\n  topologies:\n'
+                                         '    - {name: ring3, preset: ring, n: 3, pinned: first}\n'
+                                         '    - {preset: chain, n: 3, pinned: first}\n'))
+    assert list(config.topologies) == ['ring3', 'chain3-first']
 def test_study_writes_results_summary_with_bootstrap_intervals_and_figures(tmp_path):
     path = _study(tmp_path, '  samples: 3\n  controllers: [pid, smc]\n'
                             '  factors: {initial_offset: [-0.1, 0.1], damping: [0.5, 1.5]}\n')
