@@ -90,6 +90,10 @@ class RecorderNode(RunNode):
         self._diag_log = 0
         self.n_diagnostics = 0
         self._latest = 0
+        prefix = ns.lstrip('/') + '/' if ns else ''
+        self._own_statuses = {prefix + n for n in graph_spec.node_names(sc.n_followers)}
+        self._typestore = jazzy_typestore()
+        self.n_foreign_diagnostics = 0
         self.subscription(TOPIC_DIAGNOSTICS, self._on_diagnostics)
         self.endpoints_done()
         self.reason = ''  # why the recorder itself ended the run, if it did
@@ -116,6 +120,13 @@ class RecorderNode(RunNode):
 
     def _on_diagnostics(self, data: bytes) -> None:
         if not self._bag_open:  # a node's last diagnostics may come after the bag is closed
+            return
+        try:  # only this run's nodes: another publisher's (wall-clock) stamps would leave the run's timeline
+            names = {st.name for st in self._typestore.deserialize_cdr(data, MSG_DIAGNOSTIC_ARRAY).status}
+        except Exception:  # noqa: BLE001 - a message that does not decode is not this run's
+            names = set()
+        if not names or not names <= self._own_statuses:
+            self.n_foreign_diagnostics += 1
             return
         self._diag_log = max(self._diag_log, stamp_ns(data))
         self._write(self._diag_cid, self._diag_log, data)
@@ -308,7 +319,8 @@ class RecorderNode(RunNode):
             message = f'{self.state}: {self.final_status}'
         elif level == OK and (self.gaps or self._dead_topics):
             level = WARN
-        values.update(steps=self.steps, messages=sum(self.counts), diagnostics=self.n_diagnostics, bag=str(self.out),
+        values.update(steps=self.steps, messages=sum(self.counts), diagnostics=self.n_diagnostics,
+                      foreign_diagnostics=self.n_foreign_diagnostics, bag=str(self.out),
                       dead_topics=sorted(self._dead_topics))
         return level, message, values
 
