@@ -14,13 +14,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import shutil
 import time
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ..core.controllers import make_params
-from ..core.errors import ConfigError
 from .config import (DEFAULT_CONTROLLERS, DEFAULT_SEEDS, SPEC_GAINS, ComparisonConfig, GainSet, ScenarioEntry,
                      TuningSpec, display_path, gain_set_from_dir, load_comparison, parse_controllers, read_gain_file)
 from .executors import Executor, ProcessExecutor
@@ -28,7 +26,7 @@ from .formats import (COLUMN_HELP, COLUMN_LABELS, CSV_FIELDS, RESULTS_FORMAT, fo
                       read_results, write_results)
 from .rows import METRIC_FIELDS, Row
 from .runs import (BATCH_MAX_RUNS, ProgressFn, RunTask, bag_name, batches, estimated_cost, execute, execute_batch,
-                   plan_runs, run_tasks, score_run)
+                   clear_output, plan_runs, run_tasks, score_run)
 from .summary import ComparisonResult, merge_results, summarize
 from .tuning import tune_gains
 
@@ -65,11 +63,7 @@ def run_comparison(
     """
     out = Path(out_dir)
     tasks, skipped = plan_runs(config, bags=bags)
-    existing = [p for p in (out / 'bags', *(out / f'results.{ext}' for ext in ('csv', 'json', 'md'))) if p.exists()]
-    if existing and not overwrite:
-        raise ConfigError(f'output {out} already holds {existing[0].name}; choose another --out or pass --overwrite')
-    for p in existing:
-        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    clear_output(out, ['bags', 'results.csv', 'results.json', 'results.md'], overwrite)
     (out / 'bags' if bags else out).mkdir(parents=True, exist_ok=True)
     if executor is None:
         executor = ProcessExecutor(jobs)
@@ -81,7 +75,7 @@ def run_comparison(
                                            else f'{executor.name} executor, {workers.get("workers")} workers'))
     start, cpu0, load0 = time.perf_counter(), _cpu_seconds(), _load()
     # absolute: a worker of a cluster may run in another directory (a shared path for --executor dask)
-    rows = run_tasks(tasks, str(out.absolute()), jobs, progress, batch=batch, executor=executor)
+    rows = run_tasks(tasks, str(out), jobs, progress, batch=batch, executor=executor)
     wall, cpu, load1 = time.perf_counter() - start, _cpu_seconds() - cpu0, _load()
     info = {
         'name': config.name,

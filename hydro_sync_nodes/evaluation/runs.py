@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +29,8 @@ from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
 from .executors import Executor, ProcessExecutor
 from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, Row
 
-__all__ = ['BATCH_MAX_RUNS', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'estimated_cost', 'execute',
+__all__ = ['BATCH_MAX_RUNS', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'clear_output', 'estimated_cost',
+           'execute',
            'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'score_run', 'task_from_data']
 
 ProgressFn = Callable[[str], None]
@@ -218,6 +220,19 @@ def _execute_item(args: tuple[list[RunTask], str | None]) -> list[tuple[int, Row
     return [(t.index, row) for t, row in zip(item, rows)]
 
 
+def clear_output(out: Path, names: Sequence[str], overwrite: bool) -> None:
+    """Remove the earlier results ``names`` (files or folders) from ``out``, or refuse to.
+
+    Raises:
+        ConfigError: ``out`` holds one of them and ``overwrite`` is False.
+    """
+    existing = [out / name for name in names if (out / name).exists()]
+    if existing and not overwrite:
+        raise ConfigError(f'output {out} already holds {existing[0].name}; choose another --out or pass --overwrite')
+    for p in existing:
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
+
+
 def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
               progress: ProgressFn | None = None, *, batch: bool = True,
               executor: Executor | None = None) -> list[Row]:
@@ -226,8 +241,11 @@ def run_tasks(tasks: Sequence[RunTask], out_dir: str | None, jobs: int = 1,
 
     With ``batch`` the tasks that can share a batch run as one (same rows, bit for bit: each
     batch lane equals its run alone), the others one by one. Bags go to ``out_dir`` (``None``: no
-    bags, only rows), which the executor's workers must be able to write.
+    bags, only rows), which the executor's workers must be able to write: it is made absolute here,
+    since a worker of a cluster may run in another directory.
     """
+    if out_dir is not None:
+        out_dir = str(Path(out_dir).absolute())
     if executor is None:
         executor = ProcessExecutor(jobs)
     total = len(tasks)

@@ -37,7 +37,6 @@ import itertools
 import json
 import math
 import os
-import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,7 +52,7 @@ from .cells import csv_table, is_finite
 from .config import SPEC_GAINS, display_path, gain_set_from_dir, parse_controllers
 from .executors import Executor, ProcessExecutor
 from .rows import METRIC_FIELDS, Row
-from .runs import ProgressFn, RunTask, run_tasks, task_from_data
+from .runs import ProgressFn, RunTask, clear_output, run_tasks, task_from_data
 from .summary import bootstrap_ci
 
 __all__ = ['DESIGNS', 'FACTORS', 'SUMMARY_METRICS', 'StudyConfig', 'StudyPoint', 'load_study', 'plan_study',
@@ -311,11 +310,7 @@ def run_study(config: StudyConfig, out_dir: str | Path, *, jobs: int = 1, execut
         ConfigError: ``out_dir`` holds a study's results and ``overwrite`` is False.
     """
     out = Path(out_dir)
-    existing = [p for p in (out / 'results.csv', out / 'summary.csv', out / 'study.json', out / 'bags') if p.exists()]
-    if existing and not overwrite:
-        raise ConfigError(f'output {out} already holds {existing[0].name}; choose another --out or pass --overwrite')
-    for p in existing:
-        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    clear_output(out, ['results.csv', 'summary.csv', 'study.json', 'bags'], overwrite)
     out.mkdir(parents=True, exist_ok=True)
     tasks, meta = plan_study(config, bags=bags)
     executor = executor if executor is not None else ProcessExecutor(jobs)
@@ -324,8 +319,7 @@ def run_study(config: StudyConfig, out_dir: str | Path, *, jobs: int = 1, execut
         progress(f'{config.name}: {len(config.points)} points x {len(config.topologies)} topologies x '
                  f'{len(config.controllers)} controllers = {len(tasks)} runs ({config.design})')
     start = time.perf_counter()
-    # absolute: a worker of a cluster may run in another directory (a shared path for --executor dask)
-    rows = run_tasks(tasks, str(out.absolute()), jobs, progress, batch=batch, executor=executor)
+    rows = run_tasks(tasks, str(out), jobs, progress, batch=batch, executor=executor)
     wall = time.perf_counter() - start
     factor_names = sorted({k for m in meta for k in m} - {'point', 'topology'})
     table = []
