@@ -11,8 +11,8 @@ That rests on two rules. IEEE arithmetic (``+ - * /``, ``sqrt``, ``abs``, compar
 ``max``, ``copysign``) is correctly rounded, so numpy and Python floats agree on it everywhere.
 Transcendental functions are not: numpy dispatches ``power``, ``tanh``, ``exp``, ... to SIMD
 kernels chosen by the CPU (AVX2, AVX-512, NEON), which differ from the C library's ``math``
-functions in the last bit for a share of inputs (``np.tanh`` in about 30 % of inputs on AVX2,
-``np.power(x, 0.6)`` in about 5 % on AVX-512). So every transcendental here is evaluated with the
+functions in the last bit for a share of inputs (numpy's tanh in about 30 % of inputs on AVX2,
+its array power with exponent 0.6 in about 5 % on AVX-512). So every transcendental here is evaluated with the
 ``math`` function, element by element, for one run and for lanes alike (:func:`tanh`,
 :func:`power`). Lane-generic code calls these helpers and never a numpy transcendental ufunc
 or ``**`` on a value (``x ** 2`` is numpy's ``square`` for lanes but ``pow`` for a float).

@@ -7,6 +7,7 @@ import io
 import json
 import os
 import pty
+import re
 import struct
 import subprocess
 import sys
@@ -97,7 +98,8 @@ def test_sim_shows_a_tqdm_bar_on_a_terminal_and_nothing_without(tmp_path):
     code, shown = _on_a_terminal(['sim', str(S0), '--out', str(tmp_path / 'tty'), '--duration', '0.5'])
     assert code == 0
     assert 'sim S0/ftsmc: 100%' in shown and '500/500' in shown and 'rtf ' in shown
-    assert '<00:00' in shown  # elapsed<remaining
+    # the bar's time fields, [elapsed<remaining]: both shown, and nothing remains at 100 %
+    assert re.search(r'\[\d\d:\d\d<00:00', shown), shown[-400:]
     piped = hydrosync('sim', str(S0), '--out', str(tmp_path / 'pipe'), '--duration', '0.5')
     assert piped.returncode == 0 and piped.stderr == ''
     code, shown = _on_a_terminal(['sim', str(S0), '--out', str(tmp_path / 'quiet'), '--duration', '0.5', '--quiet'])
