@@ -237,11 +237,11 @@ class RunNode(Node):
         """Publish this node's state (latched) with extra JSON fields."""
         if state is not None:
             self.state = state
+        if self.state != self._diag_state:  # first, so a node that acts on the state has the diagnostics sent too
+            self.publish_diagnostics()
         msg = String()
         msg.data = json.dumps({'node': self.get_name(), 'state': self.state, **fields}, sort_keys=True)
         self._status_pub.publish(msg)
-        if self.state != self._diag_state:
-            self.publish_diagnostics()
 
     # ------------------------------------------------------------------ diagnostics
 

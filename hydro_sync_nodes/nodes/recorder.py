@@ -94,6 +94,7 @@ class RecorderNode(RunNode):
         self._own_statuses = {prefix + n for n in graph_spec.node_names(sc.n_followers)}
         self._typestore = jazzy_typestore()
         self.n_foreign_diagnostics = 0
+        self._diag_states: dict[str, str] = {}  # status name -> the state its last recorded diagnostics gave
         self.subscription(TOPIC_DIAGNOSTICS, self._on_diagnostics)
         self.endpoints_done()
         self.reason = ''  # why the recorder itself ended the run, if it did
@@ -122,12 +123,15 @@ class RecorderNode(RunNode):
         if not self._bag_open:  # a node's last diagnostics may come after the bag is closed
             return
         try:  # only this run's nodes: another publisher's (wall-clock) stamps would leave the run's timeline
-            names = {st.name for st in self._typestore.deserialize_cdr(data, MSG_DIAGNOSTIC_ARRAY).status}
+            statuses = self._typestore.deserialize_cdr(data, MSG_DIAGNOSTIC_ARRAY).status
         except Exception:  # noqa: BLE001 - a message that does not decode is not this run's
-            names = set()
+            statuses = []
+        names = {st.name for st in statuses}
         if not names or not names <= self._own_statuses:
             self.n_foreign_diagnostics += 1
             return
+        for st in statuses:
+            self._diag_states[st.name] = next((kv.value for kv in st.values if kv.key == 'state'), '')
         self._diag_log = max(self._diag_log, stamp_ns(data))
         self._write(self._diag_cid, self._diag_log, data)
         self.n_diagnostics += 1
@@ -187,7 +191,7 @@ class RecorderNode(RunNode):
             self._written_since_flush = False
         if self.run_over:
             quiet = now - max(self._last_message, self._terminal_since or now)
-            if (self._all_reported() and self._missing() == 0) or quiet > _DRAIN:
+            if (self._all_reported() and self._missing() == 0 and self._diagnostics_final()) or quiet > _DRAIN:
                 self._finish_recording()
         elif self._lost_plant_at is not None and now - self._last_message > _DRAIN:
             self._finish_recording()
@@ -211,6 +215,16 @@ class RecorderNode(RunNode):
             if name == 'leader' and TOPIC_REFERENCE in self._dead_topics:
                 continue
             return False
+        return True
+
+    def _diagnostics_final(self) -> bool:
+        """Every node that sent its final state has its diagnostics of that state recorded too."""
+        prefix = self.namespace.lstrip('/') + '/' if self.namespace else ''
+        for name, st in self.peers.items():
+            state = st.get('state')
+            if name != 'recorder' and state in ('done', 'failed', *RUN_TERMINAL):
+                if self._diag_states.get(prefix + name) != state:
+                    return False
         return True
 
     def _missing(self) -> int:
