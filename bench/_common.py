@@ -203,21 +203,21 @@ class CpuSampler:
 
 # --------------------------------------------------------------------------- distributed runs
 
-def prefix_for(profile: dict[str, Path]) -> Callable[..., list[str]]:
-    """A ``node_command`` that starts the nodes named in ``profile`` (kind or ``follower_<n>``) under cProfile."""
-    from hydro_sync_nodes.nodes import system
+def prefix_for(profile: dict[str, Path]) -> Callable[[Any, str], list[str]]:
+    """A ``ProcessSpec.argv`` that starts the processes named in ``profile`` (``plant``, ``follower_<n>``, ...)
+    under cProfile."""
+    from hydro_sync_nodes.nodes.node_set import ProcessSpec
 
-    original = system.node_command
+    original = ProcessSpec.argv
 
-    def node_command(kind: str, scenario_yaml: Path, mode: str, *, follower: int | None = None, **kw: Any) -> list[str]:
-        argv = original(kind, scenario_yaml, mode, follower=follower, **kw)
-        name = kind if follower is None else f'{kind}_{follower}'
-        target = profile.get(name)
+    def argv(spec: Any, python: str) -> list[str]:
+        words = original(spec, python)
+        target = profile.get(spec.name)
         if target is not None:
-            argv = [argv[0], '-m', 'cProfile', '-o', str(target)] + argv[1:]
-        return argv
+            words = [words[0], '-m', 'cProfile', '-o', str(target)] + words[1:]
+        return words
 
-    return node_command
+    return argv
 
 
 def run_distributed(sc: Any, out: Path, *, mode: str = 'lockstep', profile: dict[str, Path] | None = None,
@@ -241,9 +241,11 @@ def run_distributed(sc: Any, out: Path, *, mode: str = 'lockstep', profile: dict
     def started(group: Any) -> None:
         sampler.attach(group, run_dir / 'status.json')
 
-    saved = system.node_command
+    from hydro_sync_nodes.nodes.node_set import ProcessSpec
+
+    saved = ProcessSpec.argv
     if profile:
-        system.node_command = prefix_for(profile)
+        ProcessSpec.argv = prefix_for(profile)  # type: ignore[method-assign]
     t0 = time.monotonic()
     try:
         result = system.run_system(sc, out, mode=mode, startup_timeout=60.0, stall_timeout=10.0,
@@ -251,7 +253,7 @@ def run_distributed(sc: Any, out: Path, *, mode: str = 'lockstep', profile: dict
                                    node_params=node_params, followers_per_process=followers_per_process,
                                    layout=layout)
     finally:
-        system.node_command = saved
+        ProcessSpec.argv = saved  # type: ignore[method-assign]
         cpu = sampler.stop()
     wall = time.monotonic() - t0
     stats: dict[str, Any] = {}

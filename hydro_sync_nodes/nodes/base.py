@@ -41,11 +41,12 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 from std_msgs.msg import String
 
-from ..contract import relative
+from ..contract import relative, run_topics
 from ..core.errors import ConfigError
 from ..engine.scenario import Scenario, load_scenario
 from . import graph_spec, params
 from .qos import MODES, profile, to_rclpy
+from .record_link import RecordLink
 from .security import refuse_secure_mode
 from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
 
@@ -146,9 +147,16 @@ class RunNode(Node):
                 raise ConfigError(f'{self.get_name()}: parameter follower must be 1..{self.scenario.n_followers}, '
                                   f'got {number}')
             self.index = number - 1
-        self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index)
+        self.record_socket: str = self.param['record_socket']
+        self.recording = 'direct' if self.record_socket else 'topics'
+        self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index, self.recording)
         self.expected = graph_spec.expected_matches(
-            self.scenario.topology, graph_spec.node_name(self.kind, self.index))
+            self.scenario.topology, graph_spec.node_name(self.kind, self.index), self.recording)
+        self.record_link: RecordLink | None = None
+        if self.recording == 'direct' and self.kind != 'recorder':
+            self.record_link = RecordLink(self.record_socket, self.get_fully_qualified_name().lstrip('/'))
+        self._recorded_pos = {relative(t): pos for pos, t in enumerate(run_topics(self.scenario.n_followers))}
+        self._live_streams = bool(self.param.get('live_streams', False))
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
 
@@ -185,6 +193,9 @@ class RunNode(Node):
         e = self._declared('pub', topic)
         pub = self.create_publisher(msg_class(e.msgtype), topic, self.qos(e.qos))
         self._pubs[topic] = pub
+        if self.record_link is not None and topic in self._recorded_pos:
+            live = self._live_streams or topic.rsplit('/', 1)[-1] not in graph_spec.RECORDER_ONLY
+            return RecordedPublisher(pub, self.record_link, self._recorded_pos[topic], live)
         return pub
 
     def subscription(self, topic: str, callback: Any, *, deadline: Any = None, liveliness: Any = None) -> Any:
@@ -217,6 +228,8 @@ class RunNode(Node):
                 have = self._subs[topic].get_publisher_count()
             if have < need:
                 out.append(f'{direction} {topic}: {have}/{need}')
+        if self.record_link is not None and not self.record_link.connect():
+            out.append(f'{self.record_link.error or "record socket: not connected"}')
         return out
 
     def _check_ready(self) -> None:
@@ -404,6 +417,28 @@ class RunNode(Node):
 
     def close(self) -> None:
         """Release what the node holds outside ROS (the recorder's bag); called once at exit."""
+
+
+class RecordedPublisher:
+    """A publisher of a recorded topic under direct recording: each message goes to the recorder over
+    the node's :class:`~hydro_sync_nodes.nodes.record_link.RecordLink`, and on DDS unless only the
+    recorder reads the topic (``live``: published there too)."""
+
+    __slots__ = ('_link', '_pos', 'live', 'pub')
+
+    def __init__(self, pub: Any, link: RecordLink, pos: int, live: bool) -> None:
+        self.pub = pub
+        self._link = link
+        self._pos = pos
+        self.live = live
+
+    def publish(self, data: bytes) -> None:
+        if self.live:
+            self.pub.publish(data)
+        self._link.send(self._pos, data)
+
+    def get_subscription_count(self) -> int:
+        return self.pub.get_subscription_count()
 
 
 def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:

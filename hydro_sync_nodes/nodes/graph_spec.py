@@ -18,6 +18,10 @@ Topic templates are relative ROS names (``arm_<i>/command``), resolved in the no
 - ``every``: one endpoint per follower ``i`` of the run (plant and recorder).
 
 Condition ``pinned``: the endpoint exists only if the follower is pinned to the leader (``b_i > 0``).
+Condition ``recording: topics``: the endpoint exists only when the recorder subscribes to the
+recorded topics; with direct recording (:mod:`~hydro_sync_nodes.nodes.record_link`, what
+``hydrosync run`` uses) the nodes hand it their messages over a local socket instead, and the
+topics only the recorder reads have no subscription at all.
 """
 from __future__ import annotations
 
@@ -47,6 +51,8 @@ __all__ = [
     'DIAGNOSTICS',
     'KINDS',
     'MSG_STRING',
+    'RECORDER_ONLY',
+    'RECORDING_MODES',
     'REFERENCE',
     'TOPIC_NODE_STATUS',
     'VIZ',
@@ -64,6 +70,11 @@ TOPIC_NODE_STATUS = 'hydro_sync/node_status'
 """JSON start-up and shutdown states (relative name, like every topic here)."""
 MSG_STRING = 'std_msgs/msg/String'
 REFERENCE, CLOCK, VIZ, DIAGNOSTICS = (relative(t) for t in (TOPIC_REFERENCE, TOPIC_CLOCK, TOPIC_VIZ, TOPIC_DIAGNOSTICS))
+RECORDING_MODES = ('direct', 'topics')
+"""How the recorder gets the recorded topics: over a local socket from each node, or by subscribing."""
+RECORDER_ONLY = ('plant_state', 'plant_internals', 'controller_state')
+"""Follower-topic leaves no node but the recorder reads (published on DDS with direct recording only
+when ``live_streams`` is set)."""
 
 
 @dataclass(frozen=True)
@@ -77,7 +88,7 @@ class Declaration:
         msgtype: ROS message type.
         qos: profile name in :data:`~hydro_sync_nodes.nodes.qos.PROFILES`.
         scope: ``one``, ``own``, ``neighbours`` or ``every`` (module docstring).
-        condition: ``''`` (always) or ``'pinned'``.
+        condition: ``''`` (always), ``'pinned'`` or ``'recording: topics'``.
         rate: how often messages flow (for the docs).
         implicit: created by rclpy itself (the ``use_sim_time`` clock subscription), not by the node.
     """
@@ -117,7 +128,7 @@ DECLARATIONS: tuple[Declaration, ...] = (
     Declaration('plant', 'pub', 'arm_<i>/plant_internals', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
     Declaration('plant', 'pub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
     Declaration('plant', 'pub', VIZ, MSG_MARKER_ARRAY, 'viz', 'one', '', _VIZ_RATE),
-    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, '', rate)
+    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, 'recording: topics', rate)
       for topic, msgtype, scope, rate in _RECORDED),
     Declaration('recorder', 'sub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics_in', 'one', '', '1 Hz per node'),
     *(Declaration(kind, 'pub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics', 'one', '', '1 Hz and on change')
@@ -157,12 +168,22 @@ def node_names(n_followers: int) -> list[str]:
     return ['recorder', 'plant', 'leader'] + [node_name('follower', i) for i in range(n_followers)]
 
 
-def endpoints(kind: str, topology: Topology, index: int | None = None) -> list[Endpoint]:
-    """Concrete endpoints of one node (``index``: 0-based follower, for followers only)."""
+def _recording(recording: str) -> str:
+    if recording not in RECORDING_MODES:
+        raise ValueError(f'unknown recording {recording!r}; expected one of {", ".join(RECORDING_MODES)}')
+    return recording
+
+
+def endpoints(kind: str, topology: Topology, index: int | None = None, recording: str = 'topics') -> list[Endpoint]:
+    """Concrete endpoints of one node (``index``: 0-based follower, for followers only; ``recording``:
+    :data:`RECORDING_MODES`)."""
     node_name(kind, index)  # validates
+    _recording(recording)
     out = []
     for d in DECLARATIONS:
         if d.kind != kind:
+            continue
+        if d.condition == 'recording: topics' and recording != 'topics':
             continue
         if d.condition == 'pinned' and not (index is not None and topology.local(index).pinned):
             continue
@@ -178,15 +199,15 @@ def endpoints(kind: str, topology: Topology, index: int | None = None) -> list[E
     return out
 
 
-def system_endpoints(topology: Topology) -> dict[str, list[Endpoint]]:
+def system_endpoints(topology: Topology, recording: str = 'topics') -> dict[str, list[Endpoint]]:
     """``{node name: endpoints}`` for every node of a run."""
-    out = {name: endpoints(name, topology) for name in ('recorder', 'plant', 'leader')}
+    out = {name: endpoints(name, topology, recording=recording) for name in ('recorder', 'plant', 'leader')}
     for i in range(topology.n):
-        out[node_name('follower', i)] = endpoints('follower', topology, i)
+        out[node_name('follower', i)] = endpoints('follower', topology, i, recording)
     return out
 
 
-def expected_matches(topology: Topology, name: str) -> dict[tuple[str, str], int]:
+def expected_matches(topology: Topology, name: str, recording: str = 'topics') -> dict[tuple[str, str], int]:
     """Matched peers each explicit endpoint of node ``name`` needs before the run may start.
 
     Returns:
@@ -195,7 +216,7 @@ def expected_matches(topology: Topology, name: str) -> dict[tuple[str, str], int
         status topic is left out (it is latched, so late joiners still get every state).
         Counts are lower bounds: tools may add endpoints of their own.
     """
-    system = system_endpoints(topology)
+    system = system_endpoints(topology, recording)
     if name not in system:
         raise ValueError(f'no node {name!r} in this run')
     subs: dict[str, int] = {}

@@ -14,6 +14,7 @@ No ROS import here: the launch file loads this module before ``launch_ros`` star
 """
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,8 +25,8 @@ from ..contract import normalize_namespace
 if TYPE_CHECKING:
     from ..engine.scenario import Scenario
 
-__all__ = ['LAYOUTS', 'ProcessSpec', 'RunFiles', 'node_environment', 'node_set', 'prepare_run', 'process_groups',
-           'process_name']
+__all__ = ['LAYOUTS', 'RECORDINGS', 'ProcessSpec', 'RunFiles', 'node_environment', 'node_set', 'prepare_run',
+           'process_groups', 'process_name', 'record_socket']
 
 PACKAGE = 'hydro_sync_nodes'
 
@@ -33,6 +34,11 @@ LAYOUTS = ('per_node', 'followers', 'control')
 """Process layouts of a run: a process per node; every follower in one process; plant, leader and
 followers in one process. The recorder always has a process of its own, so that the bag
 survives a crash of any other process."""
+
+
+RECORDINGS = ('direct', 'topics')
+"""How the recorder gets the recorded topics (:data:`~hydro_sync_nodes.nodes.graph_spec.RECORDING_MODES`):
+over a local socket from each node (the nodes share a machine), or by subscribing to them."""
 
 
 def process_groups(n_followers: int, layout: str = 'per_node', followers_per_process: int = 1) -> list[list[str]]:
@@ -147,6 +153,11 @@ def prepare_run(scenario: Scenario, out: Path | str) -> RunFiles:
     return files
 
 
+def record_socket(files: RunFiles) -> str:
+    """The abstract socket name of a run's direct recording: unique per bag path (a bag is never reused)."""
+    return 'unix-abstract:hydrosync-' + hashlib.sha256(str(files.out).encode()).hexdigest()[:24]
+
+
 def node_environment(files: RunFiles, base: Mapping[str, str]) -> dict[str, str]:
     """Variables a launch adds to the shell's environment ``base``: the run's Fast DDS profile (unless
     ``base`` names a profile file already) and unbuffered output. ``hydrosync run`` sets these and the
@@ -168,11 +179,14 @@ def node_set(
     startup_timeout: float = 60.0,
     stall_timeout: float = 10.0,
     compression: str = 'zstd',
+    recording: str = 'direct',
     node_params: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> list[ProcessSpec]:
     """The processes of a run, in start order (recorder first).
 
-    Every node gets ``scenario`` (``files.config``), ``mode`` and the two timeouts; the recorder
+    Every node gets ``scenario`` (``files.config``), ``mode`` and the two timeouts, and with
+    ``recording='direct'`` the run's :func:`record_socket` (``'topics'``: the recorder subscribes,
+    for nodes on several hosts); the recorder
     ``out`` and ``compression``, the plant ``status_file``, a follower alone in its process its
     number; ``node_params`` adds parameters per node kind (``{'plant': {'max_catchup': 3}}``).
 
@@ -181,8 +195,12 @@ def node_set(
             that disagree (``-p`` reaches every node of a process).
     """
     ns = normalize_namespace(namespace)
+    if recording not in RECORDINGS:
+        raise ValueError(f'unknown recording {recording!r}; expected one of {", ".join(RECORDINGS)}')
     common: dict[str, Any] = {'scenario': str(files.config), 'mode': mode,
                               'startup_timeout': float(startup_timeout), 'stall_timeout': float(stall_timeout)}
+    if recording == 'direct':
+        common['record_socket'] = record_socket(files)
     own: dict[str, dict[str, Any]] = {'recorder': {'out': str(files.out), 'compression': compression},
                                       'plant': {'status_file': str(files.status_file)}}
     extra = node_params or {}

@@ -1,8 +1,12 @@
 """Recorder node: writes the run's rosbag2/MCAP bag, with the same contract as the offline engine.
 
-It subscribes raw (serialized bytes, no deserialization) to every topic of
-:func:`hydro_sync_nodes.contract.run_topics` and writes each message with its header stamp
-(sim time, parsed from the CDR bytes) as MCAP log time and publish time, so bags of the
+It records every topic of :func:`hydro_sync_nodes.contract.run_topics`, in one of two ways
+(:data:`~hydro_sync_nodes.nodes.graph_spec.RECORDING_MODES`): with ``record_socket`` set (direct
+recording, what ``hydrosync run`` does) every node hands it the bytes of the messages it publishes
+on those topics over a local socket (:mod:`~hydro_sync_nodes.nodes.record_link`), read by one
+thread in bulk; without it, it subscribes raw (serialized bytes, no deserialization) to each
+topic, as a recorder of nodes on other hosts must. Either way it writes each message with its
+header stamp (sim time, parsed from the CDR bytes) as MCAP log time and publish time, so bags of the
 offline engine and of the distributed system compare directly (``read_run`` of both). Topics
 are registered in the contract order with the QoS their publishers offer, under their resolved
 names (``/cell_a/arm_1/command`` in namespace ``/cell_a``). It also records ``diagnostics``
@@ -31,6 +35,7 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 import time
 from functools import partial
 from pathlib import Path
@@ -44,6 +49,7 @@ from ..engine.simulate import finite_time_json, run_metadata
 from . import graph_spec
 from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for
 from .qos import profile, to_rosbags
+from .record_link import RecordServer
 from .wire import marker_array_stamp_ns, stamp_ns
 
 __all__ = ['RecorderNode', 'main']
@@ -77,14 +83,27 @@ class RecorderNode(RunNode):
         self.counts = [0] * len(self.topics)
         self._per_step = [topic != TOPIC_VIZ for topic, _ in self.topics]
         self._write = self.bag.write
-        plant_topics = {f'/arm_{i + 1}/plant_state' for i in range(sc.n_followers)} | {TOPIC_VIZ}
+        self._bag_lock = threading.Lock()  # the link's reader thread writes too
+        self._plant_topics = {f'/arm_{i + 1}/plant_state' for i in range(sc.n_followers)} | {TOPIC_VIZ}
         ns = self.namespace
+        self._cids: list[int] = []
+        self._stamps: list[Any] = []
         for pos, (topic, msgtype) in enumerate(self.topics):
             qos = to_rosbags(profile('viz' if topic == TOPIC_VIZ else 'stream', self.mode, sc.dt))
             cid = self.bag.add_topic(ns + topic, msgtype, qos)
-            live = partial(self._on_liveliness, topic in plant_topics, topic)
             stamp = marker_array_stamp_ns if topic == TOPIC_VIZ else stamp_ns
-            self.subscription(topic, partial(self._on_message, cid, pos, stamp), liveliness=live)
+            self._cids.append(cid)
+            self._stamps.append(stamp)
+            if self.recording == 'topics':
+                live = partial(self._on_liveliness, topic in self._plant_topics, topic)
+                self.subscription(topic, partial(self._on_message, cid, pos, stamp), liveliness=live)
+        self.n_bad_frames = 0
+        self._server: RecordServer | None = None
+        if self.recording == 'direct':
+            try:
+                self._server = RecordServer(self.record_socket, self._on_frames)
+            except OSError as exc:
+                raise ConfigError(f'recorder: {exc}') from None
         self._diag_cid = self.bag.add_topic(ns + TOPIC_DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY,
                                             to_rosbags(profile('diagnostics', self.mode, sc.dt)))
         self._diag_log = 0
@@ -115,9 +134,66 @@ class RecorderNode(RunNode):
     def _on_message(self, cid: int, pos: int, stamp_of: Any, data: bytes) -> None:
         self.counts[pos] += 1
         stamp = stamp_of(data)
-        self._write(cid, stamp, data)
+        with self._bag_lock:
+            self._write(cid, stamp, data)
         self._latest = stamp if stamp > self._latest else self._latest
         self._written_since_flush = True
+
+    def _on_frames(self, frames: list[tuple[int, bytes]]) -> None:
+        """Messages from the nodes' record links (the reader thread), written in one call."""
+        n_topics = len(self.topics)
+        ids, stamps, datas = [], [], []
+        latest = self._latest
+        for pos, data in frames:
+            if pos >= n_topics:
+                self.n_bad_frames += 1
+                continue
+            try:
+                stamp = self._stamps[pos](data)
+            except Exception:  # noqa: BLE001 - a frame that is not a message of its topic
+                self.n_bad_frames += 1
+                continue
+            ids.append(pos)
+            stamps.append(stamp)
+            datas.append(data)
+            latest = stamp if stamp > latest else latest
+        with self._bag_lock:
+            if not self._bag_open:
+                return
+            self.bag.write_many([self._cids[pos] for pos in ids], stamps, datas)
+        counts = self.counts
+        for pos in ids:
+            counts[pos] += 1
+        self._latest = latest
+        self._written_since_flush = True
+
+    def _on_link_events(self) -> None:
+        """Nodes whose record link opened or closed: a closed link is a lost publisher (its process ended)."""
+        if self._server is None:
+            return
+        prefix = self.namespace.lstrip('/') + '/' if self.namespace else ''
+        for kind, node in self._server.take_events():
+            name = node[len(prefix):] if prefix and node.startswith(prefix) else node
+            own = self._topics_of(name)
+            if own is None:
+                continue
+            for topic in own:
+                is_plant = topic in self._plant_topics
+                if kind == 'closed':
+                    self._publisher_lost(is_plant, topic)
+                else:
+                    self._publisher_back(is_plant, topic)
+
+    def _topics_of(self, name: str) -> list[str] | None:
+        """The recorded topics node ``name`` publishes (the plant: one stands for all), ``None`` if not ours."""
+        if name == 'plant':
+            return ['/arm_1/plant_state']
+        if name == 'leader':
+            return [TOPIC_REFERENCE]
+        if name.startswith('follower_') and name[9:].isdigit() and 1 <= int(name[9:]) <= self.scenario.n_followers:
+            i = name[9:]
+            return [f'/arm_{i}/command', f'/arm_{i}/shared_state', f'/arm_{i}/controller_state']
+        return None
 
     def _on_diagnostics(self, data: bytes) -> None:
         if not self._bag_open:  # a node's last diagnostics may come after the bag is closed
@@ -133,11 +209,18 @@ class RecorderNode(RunNode):
         for st in statuses:
             self._diag_states[st.name] = next((kv.value for kv in st.values if kv.key == 'state'), '')
         self._diag_log = max(self._diag_log, stamp_ns(data))
-        self._write(self._diag_cid, self._diag_log, data)
+        with self._bag_lock:
+            self._write(self._diag_cid, self._diag_log, data)
         self.n_diagnostics += 1
 
     def _on_liveliness(self, is_plant: bool, topic: str, ev: Any) -> None:
-        if ev.alive_count == 0 and ev.not_alive_count_change > 0 and self.plant_state in ('running', *RUN_TERMINAL):
+        if ev.alive_count == 0 and ev.not_alive_count_change > 0:
+            self._publisher_lost(is_plant, topic)
+        elif ev.alive_count > 0:
+            self._publisher_back(is_plant, topic)
+
+    def _publisher_lost(self, is_plant: bool, topic: str) -> None:
+        if self.plant_state in ('running', *RUN_TERMINAL):
             if is_plant and self._lost_plant_at is None and not self.run_over:
                 self._lost_plant_at = time.monotonic()
                 if self.plant_state == 'running':  # a plant that already reported its end keeps its status
@@ -149,8 +232,11 @@ class RecorderNode(RunNode):
                 self._dead_topics.add(topic)
                 if topic == TOPIC_REFERENCE and self.plant_state == 'running' and self._leader_lost_after is None:
                     self._leader_lost_after = self.steps
-                self.get_logger().warning(f'publisher of {topic} lost (liveliness)')
-        elif ev.alive_count > 0 and not self.run_over:  # a lapse of one lease, a healed link, a restarted node
+                how = 'liveliness' if self._server is None else 'its record link closed'
+                self.get_logger().warning(f'publisher of {topic} lost ({how})')
+
+    def _publisher_back(self, is_plant: bool, topic: str) -> None:
+        if not self.run_over:  # a lapse of one lease, a healed link, a restarted node
             if is_plant and self._lost_plant_at is not None:
                 self._lost_plant_at = None
                 if self.reason.startswith('failed: the plant was lost'):
@@ -171,6 +257,7 @@ class RecorderNode(RunNode):
     def _on_status_timer(self) -> None:
         if self.bag.summary is not None:
             return
+        self._on_link_events()
         now = time.monotonic()
         steps = self.steps
         total = sum(self.counts)
@@ -186,7 +273,8 @@ class RecorderNode(RunNode):
             self._steps_reported = steps
             self.publish_status('running' if self.state == 'ready' else None, steps=steps)
         if self._written_since_flush and now - self._last_flush >= self.param['flush_period']:
-            self.bag.flush()
+            with self._bag_lock:
+                self.bag.flush()
             self._last_flush = now
             self._written_since_flush = False
         if self.run_over:
@@ -282,13 +370,16 @@ class RecorderNode(RunNode):
     def _close_bag(self) -> None:
         if not self._bag_open:
             return
-        self._bag_open = False
         status = self._compose_status()
+        self._bag_open = False
         self.final_status = status
         md = self._metadata(status)
-        self.bag.set_metadata(METADATA_NAME, md)
-        self.bag.set_custom_data(METADATA_NAME, json.dumps(md, sort_keys=True))
-        summary = self.bag.close()
+        with self._bag_lock:  # the link's thread writes nothing after this
+            self.bag.set_metadata(METADATA_NAME, md)
+            self.bag.set_custom_data(METADATA_NAME, json.dumps(md, sort_keys=True))
+            summary = self.bag.close()
+        if self._server is not None:
+            self._server.close()
         log = self.get_logger().info if status == 'completed' else self.get_logger().error
         log(f'bag closed: {self.out} ({summary.message_count} messages); status: {status}')
 
@@ -334,7 +425,7 @@ class RecorderNode(RunNode):
         elif level == OK and (self.gaps or self._dead_topics):
             level = WARN
         values.update(steps=self.steps, messages=sum(self.counts), diagnostics=self.n_diagnostics,
-                      foreign_diagnostics=self.n_foreign_diagnostics, bag=str(self.out),
+                      foreign_diagnostics=self.n_foreign_diagnostics, bag=str(self.out), recording=self.recording,
                       dead_topics=sorted(self._dead_topics))
         return level, message, values
 

@@ -414,6 +414,7 @@ def run_system(
     followers_per_process: int = 1,
     namespace: str = '',
     compression: str = 'zstd',
+    recording: str | None = None,
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -439,6 +440,9 @@ def run_system(
         namespace: ROS namespace of every node and topic (``'/cell_a'``: ``/cell_a/arm_1/command``,
             recorded under those names); runs under different namespaces can share a domain.
         compression: the bag's chunk compression (``zstd``, ``lz4`` or ``none``).
+        recording: ``'direct'`` (every node hands the recorder its messages over a local socket)
+            or ``'topics'`` (the recorder subscribes); ``None``: ``'topics'`` when a launch prefix
+            or ``udp_only`` puts nodes on other (emulated) hosts, else ``'direct'``.
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -465,9 +469,12 @@ def run_system(
     normalize_namespace(namespace)  # a bad namespace is refused before anything is written
     files = prepare_run(scenario, out)
     run_dir, status_file = files.run_dir, files.status_file
+    if recording is None:
+        recording = 'topics' if (prefixes or udp_only) else 'direct'
     specs = node_set(scenario.n_followers, files, mode=mode, namespace=namespace, layout=layout,
                      followers_per_process=followers_per_process, startup_timeout=startup_timeout,
-                     stall_timeout=stall_timeout, compression=compression, node_params=node_params)
+                     stall_timeout=stall_timeout, compression=compression, recording=recording,
+                     node_params=node_params)
     domain = free_domain_id() if domain_id is None else int(domain_id)
     env = ros_env(domain, profiles=files.profiles, discovery_range=discovery_range, udp_only=udp_only)
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)

@@ -55,6 +55,13 @@ def test_s0_lockstep_bag_equals_offline_bag(kit, tmp_path, controller):
     _check_run(kit, sc, tmp_path)
 
 
+def test_s0_recorded_through_topics_equals_offline_bag(kit, tmp_path):
+    # the recorder subscribing to every topic (nodes on other hosts) records the same bag as direct recording
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=0.25)
+    result = _check_run(kit, sc, tmp_path, recording='topics')
+    assert json.loads(result.metadata['run_stats'])['recorded']['/arm_1/plant_state'] == sc.n_steps
+
+
 def test_a0_angle_stage_ftsmc_equals_offline(kit, tmp_path):
     _check_run(kit, kit.scenario('a0_angle_stage.yaml', duration=0.2), tmp_path)
 

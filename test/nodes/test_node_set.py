@@ -9,10 +9,12 @@ from hydro_sync_nodes.nodes import graph_spec, params
 from hydro_sync_nodes.nodes.node_set import (
     LAYOUTS,
     ProcessSpec,
+    RunFiles,
     node_environment,
     node_set,
     prepare_run,
     process_groups,
+    record_socket,
 )
 from hydro_sync_nodes.nodes.system import ProcessGroup, run_system
 
@@ -56,10 +58,21 @@ def test_each_process_gets_its_own_parameters_and_the_namespace(files):
     assert rec.parameters['startup_timeout'] == 7.0 and rec.parameters['mode'] == 'realtime'
     assert f2.ros_arguments[:2] == ['-r', '__ns:=/cell_a']
     assert f2.ros_arguments[2:] == ['-p', f'scenario:={files.config}', '-p', 'mode:=realtime', '-p',
-                                    'startup_timeout:=7.0', '-p', 'stall_timeout:=10.0', '-p', 'follower:=2']
+                                    'startup_timeout:=7.0', '-p', 'stall_timeout:=10.0', '-p',
+                                    f'record_socket:={record_socket(files)}', '-p', 'follower:=2']
+    assert {s.parameters['record_socket'] for s in specs.values()} == {record_socket(files)}  # one socket per run
     assert f2.executable == 'hydrosync_follower' and f2.module == 'hydro_sync_nodes.nodes.follower'
     assert f2.argv('py') == ['py', '-m', 'hydro_sync_nodes.nodes.follower', '--ros-args', *f2.ros_arguments]
     assert node_set(1, files)[1].ros_arguments[0] == '-p'  # no namespace: no remapping
+    assert all('record_socket' not in s.parameters for s in node_set(2, files, recording='topics'))
+    with pytest.raises(ValueError, match='unknown recording'):
+        node_set(2, files, recording='dds')
+
+
+def test_the_record_socket_is_abstract_and_differs_between_runs(kit, tmp_path):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=0.1)
+    a, b = (record_socket(prepare_run(sc, tmp_path / name)) for name in ('a', 'b'))
+    assert a != b and a.startswith('unix-abstract:') and len(a) < 100
 
 
 def test_a_shared_process_names_its_nodes_and_refuses_disagreeing_parameters(files):
@@ -96,9 +109,12 @@ def test_run_system_starts_exactly_the_node_set(kit, tmp_path, monkeypatch):
     monkeypatch.setattr(ProcessGroup, 'start', start)
     result = run_system(sc, tmp_path / 'bag', layout='followers', namespace='/cell_a', compression='none', domain_id=9)
     assert result.interrupted and not result.ok
-    first = node_set(sc.n_followers, prepare_run(sc, tmp_path / 'again'), layout='followers', namespace='/cell_a',
-                     compression='none')[0]
+    again = prepare_run(sc, tmp_path / 'again')
+    first = node_set(sc.n_followers, again, layout='followers', namespace='/cell_a', compression='none')[0]
     name, argv, domain = started[0]
     assert (name, domain) == ('recorder', '9')
-    assert argv == [sys.executable if a == 'PY' else a.replace(str(tmp_path / 'again'), str(tmp_path / 'bag'))
+    bag_files = RunFiles(tmp_path / 'bag', again.run_dir, again.config, again.status_file, again.profiles)
+    assert argv == [sys.executable if a == 'PY' else
+                    a.replace(str(tmp_path / 'again'), str(tmp_path / 'bag')).replace(record_socket(again),
+                                                                                       record_socket(bag_files))
                     for a in first.argv('PY')]
