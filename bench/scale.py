@@ -32,19 +32,25 @@ LAYOUT_NOTE = ('layout per_node: a process per node; control: plant, leader and 
                '(one executor, ROS composition style), the recorder apart')
 
 
-def deliveries_per_step(topology: Any) -> dict[str, int]:
+def deliveries_per_step(topology: Any, recording: str = 'direct') -> dict[str, int]:
     """Messages per step on the per-step topics: publishers x matched subscriptions, per topic kind.
 
-    ``/clock`` reaches only the leader (no node sets ``use_sim_time``).
+    ``/clock`` reaches only the leader (no node sets ``use_sim_time``). With direct recording
+    (what ``run_system`` uses on one machine) the recorder subscribes to nothing per step, the
+    recorder-only topics are not published on DDS, and ``record_link`` counts the messages the
+    nodes hand the recorder over its socket instead; ``published`` counts DDS publications.
     """
     from hydro_sync_nodes.nodes import graph_spec
 
     pubs: dict[str, int] = {}
     subs: dict[str, int] = {}
-    for eps in graph_spec.system_endpoints(topology).values():
+    for eps in graph_spec.system_endpoints(topology, recording).values():
         for e in eps:
             if e.topic in (graph_spec.TOPIC_NODE_STATUS, graph_spec.DIAGNOSTICS, graph_spec.VIZ):
                 continue  # not once per step
+            if (recording == 'direct' and e.direction == 'pub'
+                    and e.topic.rsplit('/', 1)[-1] in graph_spec.RECORDER_ONLY):
+                continue  # goes to the recorder's socket only
             table = pubs if e.direction == 'pub' else subs
             name = '/' + e.topic  # graph_spec's names are relative to the run's namespace
             table[name] = table.get(name, 0) + 1
@@ -54,6 +60,8 @@ def deliveries_per_step(topology: Any) -> dict[str, int]:
         out[kind] = out.get(kind, 0) + n_pub * subs.get(topic, 0)
     out['total'] = sum(out.values())
     out['published'] = sum(pubs.values())
+    if recording == 'direct':
+        out['record_link'] = 1 + 6 * topology.n  # the reference and six follower topics per arm
     return out
 
 

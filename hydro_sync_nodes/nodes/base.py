@@ -24,6 +24,7 @@ import json
 import sys
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable
 from importlib import import_module
 from typing import Any
@@ -62,6 +63,7 @@ RUN_TERMINAL = ('completed', 'failed', 'stopped')
 """Plant states after which no step follows."""
 
 _READY_POLL = 0.02  # start-up match check period [s]
+_EXTERNAL_CHECK_EVERY = 100  # an in-process topic asks for subscribers outside the process every this many messages
 _WATCHDOG_PERIOD = 0.25  # watchdog period [s]
 DIAGNOSTICS_PERIOD = 1.0
 """``diagnostics`` period [s]; a change of state is published at once as well."""
@@ -71,6 +73,63 @@ OK, WARN, ERROR, STALE = (int.from_bytes(level, 'little') for level in
 _PARAM_TYPES = {'string': Parameter.Type.STRING, 'integer': Parameter.Type.INTEGER,
                 'double': Parameter.Type.DOUBLE, 'bool': Parameter.Type.BOOL}
 _KNOWN_PARAMETERS = {p.name for p in params.PARAMETERS}
+
+
+class LocalBus:
+    """In-process delivery between the nodes of one process (rclpy has no intra-process transport).
+
+    A topic whose publisher shares the process with subscribers (:func:`graph_spec.local_topics`)
+    reaches them as a call instead of a DDS round trip: the publisher posts the bytes, and they
+    are delivered in order once the callback that published them returns (never re-entrantly),
+    as the executor would deliver them. The publisher still publishes on DDS when a subscriber
+    outside the process exists (a node elsewhere, or a tool such as ``ros2 topic echo``).
+    """
+
+    def __init__(self) -> None:
+        self.nodes: frozenset[str] = frozenset()
+        self.flushers: list[Callable[[], Any]] = []  # run after each callback (the record links' sends)
+        self._subscribers: dict[str, list[tuple[Any, Callable[[bytes], None]]]] = {}
+        self._queue: deque[tuple[Any, Callable[[bytes], None], bytes]] = deque()
+        self._draining = False
+
+    def subscribe(self, topic: str, node: Any, callback: Callable[[bytes], None]) -> None:
+        self._subscribers.setdefault(topic, []).append((node, callback))
+
+    def post(self, topic: str, data: bytes) -> None:
+        for node, callback in self._subscribers.get(topic, ()):
+            self._queue.append((node, callback, data))
+
+    def drain(self) -> None:
+        if self._draining:
+            return
+        self._draining = True
+        try:
+            queue = self._queue
+            while queue:
+                node, callback, data = queue.popleft()
+                if not node.finished.done():  # a node that finished handles no message (as off the executor)
+                    callback(data)
+        finally:
+            self._draining = False
+        for flush in self.flushers:
+            flush()
+
+    def wrap(self, callback: Callable[..., Any]) -> Callable[..., Any]:
+        """``callback``, followed by the delivery of what it posted and the record links' sends (unchanged
+        when there is neither)."""
+        if len(self.nodes) < 2 and not self.flushers:
+            return callback
+
+        def run(*args: Any) -> Any:
+            result = callback(*args)
+            self.drain()
+            return result
+
+        return run
+
+
+LOCAL_BUS = LocalBus()
+"""The process's bus; :func:`run_nodes` sets its ``nodes`` before creating them."""
 
 
 def msg_class(msgtype: str) -> type:
@@ -150,18 +209,25 @@ class RunNode(Node):
         self.record_socket: str = self.param['record_socket']
         self.recording = 'direct' if self.record_socket else 'topics'
         self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index, self.recording)
-        self.expected = graph_spec.expected_matches(
-            self.scenario.topology, graph_spec.node_name(self.kind, self.index), self.recording)
+        me = graph_spec.node_name(self.kind, self.index)
+        self._bus = LOCAL_BUS
+        process = LOCAL_BUS.nodes if me in LOCAL_BUS.nodes else frozenset()
+        self._local_topics = graph_spec.local_topics(self.scenario.topology, process, self.recording)
+        self._remote_subscribers = {e.topic for node, eps in graph_spec.system_endpoints(
+            self.scenario.topology, self.recording).items() if node not in process for e in eps if e.direction == 'sub'}
+        self.expected = graph_spec.expected_matches(self.scenario.topology, me, self.recording, process)
         self.record_link: RecordLink | None = None
         if self.recording == 'direct' and self.kind != 'recorder':
             self.record_link = RecordLink(self.record_socket, self.get_fully_qualified_name().lstrip('/'))
+            LOCAL_BUS.flushers.append(self.record_link.flush)  # one send per callback, not per message
         self._recorded_pos = {relative(t): pos for pos, t in enumerate(run_topics(self.scenario.n_followers))}
         self._live_streams = bool(self.param.get('live_streams', False))
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
 
         self._status_pub = self.create_publisher(String, graph_spec.TOPIC_NODE_STATUS, self.qos('status'))
-        self.create_subscription(String, graph_spec.TOPIC_NODE_STATUS, self._on_status, self.qos('status_in'))
+        self.create_subscription(String, graph_spec.TOPIC_NODE_STATUS, self._bus.wrap(self._on_status),
+                                 self.qos('status_in'))
         self._diag_pub = self.publisher(graph_spec.DIAGNOSTICS)
         self._diag_state = ''
         self._startup_t0 = time.monotonic()
@@ -170,6 +236,10 @@ class RunNode(Node):
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=self.steady)
 
     # ------------------------------------------------------------------ endpoints
+
+    def create_timer(self, timer_period_sec: float, callback: Any, *args: Any, **kwargs: Any) -> Any:
+        """rclpy's ``create_timer``; what the callback publishes in-process is delivered when it returns."""
+        return super().create_timer(timer_period_sec, self._bus.wrap(callback), *args, **kwargs)
 
     def qos(self, name: str) -> Any:
         return to_rclpy(profile(name, self.mode, self.scenario.dt))
@@ -193,6 +263,8 @@ class RunNode(Node):
         e = self._declared('pub', topic)
         pub = self.create_publisher(msg_class(e.msgtype), topic, self.qos(e.qos))
         self._pubs[topic] = pub
+        if topic in self._local_topics:
+            pub = LocalPublisher(pub, self._bus, topic, topic in self._remote_subscribers)
         if self.record_link is not None and topic in self._recorded_pos:
             live = self._live_streams or topic.rsplit('/', 1)[-1] not in graph_spec.RECORDER_ONLY
             return RecordedPublisher(pub, self.record_link, self._recorded_pos[topic], live)
@@ -203,8 +275,13 @@ class RunNode(Node):
         serialized message (bytes)."""
         topic = relative(topic)
         e = self._declared('sub', topic)
-        events = SubscriptionEventCallbacks(deadline=deadline, liveliness=liveliness)
-        sub = self.create_subscription(msg_class(e.msgtype), topic, callback, self.qos(e.qos),
+        if topic in self._local_topics:  # its publisher is in this process: taken in-process, no DDS endpoint
+            self._bus.subscribe(topic, self, callback)
+            self._subs[topic] = None
+            return None
+        wrap = self._bus.wrap
+        events = SubscriptionEventCallbacks(deadline=deadline and wrap(deadline), liveliness=liveliness and wrap(liveliness))
+        sub = self.create_subscription(msg_class(e.msgtype), topic, wrap(callback), self.qos(e.qos),
                                        event_callbacks=events, raw=True)
         self._subs[topic] = sub
         return sub
@@ -225,7 +302,7 @@ class RunNode(Node):
             if direction == 'pub':
                 have = self._pubs[topic].get_subscription_count()
             else:
-                have = self._subs[topic].get_publisher_count()
+                have = self._subs[topic].get_publisher_count()  # local subscriptions are not expected
             if have < need:
                 out.append(f'{direction} {topic}: {have}/{need}')
         if self.record_link is not None and not self.record_link.connect():
@@ -250,6 +327,8 @@ class RunNode(Node):
         """Publish this node's state (latched) with extra JSON fields."""
         if state is not None:
             self.state = state
+        if self.record_link is not None:  # the messages a state counts reach the recorder before it
+            self.record_link.flush()
         if self.state != self._diag_state:  # first, so a node that acts on the state has the diagnostics sent too
             self.publish_diagnostics()
         msg = String()
@@ -419,6 +498,33 @@ class RunNode(Node):
         """Release what the node holds outside ROS (the recorder's bag); called once at exit."""
 
 
+class LocalPublisher:
+    """A publisher whose topic has subscribers in this process: posts to the :class:`LocalBus`, and
+    publishes on DDS as well when a subscriber elsewhere is declared (``remote``) or matched."""
+
+    __slots__ = ('_bus', '_external', '_topic', '_until_check', 'pub', 'remote')
+
+    def __init__(self, pub: Any, bus: LocalBus, topic: str, remote: bool) -> None:
+        self.pub = pub
+        self._bus = bus
+        self._topic = topic
+        self.remote = remote
+        self._external = False
+        self._until_check = 0
+
+    def publish(self, data: bytes) -> None:
+        self._bus.post(self._topic, data)
+        self._until_check -= 1
+        if self._until_check <= 0:  # a tool may subscribe from outside at any time; asking costs a call
+            self._until_check = _EXTERNAL_CHECK_EVERY
+            self._external = self.pub.get_subscription_count() > 0
+        if self.remote or self._external:
+            self.pub.publish(data)
+
+    def get_subscription_count(self) -> int:
+        return self.pub.get_subscription_count()
+
+
 class RecordedPublisher:
     """A publisher of a recorded topic under direct recording: each message goes to the recorder over
     the node's :class:`~hydro_sync_nodes.nodes.record_link.RecordLink`, and on DDS unless only the
@@ -458,10 +564,11 @@ def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
     return run_nodes(argv, make)
 
 
-def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
+def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]], names: Iterable[str] = ()) -> int:
     """Run the nodes ``make`` creates on one executor until each finished or the process is interrupted.
 
-    Several nodes share the process's DDS participant (ROS composition style). A node that
+    Several nodes share the process's DDS participant (ROS composition style); ``names`` (their
+    node names) lets the topics between them go in-process (:class:`LocalBus`). A node that
     finishes is taken off the executor at once (it handles no message after that); every
     node's endpoints go when the process ends. The exit code is the highest of the nodes' codes.
     """
@@ -481,6 +588,7 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
     code = EXIT_FAILURE
     executor = None
     try:
+        LOCAL_BUS.nodes = frozenset(names)
         for node in make():
             nodes.append(node)
         if not nodes:
@@ -513,6 +621,8 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]]) -> int:
         traceback.print_exc()
         code = EXIT_FAILURE
     finally:
+        for flush in LOCAL_BUS.flushers:  # what the last callbacks queued for the recorder
+            flush()
         for node in nodes:
             try:
                 node.close()

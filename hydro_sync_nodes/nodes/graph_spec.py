@@ -25,6 +25,7 @@ topics only the recorder reads have no subscription at all.
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -60,6 +61,7 @@ __all__ = [
     'Endpoint',
     'endpoints',
     'expected_matches',
+    'local_topics',
     'node_name',
     'node_names',
     'system_endpoints',
@@ -207,27 +209,54 @@ def system_endpoints(topology: Topology, recording: str = 'topics') -> dict[str,
     return out
 
 
-def expected_matches(topology: Topology, name: str, recording: str = 'topics') -> dict[tuple[str, str], int]:
+IN_PROCESS_EXCLUDED = (TOPIC_NODE_STATUS, DIAGNOSTICS)
+"""Topics never delivered in-process (status data for every node and tool, always over DDS)."""
+
+
+def local_topics(topology: Topology, process: Iterable[str], recording: str = 'topics') -> frozenset[str]:
+    """Topics whose every publisher is a node of ``process`` (the node names sharing one process):
+    their subscribers in that process take them in-process, without a DDS subscription."""
+    nodes = set(process)
+    if len(nodes) < 2:
+        return frozenset()
+    publishers: dict[str, set[str]] = {}
+    subscribers: dict[str, set[str]] = {}
+    for node, eps in system_endpoints(topology, recording).items():
+        for e in eps:
+            (publishers if e.direction == 'pub' else subscribers).setdefault(e.topic, set()).add(node)
+    return frozenset(t for t, pubs in publishers.items()
+                     if t not in IN_PROCESS_EXCLUDED and pubs <= nodes and subscribers.get(t, set()) & nodes)
+
+
+def expected_matches(topology: Topology, name: str, recording: str = 'topics',
+                     process: Iterable[str] = ()) -> dict[tuple[str, str], int]:
     """Matched peers each explicit endpoint of node ``name`` needs before the run may start.
 
     Returns:
         ``{(direction, topic): count}``: for a publisher, the subscriptions on its topic in
         the whole system (implicit ones included); for a subscription, the publishers. The
         status topic is left out (it is latched, so late joiners still get every state).
-        Counts are lower bounds: tools may add endpoints of their own.
+        Counts are lower bounds: tools may add endpoints of their own. With ``process`` (the
+        names of the nodes sharing ``name``'s process), the :func:`local_topics` of that process
+        are delivered in-process: their subscriptions there are not DDS endpoints, so they are
+        neither expected nor counted.
     """
     system = system_endpoints(topology, recording)
     if name not in system:
         raise ValueError(f'no node {name!r} in this run')
+    nodes = set(process) | {name}
+    local = local_topics(topology, nodes, recording)
     subs: dict[str, int] = {}
     pubs: dict[str, int] = {}
-    for eps in system.values():
+    for node, eps in system.items():
         for e in eps:
+            if e.direction == 'sub' and e.topic in local and node in nodes:
+                continue  # taken in-process
             table = subs if e.direction == 'sub' else pubs
             table[e.topic] = table.get(e.topic, 0) + 1
     out = {}
     for e in system[name]:
-        if e.implicit or e.topic == TOPIC_NODE_STATUS:
+        if e.implicit or e.topic == TOPIC_NODE_STATUS or (e.direction == 'sub' and e.topic in local):
             continue
         peers = subs if e.direction == 'pub' else pubs
         out[(e.direction, e.topic)] = peers.get(e.topic, 0)

@@ -72,8 +72,10 @@ PARAMETERS: tuple[ParamDecl, ...] = (
               'publish the reference of step k + lookahead_steps as soon as /clock reaches t_k [steps]'),
     ParamDecl(('plant',), 'status_file', 'string', '', False,
               'if set, a JSON file rewritten about 4 times a second with progress and counts'),
-    ParamDecl(('plant',), 'recorder_window', 'integer', 256, False,
-              'lockstep: the plant never gets more than this many steps ahead of the recorder [steps]'),
+    ParamDecl(('plant',), 'recorder_window', 'integer', 0, False,
+              'lockstep: the plant never gets more than this many steps ahead of the recorder; 0: 2048 with '
+              'direct recording (the record socket buffers it), 256 through topics (inside the DDS history of '
+              '1000) [steps]'),
     ParamDecl(('plant',), 'max_catchup', 'integer', 5, False,
               'realtime: most steps integrated in one timer tick to catch up with wall time; beyond that '
               'sim time slips [steps]'),

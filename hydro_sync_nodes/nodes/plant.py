@@ -52,11 +52,22 @@ from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode,
 from .qos import LIVELINESS_LEASE
 from .wire import clock_bytes, joint_state_wire, stamp_ns
 
-__all__ = ['PlantNode', 'main']
+__all__ = ['WINDOW_DIRECT', 'WINDOW_TOPICS', 'PlantNode', 'main', 'recorder_window']
 
 _STATUS_PERIOD = 0.25  # node status and status file while running [s]
 _MAX_LATENCY_SAMPLES = 4_000_000
 _RECENT = 2000  # steps the running figures cover
+
+
+WINDOW_DIRECT = 2048
+WINDOW_TOPICS = 256
+
+
+def recorder_window(recording: str) -> int:
+    """The default ``recorder_window`` [steps]: with direct recording the messages wait in the record socket's
+    buffer, so the plant may run further ahead (the recorder's progress arrives only every 50 ms); through
+    topics they wait in each publisher's DDS history (``STREAM_DEPTH`` messages), which the window must fit."""
+    return WINDOW_DIRECT if recording == 'direct' else WINDOW_TOPICS
 
 
 def _percentiles_ms(values: np.ndarray) -> dict[str, float | int | None]:
@@ -76,10 +87,10 @@ class PlantNode(RunNode):
         sc = self.scenario
         self.sim = PlantSimulator(sc)
         n = self.n = sc.n_followers
-        self.window = int(self.param['recorder_window'])
+        self.window = int(self.param['recorder_window']) or recorder_window(self.recording)
         self.max_catchup = int(self.param['max_catchup'])
         if self.window < 1 or self.max_catchup < 1:
-            raise ConfigError('plant: parameters recorder_window and max_catchup must be >= 1')
+            raise ConfigError('plant: parameter recorder_window must be >= 0 and max_catchup >= 1')
         self.status_file = Path(self.param['status_file']) if self.param['status_file'] else None
 
         self.js_out, self.ps_out, self.pi_out, self.cmd_in = [], [], [], []

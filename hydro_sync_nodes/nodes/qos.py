@@ -37,7 +37,7 @@ MODES = ('lockstep', 'realtime')
 STREAM_DEPTH = 1000
 """History depth of the recorded streams [messages]: a lagging recorder may fall this far behind
 on one topic without losing a message (the lockstep plant never lets it fall further than
-``RECORDER_WINDOW`` steps behind, see :mod:`hydro_sync_nodes.nodes.plant`)."""
+``recorder_window`` steps behind, see :mod:`hydro_sync_nodes.nodes.plant`)."""
 
 CONTROL_DEPTH = 10
 """History depth of the stream subscriptions of followers, plant and leader [messages]."""

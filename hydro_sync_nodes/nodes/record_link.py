@@ -33,6 +33,7 @@ ABSTRACT = 'unix-abstract:'
 _HEAD = struct.Struct('<HI')
 _SEND_BUFFER = 4 << 20  # a node blocks only if the recorder falls this far behind [B]
 _READ = 1 << 20
+_MAX_PENDING = 512  # buffers in one sendmsg (the kernel takes up to 1024)
 _GATHER = 0.002  # after a read, let this much arrive before the next one: a wake-up per batch, not per message [s]
 
 
@@ -51,6 +52,7 @@ class RecordLink:
         self.error = ''  # why the link is down (the last failed connect, or the broken stream)
         self.broken = False
         self.sent = 0
+        self._pending: list[bytes] = []  # frame heads and messages not sent yet
 
     @property
     def connected(self) -> bool:
@@ -77,25 +79,41 @@ class RecordLink:
         return True
 
     def send(self, pos: int, data: bytes) -> bool:
-        """Send one message of topic position ``pos``; False (and the link is down) if the recorder is gone."""
-        s = self.sock
-        if s is None:
+        """Queue one message of topic position ``pos`` (sent by :meth:`flush`); False if the link is down."""
+        if self.sock is None:
             return False
-        head = _HEAD.pack(pos, len(data))
+        pending = self._pending
+        pending.append(_HEAD.pack(pos, len(data)))
+        pending.append(data)
+        self.sent += 1
+        if len(pending) >= _MAX_PENDING:
+            return self.flush()
+        return True
+
+    def flush(self) -> bool:
+        """Send every queued message in one call; False (and the link is down) if the recorder is gone."""
+        pending = self._pending
+        s = self.sock
+        if not pending or s is None:
+            pending.clear()
+            return s is not None
         try:
-            n = s.sendmsg((head, data))
-            if n < len(head) + len(data):  # a signal cut the write short: send the rest
-                s.sendall((head + bytes(data))[n:])
+            n = s.sendmsg(pending)
+            total = sum(len(b) for b in pending)
+            if n < total:  # a signal cut the write short: send the rest
+                s.sendall(b''.join(pending)[n:])
         except OSError as exc:
             self.error = f'record socket {self.name}: {exc.strerror or exc}'
             self.broken = True
             self.sock = None
             s.close()
             return False
-        self.sent += 1
+        finally:
+            pending.clear()
         return True
 
     def close(self) -> None:
+        self.flush()
         if self.sock is not None:
             self.sock.close()
             self.sock = None

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from hydro_sync_nodes.bag import read_run
-from hydro_sync_nodes.nodes.params import PARAMETERS
+from hydro_sync_nodes.nodes.plant import WINDOW_DIRECT
 from hydro_sync_nodes.nodes.qos import DEADLINE_PERIODS
 from hydro_sync_nodes.nodes.system import clean_stale_shm
 
-RECORDER_WINDOW = next(p.default for p in PARAMETERS if p.name == 'recorder_window')
+RECORDER_WINDOW = WINDOW_DIRECT  # the plant's default lead on the recorder with direct recording (run_system's)
 
 
 @pytest.fixture(autouse=True)
@@ -147,12 +147,12 @@ def test_ctrl_c_stops_every_node_and_the_bag_says_so(kit, tmp_path):
     try:
         end = time.monotonic() + 60.0
         steps = 0
-        # the plant runs at most recorder_window (256) steps ahead of the recorder, so 300 + 256 plant steps mean the
-        # recorder holds at least 300 complete steps when the interrupt arrives
-        while time.monotonic() < end and proc.poll() is None and steps < 300 + 256:
+        # the plant runs at most recorder_window steps ahead of the recorder, so 300 + that many plant steps mean
+        # the recorder holds at least 300 complete steps when the interrupt arrives
+        while time.monotonic() < end and proc.poll() is None and steps < 300 + RECORDER_WINDOW:
             steps = max(steps, int(_plant_status(run_dir).get('steps', 0) or 0))
             time.sleep(0.05)
-        assert steps >= 300 + 256, 'the run did not start'
+        assert steps >= 300 + RECORDER_WINDOW, 'the run did not start'
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=30)
     finally:

@@ -27,8 +27,8 @@ def test_frames_of_two_nodes_arrive_whole_in_order_and_the_end_of_a_link_is_repo
         assert a.connect() and b.connect()
         big = bytes(range(256)) * 400  # larger than one read of a small socket buffer
         for k in range(500):
-            assert a.send(k % 7, k.to_bytes(4, 'little'))
-        assert b.send(3, big)
+            assert a.send(k % 7, k.to_bytes(4, 'little'))  # queued; sent in batches of 256 and by flush
+        assert b.send(3, big) and b.flush() and a.flush()
         assert _wait(lambda: len(got) == 501)
         from_a = [(p, d) for p, d in got if d != big]
         assert from_a == [(k % 7, k.to_bytes(4, 'little')) for k in range(500)]
@@ -51,7 +51,7 @@ def test_a_link_without_a_recorder_says_why_and_a_dead_recorder_breaks_it_withou
     assert link.connect()
     server.close()
     for _ in range(10000):  # the peer is gone: a send fails once, quietly, and the link stays down
-        if not link.send(0, b'x' * 1000):
+        if not (link.send(0, b'x' * 1000) and link.flush()):
             break
     assert link.broken and not link.connected and not link.connect()
 
