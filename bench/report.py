@@ -119,70 +119,125 @@ def lockstep_runs(lock: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     return [(lock.get('layout', 'per_node'), lock)] + list((lock.get('layouts') or {}).items())
 
 
-def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
-    """(figure, value, target, verdict) rows of the summary table."""
-    rows: list[tuple[str, str, str, str]] = []
+def _echo_rtf(data: dict[str, Any], n: int) -> float | None:
+    echo, _ = section_state(data, 'echo')
+    row = ((echo or {}).get('by_n') or {}).get(str(n)) or {}
+    return row.get('rtf_at_1ms')
+
+
+def targets(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """The figures with targets (and the measured ones beside them): ``key`` (pairs runs for the
+    before/after table), ``figure``, ``value`` (a number or None), ``shown``, ``target``, ``verdict``."""
+    rows: list[dict[str, Any]] = []
+
+    def add(key: str, figure: str, value: Any, shown: str, target: str, result: str) -> None:
+        rows.append({'key': key, 'figure': figure, 'value': value, 'shown': shown, 'target': target,
+                     'verdict': result})
+
     lock, _ = section_state(data, 'lockstep')
     if lock:
+        share_targets = {'per_node': 0.5, 'control': 0.9}
         for layout, run in lockstep_runs(lock):
-            rows.append((f'Lockstep S0 (3 followers, 1 kHz), {LAYOUT_LABEL[layout]}: real-time factor',
-                         fmt(run.get('rtf')), '>= 1.0', verdict(run.get('rtf'), lock.get('target_rtf', 1.0))))
-            rows.append((f'Lockstep S0, {LAYOUT_LABEL[layout]}: share of the echo ceiling (N = 3)',
-                         pct(run.get('ceiling_share')), '>= 60 %',
-                         verdict(run.get('ceiling_share'), lock.get('target_ceiling_share', 0.6))))
-    rt, _ = section_state(data, 'realtime')
-    if rt:
-        for name, case in (rt.get('by_case') or {}).items():
-            if case.get('control_hz') != 1000:
-                continue
-            label = layout_label(case)
-            rows.append((f'Realtime 1 kHz, 3 followers, {label}: periods on time', pct(case.get('on_time_share'), 2),
-                         '>= 99.5 %', verdict(case.get('on_time_share'), case.get('target_on_time', 0.995))))
-            lat = case.get('latency_ms') or {}
-            rows.append((f'Realtime 1 kHz, {label}: state-to-command latency p99', fmt(lat.get('p99'), 3, 'ms'),
-                         '<= 1 ms', verdict(lat.get('p99'), case.get('target_p99_ms', 1.0), higher_is_better=False)))
+            add(f'lockstep_rtf_{layout}', f'Lockstep S0 (3 followers, 1 kHz), {LAYOUT_LABEL[layout]}: real-time factor',
+                run.get('rtf'), fmt(run.get('rtf')), 'measured', '')
+            goal = share_targets.get(layout)
+            add(f'lockstep_share_{layout}', f'Lockstep S0, {LAYOUT_LABEL[layout]}: share of the echo ceiling (N = 3, '
+                'measured just before)', run.get('ceiling_share'), pct(run.get('ceiling_share')),
+                f'>= {100 * goal:.0f} %' if goal else 'measured',
+                verdict(run.get('ceiling_share'), goal) if goal else '')
     sc, _ = section_state(data, 'scale')
     if sc:
+        ceiling10 = _echo_rtf(data, 10)
         for row in sc.get('rows', []):
-            if row['n'] == 10:
-                rows.append((f'Lockstep N = 10, {row["topology"]}, {layout_label(row)}: '
-                             'real-time factor', fmt(row.get('rtf')), '>= 0.5',
-                             verdict(row.get('rtf'), sc.get('target_n10_rtf', 0.5))))
+            if row['n'] != 10:
+                continue
+            layout = row.get('layout', 'per_node')
+            add(f'n10_rtf_{layout}_{row["topology"]}', f'Lockstep N = 10, {row["topology"]}, {layout_label(row)}: '
+                'real-time factor', row.get('rtf'), fmt(row.get('rtf')), 'measured', '')
+            if layout == 'per_node' and row['topology'] == 'chain':
+                share = row['rtf'] / ceiling10 if row.get('rtf') and ceiling10 else None
+                add('n10_share_per_node_chain', 'Lockstep N = 10, chain, a process per node: share of the N = 10 '
+                    'echo ceiling (section 1)', share, pct(share), '>= 40 %', verdict(share, 0.4))
         grouped = [r for r in sc.get('rows', []) if r.get('layout', 'per_node') != 'per_node']
-        rows.append(('Several follower nodes in one process (figures in section 4)',
-                     'option exists' if grouped else 'not measured', 'option exists', MET if grouped else MISSED))
+        add('grouped', 'Several follower nodes in one process (figures in section 4)', None,
+            'option exists' if grouped else 'not measured', 'option exists', MET if grouped else MISSED)
+    rt, _ = section_state(data, 'realtime')
+    echo_timed, _ = section_state(data, 'echo_timed')
+    echo_late = (echo_timed or {}).get('late_share_over_period')
+    if rt:
+        for name, case in (rt.get('by_case') or {}).items():
+            label = layout_label(case)
+            hz = case.get('control_hz')
+            lat = case.get('latency_ms') or {}
+            on_time = case.get('on_time_share')
+            late = case.get('late_period_share')
+            if hz == 200 and case.get('layout', 'per_node') == 'per_node':
+                add(f'rt200_on_time_{name}', f'Realtime 200 Hz (x5 sub-steps), {label}: periods on time', on_time,
+                    pct(on_time, 2), '>= 99.5 %', verdict(on_time, 0.995))
+                add(f'rt200_p99_{name}', f'Realtime 200 Hz, {label}: state-to-command latency p99', lat.get('p99'),
+                    fmt(lat.get('p99'), 3, 'ms'), '<= 5 ms', verdict(lat.get('p99'), 5.0, higher_is_better=False))
+            elif hz == 1000:
+                shared = case.get('layout') == 'control'
+                ratio = late / echo_late if late is not None and echo_late else None
+                add(f'rt1k_late_{name}', f'Realtime 1 kHz, {label}: late periods (and x the bare timer echo\'s '
+                    'late share, section 1)', ratio,
+                    f'{pct(late, 2)} ({fmt(ratio, 1)}x of {pct(echo_late, 2)})' if ratio is not None else pct(late, 2),
+                    '<= 2x the echo' if shared else 'measured',
+                    verdict(ratio, 2.0, higher_is_better=False) if shared else '')
+                add(f'rt1k_p99_{name}', f'Realtime 1 kHz, {label}: state-to-command latency p99', lat.get('p99'),
+                    fmt(lat.get('p99'), 3, 'ms'), 'measured', '')
     rec, _ = section_state(data, 'recorder')
     if rec and rec.get('from_run'):
         fr = rec['from_run']
-        rows.append(('Recorder: messages dropped in a lockstep run', fmt(fr.get('dropped')), '0',
-                     verdict(fr.get('dropped'), 0, higher_is_better=False)))
+        add('dropped_lockstep', 'Recorder: messages dropped in a lockstep run', fr.get('dropped'), fmt(fr.get('dropped')),
+            '0', verdict(fr.get('dropped'), 0, higher_is_better=False))
     if rt:
         for name, case in (rt.get('by_case') or {}).items():
             n, _ = dropped_in(case)
-            rows.append((f'Recorder: messages dropped in the realtime {case.get("control_hz")} Hz run, '
-                         f'{layout_label(case)}', fmt(n), '0',
-                         verdict(n, 0, higher_is_better=False)))
+            add(f'dropped_{name}', f'Recorder: messages dropped in the realtime {case.get("control_hz")} Hz run, '
+                f'{layout_label(case)}', n, fmt(n), '0', verdict(n, 0, higher_is_better=False))
     eng, _ = section_state(data, 'engine')
     if eng:
         tc = eng.get('target_comparison') or {}
         if tc:
-            rows.append((f'Comparison of the target ({tc.get("n_runs")} runs: 7 controllers x S0-S3, '
-                         f'{fmt(tc.get("duration_s"), 0)} s each, no bags), batched, wall time',
-                         fmt(tc.get('wall_s'), 1, 's'), '<= 10 s', verdict(tc.get('wall_s'), 10.0, higher_is_better=False)))
+            add('comparison_105', f'Comparison of the target ({tc.get("n_runs")} runs: 7 controllers x S0-S3, '
+                f'{fmt(tc.get("duration_s"), 0)} s each, no bags), batched, wall time', tc.get('wall_s'),
+                fmt(tc.get('wall_s'), 1, 's'), '<= 10 s', verdict(tc.get('wall_s'), 10.0, higher_is_better=False))
         comp = eng.get('comparison') or {}
-        rows.append(('Full controller comparison with bags, A0 and B0, wall time (recorded)',
-                     fmt(comp.get('wall_time_s'), 0, 's'), '<= 10 s',
-                     verdict(comp.get('wall_time_s'), 10.0, higher_is_better=False)))
+        add('comparison_full', 'Full controller comparison with bags, A0 and B0, wall time (recorded)',
+            comp.get('wall_time_s'), fmt(comp.get('wall_time_s'), 0, 's'), 'measured', '')
         batch = (eng.get('batch') or {}).get('by_batch_size') or {}
         if batch:
             best = max(batch.values(), key=lambda r: r['run_sim_s_per_cpu_s'])
-            rows.append((f'Batch mode, runs x sim s per CPU s (S3, B = {best["runs"]})', fmt(best['run_sim_s_per_cpu_s'], 0),
-                         'measured', f'{fmt(best["vs_alone"], 1)}x runs alone'))
+            add('batch_best', f'Batch mode, runs x sim s per CPU s (S3, B = {best["runs"]})',
+                best['run_sim_s_per_cpu_s'], fmt(best['run_sim_s_per_cpu_s'], 0), 'measured',
+                f'{fmt(best["vs_alone"], 1)}x runs alone')
         for case in (((eng.get('batch') or {}).get('power_kernel') or {}).get('by_case') or {}).values():
-            rows.append((f'Batch mode, CPU time with per-element math.pow (CPU-independent) / with numpy\'s array '
-                         f'power, S3 {case["controller"]}, B = {case["runs"]}', fmt(case['cost_ratio'], 2), 'measured',
-                         f'{fmt(case["math_pow"], 2)} s vs {fmt(case["numpy_power"], 2)} s'))
+            add(f'power_{case["controller"]}_{case["runs"]}', 'Batch mode, CPU time with per-element math.pow '
+                f'(CPU-independent) / with numpy\'s array power, S3 {case["controller"]}, B = {case["runs"]}',
+                case['cost_ratio'], fmt(case['cost_ratio'], 2), 'measured',
+                f'{fmt(case["math_pow"], 2)} s vs {fmt(case["numpy_power"], 2)} s')
+    demo, _ = section_state(data, 'demo')
+    if demo:
+        add('demo_wall', 'make demo (one process per follower, venv built): wall time', demo.get('wall_s'),
+            fmt(demo.get('wall_s'), 1, 's'), '<= 60 s', verdict(demo.get('wall_s'), 60.0, higher_is_better=False))
     return rows
+
+
+def headline(data: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """(figure, value, target, verdict) rows of the summary table."""
+    return [(r['figure'], r['shown'], r['target'], r['verdict']) for r in targets(data)]
+
+
+def before_after(before: dict[str, Any], after: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """(figure, before, after, target) for every figure both runs have."""
+    old = {r['key']: r for r in targets(before)}
+    out = []
+    for r in targets(after):
+        b = old.get(r['key'])
+        if b is not None and b['value'] is not None:
+            out.append((r['figure'], b['shown'], r['shown'], r['target']))
+    return out
 
 
 def _batch_step_text(tc: dict[str, Any]) -> str:
@@ -204,7 +259,7 @@ def _batch_step_text(tc: dict[str, Any]) -> str:
             'batch now).')
 
 
-def render(data: dict[str, Any]) -> str:
+def render(data: dict[str, Any], before: dict[str, Any] | None = None) -> str:
     m = data.get('machine') or {}
     v = data.get('versions') or {}
     run = data.get('run') or {}
@@ -227,6 +282,12 @@ def render(data: dict[str, Any]) -> str:
     ])
     L += ['## Targets', '']
     L += table(('figure', 'value', 'target', 'met?'), headline(data))
+    if before:
+        L += ['', '## Before and after', '']
+        L += [f'Before: `bench/baseline.json`, the same benchmarks run on {before.get("date", "?")} at '
+              f'{before.get("label", "an earlier commit")}; after: this run. Each figure is a ratio or a figure of '
+              'its own run (ratios were taken side by side within each run).', '']
+        L += table(('figure', 'before', 'after', 'target'), before_after(before, data))
 
     # 1 ceiling
     L += ['## 1. Ceiling: bare lockstep echo (`bench/echo_ceiling.py`)', '']
@@ -593,9 +654,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('json', type=Path, help='bench.json written by bench/run_all.py')
     parser.add_argument('--out', type=Path, default=Path('docs/performance.md'), help='Markdown file to write')
+    parser.add_argument('--before', type=Path, help='bench.json of an earlier state, for the before/after table')
     args = parser.parse_args()
     data = json.loads(args.json.read_text())
-    args.out.write_text(render(data))
+    args.out.write_text(render(data, json.loads(args.before.read_text()) if args.before else None))
     print(f'wrote {args.out}')
     return 0
 

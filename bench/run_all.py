@@ -37,7 +37,8 @@ import _common  # noqa: E402
 import report  # noqa: E402
 
 BENCHMARKS = ('echo', 'echo_timed', 'lockstep', 'realtime', 'engine', 'recorder', 'scorer', 'profile', 'study',
-              'scale')
+              'demo', 'scale')
+BASELINE = HERE / 'baseline.json'
 BUDGET_S = 14 * 60.0
 N30_START_BEFORE_S = 9 * 60.0  # the N = 30 scale runs start only if this much time has not passed yet
 
@@ -61,6 +62,8 @@ def main() -> int:
     parser.add_argument('--quick', action='store_true', help='shorter runs (a smoke run of the whole chain)')
     parser.add_argument('--only', nargs='+', choices=BENCHMARKS, help='run only these benchmarks')
     parser.add_argument('--no-n30', action='store_true', help='leave out the N = 30 scale runs')
+    parser.add_argument('--before', type=Path, default=BASELINE if BASELINE.exists() else None,
+                        help='bench.json of an earlier state, for the before/after table (default bench/baseline.json)')
     args = parser.parse_args()
     out = args.out.absolute()
     out.mkdir(parents=True, exist_ok=True)
@@ -145,6 +148,11 @@ def main() -> int:
 
         return profile_nodes.run(2.0 if quick else 3.0, ('plant', 'follower_1'), 15, out / 'profile')
 
+    def demo() -> dict[str, Any]:
+        import demo as demo_mod
+
+        return demo_mod.run()
+
     def study() -> dict[str, Any]:
         import study_throughput
 
@@ -152,7 +160,8 @@ def main() -> int:
 
     steps: dict[str, Callable[[], dict[str, Any]]] = {
         'echo': echo, 'echo_timed': echo_timed, 'lockstep': lockstep, 'realtime': realtime, 'scale': scale,
-        'engine': engine, 'recorder': recorder, 'scorer': scorer, 'profile': profile, 'study': study}
+        'engine': engine, 'recorder': recorder, 'scorer': scorer, 'profile': profile, 'study': study,
+        'demo': demo}
     interrupted = False
     with _common.measured_phase() as whole:
         for name in BENCHMARKS:
@@ -182,7 +191,8 @@ def main() -> int:
     path = out / 'bench.json'
     _common.write_json(path, data)
     args.doc.parent.mkdir(parents=True, exist_ok=True)
-    args.doc.write_text(report.render(json.loads(path.read_text())))
+    before = json.loads(args.before.read_text()) if args.before else None
+    args.doc.write_text(report.render(json.loads(path.read_text()), before))
     print(f'wrote {path} and {args.doc} in {time.monotonic() - t_start:.0f} s')
     return 130 if interrupted else 0
 
