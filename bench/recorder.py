@@ -35,8 +35,11 @@ def from_run(run: dict[str, Any]) -> dict[str, Any]:
     plant = run.get('plant') or {}
     recorded = run.get('recorded') or {}
     steps = int(plant.get('steps') or 0)
-    expected = {t: steps for t in recorded}  # lockstep and completed: one message per step on every topic
-    expected.update({t: int(n) for t, n in (plant.get('published') or {}).items() if t in recorded})
+    from hydro_sync_nodes.contract import TOPIC_VIZ
+    from hydro_sync_nodes.engine.viz import viz_steps
+
+    # lockstep and completed: one message per step on every topic, the markers every viz_every steps (S0: dt 1 ms)
+    expected = {t: (len(viz_steps(steps, 1_000_000)) if t == TOPIC_VIZ else steps) for t in recorded}
     dropped = sum(max(0, expected[t] - int(n)) for t, n in recorded.items())
     total = sum(int(n) for n in recorded.values())
     wall = float(plant.get('wall_time') or 0.0)
