@@ -426,6 +426,7 @@ class RecorderNode(RunNode):
             level = WARN
         values.update(steps=self.steps, messages=sum(self.counts), diagnostics=self.n_diagnostics,
                       foreign_diagnostics=self.n_foreign_diagnostics, bag=str(self.out), recording=self.recording,
+                      bad_frames=self.n_bad_frames,
                       dead_topics=sorted(self._dead_topics))
         return level, message, values
 

@@ -65,3 +65,27 @@ def test_two_recorders_cannot_share_a_socket_name():
     finally:
         server.close()
     assert socket_address('unix-abstract:x') == '\0x' and socket_address('/tmp/x.sock') == '/tmp/x.sock'
+
+
+def test_a_recorded_publisher_sends_every_message_to_the_recorder_and_to_dds_only_when_live():
+    from types import SimpleNamespace
+
+    from hydro_sync_nodes.nodes.base import RecordedPublisher
+
+    got: list[tuple[int, bytes]] = []
+    name = f'unix-abstract:hydrosync-test-{uuid.uuid4().hex}'
+    server = RecordServer(name, got.extend)
+    try:
+        link = RecordLink(name, 'plant')
+        assert link.connect()
+        on_dds: list[bytes] = []
+        dds = SimpleNamespace(publish=on_dds.append, get_subscription_count=lambda: 0)
+        recorder_only = RecordedPublisher(dds, link, 5, live=False)  # plant_state without live_streams
+        critical = RecordedPublisher(dds, link, 2, live=True)  # joint_states: the followers read it
+        recorder_only.publish(b'state')
+        critical.publish(b'measured')
+        link.flush()
+        assert _wait(lambda: len(got) == 2)
+        assert got == [(5, b'state'), (2, b'measured')] and on_dds == [b'measured']
+    finally:
+        server.close()
