@@ -392,19 +392,23 @@ def render(data: dict[str, Any], before: dict[str, Any] | None = None) -> str:
             status = row['status'] if row['status'] == 'completed' else 'failed (see below)'
             rows.append((row.get('layout', 'per_node'), row['topology'], row['n'], fmt(row['duration_s'], 1), status,
                          fmt(row.get('rtf'), 3),
-                         verdict(row.get('rtf'), 0.5) if row['n'] == 10 else '', fmt(row.get('steps_per_s'), 0),
+                         fmt(row['rtf'] / _echo_rtf(data, row['n']), 3) if row.get('rtf') and _echo_rtf(data, row['n'])
+                         else '', fmt(row.get('steps_per_s'), 0),
                          fmt(row.get('cpu_ms_per_step'), 2), fmt(c.get('cores_used')), fmt(ph.get('plant')),
                          fmt(ph.get('recorder')), fmt(ph.get('leader')), fmt(ph.get('follower_mean')),
                          fmt(ph.get('control')),
-                         d.get('total', ''), d.get('published', '')))
+                         d.get('total', ''), d.get('published', ''), d.get('in_process', ''), d.get('record_link', '')))
         L += ['Lockstep, dt 1 ms; `chain`: follower 1 pinned, `all_to_all`: every follower pinned. CPU seconds are '
               'those of the run phase (`/proc/<pid>/stat`, start-up excluded). Deliveries: messages per step summed '
-              'over topics as publishers x subscriptions (`/clock` reaches only the leader). Layout `per_node`: a '
-              'process per node; `control`: plant, leader and every follower in one process (one executor), the '
-              'recorder apart. Target: N = 10 >= 0.5x real time.', '']
-        L += table(('layout', 'topology', 'N', 'sim s', 'status', 'RTF', 'met?', 'steps/s', 'CPU ms/step',
+              'over topics as publishers x DDS subscriptions (`/clock` reaches only the leader); in-process: deliveries '
+              'between nodes of one process (no DDS); record link: messages handed to the recorder over its socket. '
+              'Layout `per_node`: a process per node; `control`: plant, leader and every follower in one process '
+              '(one executor), the recorder apart. RTF / echo: the RTF over the echo ceiling of the same N '
+              '(section 1). Target: N = 10 chain, a process per node, >= 40 % of its echo ceiling.', '']
+        L += table(('layout', 'topology', 'N', 'sim s', 'status', 'RTF', 'RTF / echo', 'steps/s', 'CPU ms/step',
                     'cores busy', 'plant CPU s', 'recorder CPU s', 'leader CPU s', 'CPU s per follower',
-                    'control process CPU s', 'deliveries/step', 'messages published/step'), rows)
+                    'control process CPU s', 'DDS deliveries/step', 'DDS messages published/step',
+                    'in-process/step', 'record link/step'), rows)
         for row in sc.get('rows', []):
             if row['status'] != 'completed':
                 L += [f'- {row.get("layout", "per_node")} {row["topology"]} N = {row["n"]}: `{row["status"][:300]}`']
@@ -584,19 +588,34 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
         for row in sc.get('rows', []):
             if row['n'] == 3 and row['topology'] == 'all_to_all':
                 d = row.get('deliveries_per_step') or {}
-                points.append(f'A step of S0 (3 followers, all-to-all) publishes {d.get("published")} messages and '
-                              f'delivers {d.get("total")} (the echo: 3 and 6): `joint_states` {d.get("joint_states")}, '
-                              f'`command` {d.get("command")}, `shared_state` {d.get("shared_state")}, '
-                              f'`/clock` {d.get("/clock")}, `plant_state` + `plant_internals` '
-                              f'{(d.get("plant_state") or 0) + (d.get("plant_internals") or 0)}, `controller_state` '
-                              f'{d.get("controller_state")}, reference {d.get("/leader/reference")}.')
+                ends = (d.get('published') or 0) + (d.get('total') or 0)
+                kinds = ', '.join(f'`{k}` {v}' for k, v in d.items() if k not in ('total', 'published', 'record_link'))
+                link = (f'; the {d["record_link"]} messages the recorder keeps go to it over its socket, none over DDS'
+                        if d.get('record_link') else '')
+                points.append(f'A step of S0 (3 followers, all-to-all), a process per node, publishes '
+                              f'{d.get("published")} messages on DDS and delivers {d.get("total")} ({kinds}){link}. '
+                              f'That is {ends} message ends (a publish or a take, each an rclpy call, the takes each '
+                              f'an executor wake-up) against the echo\'s 12 (3 publishes and 3 takes each way): '
+                              f'while a message end costs what it costs in the echo, a process per node cannot pass '
+                              f'about {pct(12 / ends, 0) if ends else "n/a"} of the echo ceiling, and the controller, '
+                              'model and log work comes on top. The 50 % target needs fewer messages per step than '
+                              'the contract has (position and velocity to each neighbour, the reference to each '
+                              'pinned follower, a clock for the leader) or a cheaper message end than rclpy\'s.')
                 break  # the same messages in every layout
         tens = [r for r in sc.get('rows', []) if r['n'] == 10 and r.get('cpu_ms_per_step')]
         for r in tens:
-            points.append(f'N = 10 {r["topology"]}, {r.get("layout", "per_node")}: '
-                          f'{fmt(r["cpu_ms_per_step"], 1)} CPU ms per step on '
-                          f'{fmt(r["cpu"].get("cores_used"))} busy cores, {r["deliveries_per_step"]["total"]} '
-                          'deliveries per step: CPU-bound on 2 cores, so the RTF falls with the message count.')
+            d = r['deliveries_per_step']
+            head = (f'N = 10 {r["topology"]}, {r.get("layout", "per_node")}: {fmt(r["cpu_ms_per_step"], 1)} CPU ms '
+                    f'per step on {fmt(r["cpu"].get("cores_used"))} busy cores')
+            if r.get('layout', 'per_node') == 'per_node':
+                ends = d.get('published', 0) + d['total']
+                points.append(f'{head}, {d.get("published")} publications and {d["total"]} deliveries per step '
+                              f'({ends} message ends against the N = 10 echo\'s 40, so at most about '
+                              f'{pct(40 / ends, 0)} of its ceiling at the echo\'s cost per end): CPU-bound on 2 '
+                              'cores, so the RTF falls with the message count.')
+            else:
+                points.append(f'{head}, {d.get("in_process", 0)} deliveries per step all in-process and none over '
+                              'DDS: the one control process (single-threaded) is the limit.')
         for r in sc.get('rows', []):
             if r['status'] != 'completed' and 'liveliness' in r['status']:
                 points.append(f'{r["topology"]} N = {r["n"]} failed at start: a follower lost liveliness (the 1 s '
@@ -609,12 +628,15 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
         ccpu = ((control.get('cpu') or {}).get('per_process_s') or {}).get('control')
         csteps = ((control.get('raw') or {}).get('plant') or {}).get('steps')
         if control.get('rtf') and ccpu and csteps:
-            points.append(f'Sharing processes saves the per-process cost of a step (executor wake-ups, transport, '
-                          f'scheduling on 2 cores): lockstep RTF {fmt(lock.get("rtf"))} with a process per node, '
+            per_step = 1e3 * ccpu / csteps
+            points.append(f'Nodes sharing a process take their topics in-process (no DDS message between them): '
+                          f'lockstep RTF {fmt(lock.get("rtf"))} with a process per node, '
                           f'{fmt((runs.get("followers") or {}).get("rtf"))} with the followers in one, '
                           f'{fmt(control["rtf"])} with plant, leader and followers in one. That last process is '
-                          f'single-threaded and spends {fmt(1e3 * ccpu / csteps, 2)} ms of CPU per step, so it '
-                          'cannot step much faster than about 1 kHz on one core.')
+                          f'single-threaded and spends {fmt(per_step, 2)} ms of CPU per step, so it cannot step '
+                          f'faster than about {fmt(1.0 / per_step * 1e3, 0) if per_step else "n/a"} steps/s on one '
+                          'core: its Python work (three controllers, the model, sensor and actuator, the wire '
+                          'encoding) is the limit there.')
     rt, _ = section_state(data, 'realtime')
     case = ((rt or {}).get('by_case') or {}).get('1kHz') or {}
     if case and lock and lock.get('steps_per_s'):
@@ -626,9 +648,10 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
     b = plant.get('breakdown') or {}
     if b.get('publish') and b.get('callbacks'):
         points.append(f'In the plant, rclpy `publish` takes {fmt(b["publish"]["us_per_step"], 0)} of '
-                      f'{fmt(b["callbacks"]["us_per_step"], 0)} us of callback time per step (it publishes '
-                      '3N + 1 messages a step, 2N of them only for the recorder); the model step itself '
-                      '(`engine/agents.py advance`) is a small part.')
+                      f'{fmt(b["callbacks"]["us_per_step"], 0)} us of callback time per step (it publishes N + 1 '
+                      'messages a step on DDS, `joint_states` and `/clock`; `plant_state` and `plant_internals` '
+                      'go to the recorder\'s socket only); the model step itself (`engine/agents.py advance`) is a '
+                      'small part.')
     rec, _ = section_state(data, 'recorder')
     fr = (rec or {}).get('from_run') or {}
     wc = (rec or {}).get('writer_ceiling') or {}
@@ -637,13 +660,15 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
         per_msg = 1e6 * fr['recorder_core_share'] / fr['msg_per_s']
         points.append(f'The recorder spends about {fmt(per_msg, 0)} us of CPU per message in the run '
                       f'({pct(fr["recorder_core_share"], 0)} of a core at {fmt(fr["msg_per_s"], 0)} msg/s), of which '
-                      f'`BagWriter.write` needs about {fmt(1e6 / w_rate, 1)} us (its offline ceiling): the rest is one '
-                      'executor wake-up and Python callback per message on 1 + 6N topics. At 1 kHz that is '
+                      f'`BagWriter.write` needs about {fmt(1e6 / w_rate, 1)} us (its offline ceiling); with direct '
+                      'recording the rest is the share of one socket read per 2 ms batch and the frame parsing (the '
+                      'recorder no longer takes one executor wake-up per message). At 1 kHz that is '
                       f'{fmt(per_msg * (wc.get("messages_per_step") or 0) / 1000, 2)} of a core for N = 3.')
     fol = (prof.get('nodes') or {}).get('follower_1') or {}
     fb = fol.get('breakdown') or {}
     if fb.get('publish') and fb.get('callbacks'):
-        points.append(f'In a follower, `publish` of `command`, `shared_state` and `controller_state` takes '
+        points.append(f'In a follower, `publish` of `command` and `shared_state` (its `controller_state` goes to '
+                      'the recorder\'s socket only) takes '
                       f'{fmt(fb["publish"]["us_per_step"], 0)} of {fmt(fb["callbacks"]["us_per_step"], 0)} us of '
                       'callback time per step, the controller (`engine/agents.py control`) far less.')
     L += [f'- {p}' for p in points] + ['']

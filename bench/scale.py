@@ -32,36 +32,50 @@ LAYOUT_NOTE = ('layout per_node: a process per node; control: plant, leader and 
                '(one executor, ROS composition style), the recorder apart')
 
 
-def deliveries_per_step(topology: Any, recording: str = 'direct') -> dict[str, int]:
+def deliveries_per_step(topology: Any, recording: str = 'direct', layout: str = 'per_node') -> dict[str, int]:
     """Messages per step on the per-step topics: publishers x matched subscriptions, per topic kind.
 
     ``/clock`` reaches only the leader (no node sets ``use_sim_time``). With direct recording
     (what ``run_system`` uses on one machine) the recorder subscribes to nothing per step, the
     recorder-only topics are not published on DDS, and ``record_link`` counts the messages the
     nodes hand the recorder over its socket instead; ``published`` counts DDS publications.
+    Topics between nodes of one process (``layout``) go in-process: ``in_process`` counts those
+    deliveries, which are neither DDS publications nor deliveries.
     """
     from hydro_sync_nodes.nodes import graph_spec
+    from hydro_sync_nodes.nodes.node_set import process_groups
 
-    pubs: dict[str, int] = {}
-    subs: dict[str, int] = {}
-    for eps in graph_spec.system_endpoints(topology, recording).values():
+    names = graph_spec.node_names(topology.n)
+    group_of = {name: tuple(g) for g in process_groups(topology.n, layout) for name in g}
+    local = {g: graph_spec.local_topics(topology, g, recording) for g in set(group_of.values())}
+    pubs: dict[str, list[str]] = {}
+    subs: dict[str, list[str]] = {}
+    for node, eps in graph_spec.system_endpoints(topology, recording).items():
         for e in eps:
             if e.topic in (graph_spec.TOPIC_NODE_STATUS, graph_spec.DIAGNOSTICS, graph_spec.VIZ):
                 continue  # not once per step
             if (recording == 'direct' and e.direction == 'pub'
                     and e.topic.rsplit('/', 1)[-1] in graph_spec.RECORDER_ONLY):
                 continue  # goes to the recorder's socket only
-            table = pubs if e.direction == 'pub' else subs
-            name = '/' + e.topic  # graph_spec's names are relative to the run's namespace
-            table[name] = table.get(name, 0) + 1
+            (pubs if e.direction == 'pub' else subs).setdefault('/' + e.topic, []).append(node)
     out: dict[str, int] = {}
-    for topic, n_pub in pubs.items():
+    published = in_process = 0
+    for topic, publishers in pubs.items():
         kind = topic.rsplit('/', 1)[-1] if topic.startswith('/arm_') else topic
-        out[kind] = out.get(kind, 0) + n_pub * subs.get(topic, 0)
+        for p in publishers:
+            group = group_of[p]
+            here = topic[1:] in local[group]
+            remote = [s for s in subs.get(topic, []) if not (here and s in group)]
+            in_process += len(subs.get(topic, [])) - len(remote)
+            if remote:
+                published += 1
+                out[kind] = out.get(kind, 0) + len(remote)
     out['total'] = sum(out.values())
-    out['published'] = sum(pubs.values())
+    out['published'] = published
+    out['in_process'] = in_process
     if recording == 'direct':
         out['record_link'] = 1 + 6 * topology.n  # the reference and six follower topics per arm
+    assert set(group_of) == set(names)
     return out
 
 
@@ -84,7 +98,7 @@ def run(followers: tuple[int, ...] = (3, 10), topologies: tuple[str, ...] = ('ch
                        'wall_total_s': r['wall_total_s'], 'cpu': cpu,
                        'cpu_ms_per_step': (round(1e3 * cpu['run_phase_s']['all'] / (r['plant'] or {}).get('steps', 1), 3)
                                            if cpu.get('run_phase_s') else None),
-                       'deliveries_per_step': deliveries_per_step(sc.topology)}
+                       'deliveries_per_step': deliveries_per_step(sc.topology, layout=layout)}
                 rows.append(row)
                 print(f'scale {layout:>8} {topo:>10} N={n:>2}: {r["status"]}; RTF {rtf}; '
                       f'run-phase CPU {cpu.get("run_phase_s")}; '
