@@ -2,6 +2,7 @@
 
     ros2 launch hydro_sync_nodes hydro_sync.launch.py scenario:=CONFIG.yaml [mode:=lockstep|realtime]
         [namespace:=/cell_a] [layout:=per_node|followers|control] [out:=runs/NAME]
+        [recording:=direct|topics] [live_streams:=true|false]
 
 The node set (which nodes, in which processes, with which parameters) is
 ``hydro_sync_nodes.nodes.node_set.node_set``, the one `hydrosync run` starts too. The resolved
@@ -26,6 +27,10 @@ ARGUMENTS = (  # name, default (None: required), choices, description
     ('namespace', '', None, 'ROS namespace of every node and topic, e.g. /cell_a (empty: none)'),
     ('layout', 'per_node', ['per_node', 'followers', 'control'], 'which nodes share a process'),
     ('out', '', None, 'bag directory to create (default: runs/<scenario>_<date>_<time>)'),
+    ('recording', 'direct', ['direct', 'topics'],
+     'direct: every node hands the recorder its messages over a local socket; topics: the recorder subscribes'),
+    ('live_streams', 'false', ['true', 'false'],
+     'also publish the topics only the recorder reads (plant_state, plant_internals, controller_state) on DDS'),
 )
 
 
@@ -39,7 +44,8 @@ def _nodes(context, *args, **kwargs):
     out = Path(value['out'] or f'runs/{config.stem}_{time.strftime("%Y%m%d_%H%M%S")}').expanduser()
     files = prepare_run(scenario, out)
     specs = node_set(scenario.n_followers, files, mode=value['mode'], namespace=value['namespace'],
-                     layout=value['layout'])
+                     layout=value['layout'], recording=value['recording'],
+                     live_streams=value['live_streams'].lower() == 'true')
     env = node_environment(files, os.environ)
     actions = [LogInfo(msg=f'hydro_sync_nodes: {scenario.name}, {len(specs)} processes, bag {files.out}')]
     for spec in specs:

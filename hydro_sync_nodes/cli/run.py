@@ -49,6 +49,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         'follower in one), control (plant, leader and followers in one); the recorder always runs apart')
     p.add_argument('--followers-per-process', type=int, default=1, metavar='K',
                    help='with --layout per_node: run the followers K to a process (default 1)')
+    p.add_argument('--recording', choices=('direct', 'topics'), default='direct',
+                   help='how the recorder gets the messages: direct (default: every node hands them over a local '
+                        'socket) or topics (the recorder subscribes, as for nodes on several hosts)')
+    p.add_argument('--live-streams', action='store_true',
+                   help='also publish the topics only the recorder reads (plant_state, plant_internals, '
+                        'controller_state) on DDS, for live plots (direct recording)')
     p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
     add_namespace_argument(p, 'ROS namespace of every node and topic (e.g. /cell_a: /cell_a/arm_1/joint_states); '
                               'runs under different namespaces can share one ROS domain (--domain-id)')
@@ -100,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
         result = run_system(scenario, args.out, mode=args.mode, domain_id=args.domain_id, timeout=args.timeout,
                             startup_timeout=args.startup_timeout, stall_timeout=args.stall_timeout, progress=show,
                             layout=args.layout, followers_per_process=args.followers_per_process,
-                            namespace=namespace, compression=args.compression)
+                            namespace=namespace, compression=args.compression, recording=args.recording,
+                            live_streams=args.live_streams)
     finally:
         show.end()
     st = result.stats

@@ -180,13 +180,15 @@ def node_set(
     stall_timeout: float = 10.0,
     compression: str = 'zstd',
     recording: str = 'direct',
+    live_streams: bool = False,
     node_params: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> list[ProcessSpec]:
     """The processes of a run, in start order (recorder first).
 
     Every node gets ``scenario`` (``files.config``), ``mode`` and the two timeouts, and with
     ``recording='direct'`` the run's :func:`record_socket` (``'topics'``: the recorder subscribes,
-    for nodes on several hosts); the recorder
+    for nodes on several hosts; ``live_streams``: the plant and followers publish the topics only the
+    recorder reads on DDS too); the recorder
     ``out`` and ``compression``, the plant ``status_file``, a follower alone in its process its
     number; ``node_params`` adds parameters per node kind (``{'plant': {'max_catchup': 3}}``).
 
@@ -203,6 +205,9 @@ def node_set(
         common['record_socket'] = record_socket(files)
     own: dict[str, dict[str, Any]] = {'recorder': {'out': str(files.out), 'compression': compression},
                                       'plant': {'status_file': str(files.status_file)}}
+    if live_streams:
+        for kind in ('plant', 'follower'):
+            own.setdefault(kind, {})['live_streams'] = True
     extra = node_params or {}
     out = []
     for names in process_groups(n_followers, layout, followers_per_process):

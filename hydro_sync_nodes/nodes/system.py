@@ -415,6 +415,7 @@ def run_system(
     namespace: str = '',
     compression: str = 'zstd',
     recording: str | None = None,
+    live_streams: bool = False,
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -443,6 +444,7 @@ def run_system(
         recording: ``'direct'`` (every node hands the recorder its messages over a local socket)
             or ``'topics'`` (the recorder subscribes); ``None``: ``'topics'`` when a launch prefix
             or ``udp_only`` puts nodes on other (emulated) hosts, else ``'direct'``.
+        live_streams: with direct recording, publish the topics only the recorder reads on DDS too.
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -474,7 +476,7 @@ def run_system(
     specs = node_set(scenario.n_followers, files, mode=mode, namespace=namespace, layout=layout,
                      followers_per_process=followers_per_process, startup_timeout=startup_timeout,
                      stall_timeout=stall_timeout, compression=compression, recording=recording,
-                     node_params=node_params)
+                     live_streams=live_streams, node_params=node_params)
     domain = free_domain_id() if domain_id is None else int(domain_id)
     env = ros_env(domain, profiles=files.profiles, discovery_range=discovery_range, udp_only=udp_only)
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)

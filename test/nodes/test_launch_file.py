@@ -17,7 +17,7 @@ import textwrap
 
 import pytest
 
-from hydro_sync_nodes.nodes.node_set import node_set, prepare_run
+from hydro_sync_nodes.nodes.node_set import RunFiles, node_set, prepare_run, record_socket
 
 LAUNCH = 'launch/hydro_sync.launch.py'
 
@@ -152,7 +152,7 @@ def test_the_launch_file_starts_the_node_set_of_hydrosync_run(kit, tmp_path, rep
     config.write_text(sc.resolved_yaml())
     got = _run_with_standins(tmp_path, repo, {'scenario': str(config), 'out': str(tmp_path / 'bag'),
                                               'namespace': namespace, 'layout': layout})
-    assert set(got['declared']) == {'scenario', 'mode', 'namespace', 'layout', 'out'}
+    assert set(got['declared']) == {'scenario', 'mode', 'namespace', 'layout', 'out', 'recording', 'live_streams'}
     assert 'default_value' not in got['declared']['scenario']  # required
     assert got['declared']['mode']['choices'] == ['lockstep', 'realtime']
     files = prepare_run(sc, tmp_path / 'expected')
@@ -161,7 +161,9 @@ def test_the_launch_file_starts_the_node_set_of_hydrosync_run(kit, tmp_path, rep
     for node, spec in zip(got['nodes'], expected, strict=True):
         assert node['package'] == 'hydro_sync_nodes' and node['executable'] == spec.executable
         assert node['arguments'] == spec.arguments
+        same_run = RunFiles(tmp_path / 'bag', files.run_dir, files.config, files.status_file, files.profiles)
         assert node['ros_arguments'] == [a.replace(str(tmp_path / 'expected'), str(tmp_path / 'bag'))
+                                         .replace(record_socket(files), record_socket(same_run))
                                          for a in spec.ros_arguments]
         assert node['additional_env']['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(tmp_path / 'bag.run' / 'fastdds.xml')
     assert (tmp_path / 'bag.run' / 'config.yaml').read_text() == sc.resolved_yaml()

@@ -65,6 +65,8 @@ def test_each_process_gets_its_own_parameters_and_the_namespace(files):
     assert f2.argv('py') == ['py', '-m', 'hydro_sync_nodes.nodes.follower', '--ros-args', *f2.ros_arguments]
     assert node_set(1, files)[1].ros_arguments[0] == '-p'  # no namespace: no remapping
     assert all('record_socket' not in s.parameters for s in node_set(2, files, recording='topics'))
+    live = {s.name: s.parameters.get('live_streams') for s in node_set(2, files, live_streams=True)}
+    assert live == {'recorder': None, 'plant': True, 'leader': None, 'follower_1': True, 'follower_2': True}
     with pytest.raises(ValueError, match='unknown recording'):
         node_set(2, files, recording='dds')
 
