@@ -39,12 +39,19 @@ def test_histogram_bins_every_value_once():
 def test_scaled_scenario_and_deliveries_per_step():
     sc = _common.scaled_scenario(10, 'chain', 0.1)
     assert sc.n_followers == 10 and sc.n_steps == 100
-    d = scale.deliveries_per_step(sc.topology)
+    d = scale.deliveries_per_step(sc.topology, 'topics')
     assert d['joint_states'] == 20 and d['command'] == 20  # follower + recorder each
     assert d['/clock'] == 1  # only the leader (no node uses sim time)
     assert d['shared_state'] == 18 + 10  # chain neighbours, and the recorder
-    full = scale.deliveries_per_step(_common.scaled_scenario(10, 'all_to_all', 0.1).topology)
+    full = scale.deliveries_per_step(_common.scaled_scenario(10, 'all_to_all', 0.1).topology, 'topics')
     assert full['shared_state'] == 90 + 10 and full['total'] > d['total']
+    # direct recording: the recorder takes nothing over DDS, recorder-only topics are not published there
+    direct = scale.deliveries_per_step(sc.topology)
+    assert direct['joint_states'] == 10 and direct['shared_state'] == 18 and 'plant_state' not in direct
+    assert direct['published'] == 10 + 10 + 10 + 2 and direct['record_link'] == 61
+    # plant, leader and followers in one process: nothing between them goes over DDS
+    control = scale.deliveries_per_step(sc.topology, layout='control')
+    assert control['total'] == 0 and control['published'] == 0 and control['in_process'] == direct['total']
 
 
 def test_recorder_counts_dropped_messages():
@@ -85,7 +92,8 @@ def _fake_bench() -> dict:
         'benchmarks': {
             'echo': {'result': {'steps': 3000, 'warmup': 300, 'by_n': {
                 '1': {'steps_per_s': 5000.0, 'rtf_at_1ms': 5.0, 'step_latency_ms': {'p50': 0.1, 'p99': 0.3}},
-                '3': {'steps_per_s': 2000.0, 'rtf_at_1ms': 2.0, 'step_latency_ms': {'p50': 0.4, 'p99': 0.9}}}},
+                '3': {'steps_per_s': 2000.0, 'rtf_at_1ms': 2.0, 'step_latency_ms': {'p50': 0.4, 'p99': 0.9}},
+                '10': {'steps_per_s': 500.0, 'rtf_at_1ms': 0.5, 'step_latency_ms': {'p50': 1.4, 'p99': 2.9}}}},
                 'phase': {'wall_s': 20, 'cpu': {'busy': 0.9, 'steal': 0.01}, 'load_before': [1.0], 'load_after': [1.5]}},
             'echo_timed': {'result': {'rate_hz': 1000.0, 'n': 3, 'step_latency_ms': {'p50': 0.6, 'p99': 1.2},
                                       'tick_lateness_ms': {'p50': 0.1, 'p99': 0.5}, 'latency_hist': hist,
@@ -105,7 +113,16 @@ def _fake_bench() -> dict:
                 '1kHz': {'control_hz': 1000, 'plant_hz': 1000, 'substeps': 1, 'status': 'completed',
                          'on_time_share': 0.997, 'latency_ms': {'p50': 0.5, 'p99': 0.9, 'max': 3.0},
                          'tick_lateness_ms': {'p99': 0.4}, 'slipped_steps': 0, 'hist_window_latency_p99': hist,
-                         'target_on_time': 0.995, 'target_p99_ms': 1.0}}}},
+                         'target_on_time': 0.995, 'target_p99_ms': 1.0, 'late_period_share': 0.003},
+                '1kHz_control': {'control_hz': 1000, 'plant_hz': 1000, 'substeps': 1, 'status': 'completed',
+                                 'layout': 'control', 'on_time_share': 0.985, 'late_period_share': 0.015,
+                                 'latency_ms': {'p50': 0.3, 'p99': 1.1, 'max': 9.0}, 'tick_lateness_ms': {'p99': 0.7},
+                                 'slipped_steps': 2, 'hist_window_latency_p99': hist},
+                '200Hz_x5': {'control_hz': 200, 'plant_hz': 1000, 'substeps': 5, 'status': 'completed',
+                             'on_time_share': 0.99, 'late_period_share': 0.01,
+                             'latency_ms': {'p50': 1.5, 'p99': 4.5, 'max': 20.0}, 'tick_lateness_ms': {'p99': 1.2},
+                             'slipped_steps': 0, 'hist_window_latency_p99': hist}}}},
+            'demo': {'result': {'wall_s': 48.0, 'exit_code': 0, 'scored': True, 'target_s': 60.0}},
             'scale': {'result': {'target_n10_rtf': 0.5, 'layouts': 'per_node, control',
                                  'rows': [{'topology': 'all_to_all', 'n': 3, 'duration_s': 2.0, 'status': 'completed',
                                            'rtf': 0.4, 'steps_per_s': 400.0, 'cpu_ms_per_step': 4.0,
@@ -151,15 +168,22 @@ def test_report_renders_every_section_with_targets():
                     '## 5. Offline engine', '## 6. Recorder', '## 7. Scorer', '## Where the time goes'):
         assert heading in md
     rows = dict((r[0], r[3]) for r in report.headline(data))
-    assert rows['Lockstep S0 (3 followers, 1 kHz), a process per node: real-time factor'] == 'missed'
-    assert rows['Lockstep S0 (3 followers, 1 kHz), plant + leader + followers in one process: real-time factor'] \
-        == 'met'
-    assert rows['Lockstep S0, plant + leader + followers in one process: share of the echo ceiling (N = 3)'] == 'missed'
-    assert rows['Realtime 1 kHz, 3 followers, a process per node: periods on time'] == 'met'
-    assert rows['Realtime 1 kHz, a process per node: state-to-command latency p99'] == 'met'
-    assert rows['Lockstep N = 10, chain, a process per node: real-time factor'] == 'missed'
-    assert rows['Lockstep N = 10, chain, plant + leader + followers in one process: real-time factor'] == 'met'
+    share = 'share of the echo ceiling (N = 3, measured just before)'
+    assert rows[f'Lockstep S0, a process per node: {share}'] == 'missed'  # 22.5 % < 50 %
+    assert rows[f'Lockstep S0, plant + leader + followers in one process: {share}'] == 'missed'  # 55 % < 90 %
+    assert rows['Lockstep S0 (3 followers, 1 kHz), a process per node: real-time factor'] == ''  # measured only
+    late = 'late periods (and x the bare timer echo\'s late share, section 1)'
+    assert rows[f'Realtime 1 kHz, a process per node: {late}'] == ''  # the target is on the shared layout
+    assert rows['Realtime 1 kHz, plant + leader + followers in one process: ' + late] == 'met'  # 1.5 % <= 2 x 2 %
+    assert rows['Realtime 200 Hz (x5 sub-steps), a process per node: periods on time'] == 'missed'
+    assert rows['Realtime 200 Hz, a process per node: state-to-command latency p99'] == 'met'
+    # N = 10 chain per node: RTF 0.15 over the N = 10 echo's 0.5 = 30 % < 40 %
+    assert rows['Lockstep N = 10, chain, a process per node: share of the N = 10 echo ceiling (section 1)'] == 'missed'
     assert rows['Recorder: messages dropped in a lockstep run'] == 'met'
+    assert rows['make demo (one process per follower, venv built): wall time'] == 'met'
+    changes = report.before_after(data, data)
+    assert changes and all(before == after for _, before, after, _ in changes)
+    assert '## Before and after' in report.render(data, data) and '## Before and after' not in md
     assert rows['Several follower nodes in one process (figures in section 4)'] == 'met'
     power = [r for r in report.headline(data) if r[0].startswith('Batch mode, CPU time with per-element math.pow')]
     assert power and power[0][1] == '1.10' and 'B = 100' in power[0][0]
