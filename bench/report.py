@@ -282,11 +282,28 @@ def render(data: dict[str, Any], before: dict[str, Any] | None = None) -> str:
     ])
     L += ['## Targets', '']
     L += table(('figure', 'value', 'target', 'met?'), headline(data))
-    if before:
+    ab, ab_why = section_state(data, 'before_after')
+    if before or ab:
         L += ['', '## Before and after', '']
-        L += [f'Before: `bench/baseline.json`, the same benchmarks run on {before.get("date", "?")} at '
-              f'{before.get("label", "an earlier commit")}; after: this run. Each figure is a ratio or a figure of '
-              'its own run (ratios were taken side by side within each run).', '']
+    if ab:
+        L += [f'Side by side in this run (`bench/before_after.py`): lockstep S0 ({fmt(ab.get("duration_s"), 0)} s) '
+              f'with commit {ab.get("before")} (before direct recording and in-process topics) and with this tree, '
+              f'alternated, {ab.get("repeats")} runs each; medians.', '']
+        rows = []
+        for layout, e in (ab.get('by_layout') or {}).items():
+            b, a = e.get('before') or {}, e.get('after') or {}
+            rows.append((LAYOUT_LABEL.get(layout, layout), fmt(b.get('rtf')), fmt(a.get('rtf')),
+                         f'{fmt(e.get("rtf_ratio"))}x', fmt(b.get('cpu_ms_per_step')), fmt(a.get('cpu_ms_per_step')),
+                         f'{fmt(e.get("cpu_ratio"))}x'))
+        L += table(('layout', 'RTF before', 'RTF after', 'ratio', 'CPU ms/step before', 'CPU ms/step after',
+                    'ratio'), rows)
+    elif before:
+        L += [f'Side by side: {ab_why}', '']
+    if before:
+        L += [f'Every target figure of this run against `bench/baseline.json`, the same benchmarks run on '
+              f'{before.get("date", "?")} at {before.get("label", "an earlier commit")}: separate runs at different '
+              'times, so the machine\'s state differs between the columns (compare the echo figures of both); each '
+              'ratio was taken side by side within its own run.', '']
         L += table(('figure', 'before', 'after', 'target'), before_after(before, data))
 
     # 1 ceiling

@@ -36,8 +36,8 @@ sys.path.insert(0, str(HERE))
 import _common  # noqa: E402
 import report  # noqa: E402
 
-BENCHMARKS = ('echo', 'echo_timed', 'lockstep', 'realtime', 'engine', 'recorder', 'scorer', 'profile', 'study',
-              'demo', 'scale')
+BENCHMARKS = ('echo', 'echo_timed', 'lockstep', 'before_after', 'realtime', 'engine', 'recorder', 'scorer', 'profile',
+              'study', 'demo', 'scale')
 BASELINE = HERE / 'baseline.json'
 BUDGET_S = 14 * 60.0
 N30_START_BEFORE_S = 9 * 60.0  # the N = 30 scale runs start only if this much time has not passed yet
@@ -148,6 +148,11 @@ def main() -> int:
 
         return profile_nodes.run(2.0 if quick else 3.0, ('plant', 'follower_1'), 15, out / 'profile')
 
+    def before_after() -> dict[str, Any]:
+        import before_after as before_after_mod
+
+        return before_after_mod.run(duration=2.0 if quick else 5.0, repeats=1 if quick else 2)
+
     def demo() -> dict[str, Any]:
         import demo as demo_mod
 
@@ -161,7 +166,7 @@ def main() -> int:
     steps: dict[str, Callable[[], dict[str, Any]]] = {
         'echo': echo, 'echo_timed': echo_timed, 'lockstep': lockstep, 'realtime': realtime, 'scale': scale,
         'engine': engine, 'recorder': recorder, 'scorer': scorer, 'profile': profile, 'study': study,
-        'demo': demo}
+        'demo': demo, 'before_after': before_after}
     interrupted = False
     with _common.measured_phase() as whole:
         for name in BENCHMARKS:

@@ -93,11 +93,13 @@ def run(followers: tuple[int, ...] = (3, 10), topologies: tuple[str, ...] = ('ch
                 r = run_distributed(sc, base / f'scale_{layout}_{topo}_{n}', layout=layout)
                 rtf = rtf_of(r)
                 cpu = cpu_summary(r)
+                steps = int((r['plant'] or {}).get('steps') or 0)  # 0: the run failed before its first step
                 row = {'layout': layout, 'topology': topo, 'n': n, 'duration_s': duration, 'ok': r['ok'],
-                       'status': r['status'], 'problems': r['problems'], 'rtf': rtf, 'steps_per_s': round(rtf / sc.dt, 1) if rtf else None,
+                       'status': r['status'], 'problems': r['problems'], 'rtf': rtf,
+                       'steps_per_s': round(rtf / sc.dt, 1) if rtf else None,
                        'wall_total_s': r['wall_total_s'], 'cpu': cpu,
-                       'cpu_ms_per_step': (round(1e3 * cpu['run_phase_s']['all'] / (r['plant'] or {}).get('steps', 1), 3)
-                                           if cpu.get('run_phase_s') else None),
+                       'cpu_ms_per_step': (round(1e3 * cpu['run_phase_s']['all'] / steps, 3)
+                                           if cpu.get('run_phase_s') and steps else None),
                        'deliveries_per_step': deliveries_per_step(sc.topology, layout=layout)}
                 rows.append(row)
                 print(f'scale {layout:>8} {topo:>10} N={n:>2}: {r["status"]}; RTF {rtf}; '

@@ -280,7 +280,8 @@ class RunNode(Node):
             self._subs[topic] = None
             return None
         wrap = self._bus.wrap
-        events = SubscriptionEventCallbacks(deadline=deadline and wrap(deadline), liveliness=liveliness and wrap(liveliness))
+        events = SubscriptionEventCallbacks(deadline=deadline and wrap(deadline),
+                                            liveliness=liveliness and wrap(liveliness))
         sub = self.create_subscription(msg_class(e.msgtype), topic, wrap(callback), self.qos(e.qos),
                                        event_callbacks=events, raw=True)
         self._subs[topic] = sub

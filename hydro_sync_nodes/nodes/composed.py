@@ -8,8 +8,9 @@ Usage::
 Each name (``plant``, ``leader``, ``recorder``, ``follower_<i>``) gets its node, with the same
 name, topics, parameters and behaviour as when it runs alone (``hydro_sync_nodes.nodes.<kind>``);
 only the process is shared. A topic published by one of them and read by another goes
-in-process (:class:`~hydro_sync_nodes.nodes.base.LocalBus`: no DDS subscription, delivered once the
-publishing callback returns), and on DDS too when a subscriber outside the process exists. Parameters given with ``-p`` reach every node that declares them. A node that
+in-process (:class:`~hydro_sync_nodes.nodes.base.LocalBus`: no DDS subscription, delivered
+once the publishing callback returns), and on DDS too when a subscriber outside the process
+exists. Parameters given with ``-p`` reach every node that declares them. A node that
 finishes stops at once; the process ends when every one has, with the highest of their exit
 codes. Fewer processes save the per-process cost of a small machine (executor wake-ups,
 transport, scheduling); a crash of the process takes all of its nodes down together, which is

@@ -55,8 +55,9 @@ PARAMETERS: tuple[ParamDecl, ...] = (
               'rclpy standard; off by default: no node reads the ROS clock (steps go by message stamps, the '
               'leader subscribes /clock itself), and on it adds a /clock subscription to the node'),
     ParamDecl(_ALL, 'record_socket', 'string', '', False,
-              'direct recording: the local socket (unix-abstract:NAME, or a file path) over which every node hands the recorder '
-              'the messages it records; empty: the recorder subscribes to the topics (nodes on other hosts)'),
+              'direct recording: the local socket (unix-abstract:NAME, or a file path) over which every node '
+              'hands the recorder the messages it records; empty: the recorder subscribes to the topics (nodes '
+              'on other hosts)'),
     ParamDecl(('follower', 'plant'), 'live_streams', 'bool', False, False,
               'direct recording: publish the topics only the recorder reads (plant_state, plant_internals, '
               'controller_state) on DDS as well, for live tools'),
