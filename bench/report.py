@@ -606,7 +606,8 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
             if row['n'] == 3 and row['topology'] == 'all_to_all':
                 d = row.get('deliveries_per_step') or {}
                 ends = (d.get('published') or 0) + (d.get('total') or 0)
-                kinds = ', '.join(f'`{k}` {v}' for k, v in d.items() if k not in ('total', 'published', 'record_link'))
+                kinds = ', '.join(f'`{k}` {v}' for k, v in d.items()
+                                  if k not in ('total', 'published', 'record_link', 'in_process'))
                 link = (f'; the {d["record_link"]} messages the recorder keeps go to it over its socket, none over DDS'
                         if d.get('record_link') else '')
                 points.append(f'A step of S0 (3 followers, all-to-all), a process per node, publishes '
@@ -654,6 +655,22 @@ def where_the_time_goes(data: dict[str, Any]) -> list[str]:
                           f'faster than about {fmt(1.0 / per_step * 1e3, 0) if per_step else "n/a"} steps/s on one '
                           'core: its Python work (three controllers, the model, sensor and actuator, the wire '
                           'encoding) is the limit there.')
+            ceiling = control.get('ceiling_steps_per_s')
+            if ceiling:
+                need = 1e3 / (0.9 * ceiling)
+                points.append(f'90 % of the echo ceiling measured before it ({fmt(0.9 * ceiling, 0)} steps/s) needs '
+                              f'that process to spend at most {fmt(need, 2)} ms of CPU per step, '
+                              f'{pct(1 - need / per_step, 0) if need < per_step else "none"} less than it did; the '
+                              'in-process layout moves no message over DDS any more, so what is left is the '
+                              'Python of the step itself (fused or compiled step code, as for the offline engine '
+                              'below).')
+            rt1k = ((section_state(data, 'realtime')[0] or {}).get('by_case') or {}).get('1kHz_control') or {}
+            if rt1k.get('late_period_share') is not None:
+                points.append(f'Realtime 1 kHz with plant, leader and followers in one process: '
+                              f'{pct(rt1k["late_period_share"], 2)} of periods late. At {fmt(per_step, 2)} ms of CPU '
+                              'per 1 ms step the process is busy most of every period, so any moment the scheduler '
+                              'gives to another process (the recorder, the other core\'s jobs) makes a period late; '
+                              'the bare timer echo has no such load.')
     rt, _ = section_state(data, 'realtime')
     case = ((rt or {}).get('by_case') or {}).get('1kHz') or {}
     if case and lock and lock.get('steps_per_s'):

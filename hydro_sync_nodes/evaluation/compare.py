@@ -73,10 +73,12 @@ def run_comparison(
             progress(f'skipped: {s["controller"]} on {s["scenario"]} ({s["gains"]}): {s["reason"]}')
         progress(f'{len(tasks)} runs, ' + (f'{jobs} job{"s" if jobs != 1 else ""}' if executor.name == 'process'
                                            else f'{executor.name} executor, {workers.get("workers")} workers'))
-    start, cpu0, load0 = time.perf_counter(), _cpu_seconds(), _load()
+    start, cpu0, load0, kept0 = time.perf_counter(), _cpu_seconds(), _load(), executor.cpu_seconds()
     # absolute: a worker of a cluster may run in another directory (a shared path for --executor dask)
     rows = run_tasks(tasks, str(out), jobs, progress, batch=batch, executor=executor)
-    wall, cpu, load1 = time.perf_counter() - start, _cpu_seconds() - cpu0, _load()
+    wall, load1, kept1 = time.perf_counter() - start, _load(), executor.cpu_seconds()
+    # this process and its finished children, plus the workers a kept pool still runs
+    cpu = _cpu_seconds() - cpu0 + kept1 - kept0 if kept0 is not None and kept1 is not None else None
     info = {
         'name': config.name,
         'description': config.description,

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
+from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from ..core.errors import ConfigError
@@ -52,6 +54,11 @@ class Executor:
 
     def close(self, *, abort: bool = False) -> None:
         """Release what this executor started (idempotent); ``abort``: stop the work still queued."""
+
+    def cpu_seconds(self) -> float | None:
+        """CPU time so far of the workers this executor keeps alive [s] (finished ones count as the
+        caller's children); ``None`` where it cannot be known (workers on other machines)."""
+        return None
 
     def __enter__(self) -> Executor:
         return self
@@ -107,6 +114,19 @@ class ProcessExecutor(Executor):
             return
         with multiprocessing.get_context('spawn').Pool(processes=min(self.jobs, len(items))) as pool:
             yield from pool.imap_unordered(fn, ordered, chunksize=1)
+
+    def cpu_seconds(self) -> float | None:
+        if self._pool is None:
+            return 0.0
+        tick = os.sysconf('SC_CLK_TCK')
+        total = 0.0
+        for proc in getattr(self._pool, '_pool', ()):
+            try:  # fields 14 and 15 of /proc/<pid>/stat: user and system time [ticks]
+                fields = Path(f'/proc/{proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
+            except (OSError, IndexError):
+                return None  # not Linux, or a worker gone: unknown rather than too small
+            total += (int(fields[11]) + int(fields[12])) / tick
+        return total
 
     def close(self, *, abort: bool = False) -> None:
         if self._pool is not None:

@@ -137,3 +137,17 @@ def test_an_error_in_a_run_stops_the_kept_pool_without_running_the_queue(tmp_pat
 def test_bad_executor_arguments_are_one_line_config_errors(kwargs, match):
     with pytest.raises(ConfigError, match=match):
         make_executor(**kwargs)
+
+
+def test_a_kept_process_pool_reports_its_workers_cpu_time(monkeypatch):
+    # compare's cpu_time_s counts the workers of a pool kept alive past the measurement (they are no
+    # finished children yet); before, such a comparison reported 0.3 s of CPU for 381 s on 2 cores
+    monkeypatch.syspath_prepend(str(Path(__file__).parent))
+    from helpers_cpu import burn
+
+    with ProcessExecutor(2) as ex:
+        assert ex.cpu_seconds() == 0.0  # no pool yet
+        used = sum(ex.map_unordered(burn, [0.3] * 4))
+        assert used >= 1.2
+        assert ex.cpu_seconds() >= 0.9 * used  # the workers' own CPU, start-up included
+    assert ex.cpu_seconds() == 0.0  # closed: what its workers used is the caller's children's now
