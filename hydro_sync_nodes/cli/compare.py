@@ -153,7 +153,9 @@ def run(args: argparse.Namespace) -> int:
     if args.report is not None:
         from ..evaluation.report import generate_report
 
-        paths = generate_report([result], args.report, figures_dir=args.figures, progress=None if args.quiet else _log)
+        # from the results file just written, as `hydrosync report` reads it: the same figures either way
+        paths = generate_report([args.out / 'results.json'], args.report, figures_dir=args.figures,
+                                progress=None if args.quiet else _log)
         print(f'report: {paths["report"]}' + ''.join(f', {p}' for p in paths.get('figures', [])))
     if bad:
         for r in bad:

@@ -35,7 +35,9 @@ def test_compare_and_report_smoke(tmp_path):
     assert '0.08277' in (tmp_path / 'report.md').read_text(encoding='utf-8')
     proc = _hydrosync('report', str(out), '--out', str(tmp_path / 'again.md'), '--quiet')
     assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / 'again.md').is_file()
+    # both render the results file: the same report, figure for figure (compare once rendered its
+    # unrounded rows, and a later `hydrosync report` moved figures in their 5th-7th digit)
+    assert (tmp_path / 'again.md').read_text(encoding='utf-8') == (tmp_path / 'report.md').read_text(encoding='utf-8')
 
 
 def test_compare_batches_by_default_and_no_batch_runs_each_alone(tmp_path):
