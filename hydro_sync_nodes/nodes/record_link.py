@@ -142,6 +142,7 @@ class RecordServer:
         self._stop = threading.Event()
         self.n_frames = 0
         self.bad_frames = 0
+        self.error = ''  # why the reader thread stopped early (the recorder fails the run with it)
         self._thread = threading.Thread(target=self._serve, name='record-link', daemon=True)
         self._thread.start()
 
@@ -159,33 +160,38 @@ class RecordServer:
         sel.register(self._listen, selectors.EVENT_READ, None)
         state: dict[socket.socket, list] = {}  # connection -> [buffer, node name]
         try:
-            while not self._stop.is_set():
-                for key, _ in sel.select(timeout=0.1):
-                    if key.data is None:
-                        conn, _ = self._listen.accept()
-                        state[conn] = [bytearray(), '']
-                        sel.register(conn, selectors.EVENT_READ, True)
-                        continue
-                    conn = key.fileobj  # type: ignore[assignment]
-                    entry = state[conn]
-                    try:
-                        chunk = conn.recv(_READ)
-                    except OSError:
-                        chunk = b''
-                    if chunk:
-                        entry[0] += chunk
-                        self._frames(entry)
-                    else:
-                        sel.unregister(conn)
-                        conn.close()
-                        del state[conn]
-                        if entry[1]:
-                            self._event('closed', entry[1])
-                self._stop.wait(_GATHER)
+            self._loop(sel, state)
+        except Exception as exc:  # noqa: BLE001 - the recorder reports it; a silent thread would stall the run
+            self.error = f'{type(exc).__name__}: {exc}'
         finally:
             for conn in state:
                 conn.close()
             sel.close()
+
+    def _loop(self, sel: selectors.BaseSelector, state: dict[socket.socket, list]) -> None:
+        while not self._stop.is_set():
+            for key, _ in sel.select(timeout=0.1):
+                if key.data is None:
+                    conn, _ = self._listen.accept()
+                    state[conn] = [bytearray(), '']
+                    sel.register(conn, selectors.EVENT_READ, True)
+                    continue
+                conn = key.fileobj  # type: ignore[assignment]
+                entry = state[conn]
+                try:
+                    chunk = conn.recv(_READ)
+                except OSError:
+                    chunk = b''
+                if chunk:
+                    entry[0] += chunk
+                    self._frames(entry)
+                else:
+                    sel.unregister(conn)
+                    conn.close()
+                    del state[conn]
+                    if entry[1]:
+                        self._event('closed', entry[1])
+            self._stop.wait(_GATHER)
 
     def _frames(self, entry: list) -> None:
         buf: bytearray = entry[0]

@@ -171,6 +171,11 @@ class RecorderNode(RunNode):
         """Nodes whose record link opened or closed: a closed link is a lost publisher (its process ended)."""
         if self._server is None:
             return
+        if self._server.error and not self.reason:  # no message reaches the bag any more: end the run now
+            self.reason = f'failed: the recorder\'s record link stopped: {self._server.error}'
+            self.get_logger().error(self.reason)
+            self._finish_recording()
+            return
         prefix = self.namespace.lstrip('/') + '/' if self.namespace else ''
         for kind, node in self._server.take_events():
             name = node[len(prefix):] if prefix and node.startswith(prefix) else node

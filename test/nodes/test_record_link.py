@@ -89,3 +89,18 @@ def test_a_recorded_publisher_sends_every_message_to_the_recorder_and_to_dds_onl
         assert got == [(5, b'state'), (2, b'measured')] and on_dds == [b'measured']
     finally:
         server.close()
+
+
+def test_a_reader_that_fails_says_why_instead_of_stopping_silently():
+    def broken(frames):
+        raise OSError('disk full')
+
+    name = f'unix-abstract:hydrosync-test-{uuid.uuid4().hex}'
+    server = RecordServer(name, broken)
+    try:
+        link = RecordLink(name, 'plant')
+        assert link.connect() and link.send(0, b'x') and link.flush()
+        assert _wait(lambda: bool(server.error))
+        assert server.error == 'OSError: disk full'
+    finally:
+        server.close()
