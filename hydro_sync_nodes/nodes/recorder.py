@@ -225,11 +225,12 @@ class RecorderNode(RunNode):
             self._publisher_back(is_plant, topic)
 
     def _publisher_lost(self, is_plant: bool, topic: str) -> None:
+        how = 'liveliness' if self._server is None else 'its record link closed'
         if self.plant_state in ('running', *RUN_TERMINAL):
             if is_plant and self._lost_plant_at is None and not self.run_over:
                 self._lost_plant_at = time.monotonic()
                 if self.plant_state == 'running':  # a plant that already reported its end keeps its status
-                    self.reason = f'failed: the plant was lost (liveliness) after {self.steps} complete steps'
+                    self.reason = f'failed: the plant was lost ({how}) after {self.steps} complete steps'
                     self.get_logger().error(self.reason)
                 else:
                     self.get_logger().info(f'the plant exited after reporting {self.plant_state!r}')
@@ -237,7 +238,6 @@ class RecorderNode(RunNode):
                 self._dead_topics.add(topic)
                 if topic == TOPIC_REFERENCE and self.plant_state == 'running' and self._leader_lost_after is None:
                     self._leader_lost_after = self.steps
-                how = 'liveliness' if self._server is None else 'its record link closed'
                 self.get_logger().warning(f'publisher of {topic} lost ({how})')
 
     def _publisher_back(self, is_plant: bool, topic: str) -> None:

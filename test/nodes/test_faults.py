@@ -177,7 +177,8 @@ def test_lockstep_dead_plant_ends_every_node_and_closes_the_bag(kit, tmp_path):
     result = kit.distributed(sc, out, on_started=_kill_when(out.parent / 'dist.run', 'plant', 300, killed))
     assert 'at' in killed, kit.log_tail(result)
     assert time.monotonic() - killed['at'] < 15.0
-    assert result.status.startswith('failed: the plant was lost'), result.status
+    # direct recording: the recorder sees the plant's process end as its record link closing
+    assert result.status.startswith('failed: the plant was lost (its record link closed)'), result.status
     assert result.exit_codes['plant'] == -signal.SIGKILL and result.exit_codes['recorder'] == 0
     for i in (1, 2, 3):
         assert result.exit_codes[f'follower_{i}'] == 1
