@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ..core.controllers import CONTROLLERS, make_params
-from ..core.errors import ConfigError
+from ..core.errors import ConfigError, reject_unknown_keys
 from ..engine.scenario import Scenario, load_scenario, merge_config, scenario_from_dict
 from ..engine.yamlio import load_yaml_file
 
@@ -301,9 +301,7 @@ def read_gain_file(path: Path, controller: str) -> dict[str, Any]:
 def _gain_set(raw: Any, where: str, base_dir: Path, controllers: Sequence[str]) -> GainSet:
     if not isinstance(raw, Mapping):
         raise ConfigError(f'{where}: must be a mapping with name (and dir), got {raw!r}')
-    unknown = sorted(set(raw) - {'name', 'dir', 'scenarios', 'description'})
-    if unknown:
-        raise ConfigError(f'{where}.{unknown[0]}: unknown key')
+    reject_unknown_keys(raw, {'name', 'dir', 'scenarios', 'description'}, where)
     name = raw.get('name')
     if not isinstance(name, str) or not name or '/' in name or name.startswith('.'):
         raise ConfigError(f'{where}.name: must be a plain name, got {name!r}')
@@ -339,9 +337,7 @@ def _tuning(raw: Any, where: str, base_dir: Path) -> TuningSpec:
                'train_seed', 'sampler', 'objective', 'batch_trials'}
     if 'seed' in raw:
         raise ConfigError(f'{where}.seed: unknown key (the objective runs on training draws: train_seed, train_draws)')
-    unknown = sorted(set(raw) - allowed)
-    if unknown:
-        raise ConfigError(f'{where}.{unknown[0]}: unknown key')
+    reject_unknown_keys(raw, allowed, where)
 
     def number(key: str, default: Any = None, *, integer: bool = False, low: float | None = None) -> Any:
         v = raw.get(key, default)
@@ -482,10 +478,8 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
     extra_top = sorted(set(doc) - {'comparison'})
     if extra_top:
         raise ConfigError(f'{path}: {extra_top[0]}: unknown key')
-    allowed = {'name', 'description', 'controllers', 'seeds', 'scenarios', 'gain_sets', 'tuning', 'report', 'draws'}
-    unknown = sorted(set(raw) - allowed)
-    if unknown:
-        raise ConfigError(f'{where}.{unknown[0]}: unknown key')
+    reject_unknown_keys(raw, {'name', 'description', 'controllers', 'seeds', 'scenarios', 'gain_sets', 'tuning',
+                              'report', 'draws'}, where)
     base_dir = path.resolve().parent
     cfg_seeds = raw.get('seeds', DEFAULT_SEEDS)
     if isinstance(cfg_seeds, bool) or not isinstance(cfg_seeds, int) or cfg_seeds < 1:
@@ -503,9 +497,7 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
             item = {'file': item}
         if not isinstance(item, Mapping) or not isinstance(item.get('file'), str):
             raise ConfigError(f'{w}: must be a mapping with file: PATH, got {item!r}')
-        bad = sorted(set(item) - {'file', 'name', 'description', 'override', 'draws'})
-        if bad:
-            raise ConfigError(f'{w}.{bad[0]}: unknown key')
+        reject_unknown_keys(item, {'file', 'name', 'description', 'override', 'draws'}, w)
         override = item.get('override')
         if override is not None and not isinstance(override, Mapping):
             raise ConfigError(f'{w}.override: must be a mapping of scenario keys')
@@ -565,9 +557,7 @@ def _draws(raw: Any, where: str, count: int | None) -> DrawSpec | None:
         return None
     if not isinstance(raw, Mapping):
         raise ConfigError(f'{where}: must be a mapping with count (and seed, initial_positions, disturbance_scale)')
-    unknown = sorted(set(raw) - {'count', 'seed', 'initial_positions', 'disturbance_scale'})
-    if unknown:
-        raise ConfigError(f'{where}.{unknown[0]}: unknown key')
+    reject_unknown_keys(raw, {'count', 'seed', 'initial_positions', 'disturbance_scale'}, where)
     n = raw.get('count')
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError(f'{where}.count: must be an integer >= 1, got {n!r}')

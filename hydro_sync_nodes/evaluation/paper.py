@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Any, Mapping
 
-from ..core.errors import ConfigError
+from ..core.errors import ConfigError, reject_unknown_keys
 from ..engine.yamlio import load_yaml_text
 
 __all__ = ['PAPER', 'PAPER_CONTROLLERS', 'PaperValue', 'load_paper']
@@ -37,9 +37,7 @@ class PaperValue:
 def _value(raw: Any, where: str) -> PaperValue:
     if not isinstance(raw, Mapping) or not isinstance(raw.get('text'), str) or not isinstance(raw.get('source'), str):
         raise ConfigError(f'{where}: must be a mapping with text and source strings, got {raw!r}')
-    unknown = sorted(set(raw) - {'text', 'value', 'range', 'source'})
-    if unknown:
-        raise ConfigError(f'{where}.{unknown[0]}: unknown key')
+    reject_unknown_keys(raw, {'text', 'value', 'range', 'source'}, where)
     text = raw['text']
     try:
         value = float(raw['value']) if raw.get('value') is not None else float(text.lstrip('≈'))

@@ -45,7 +45,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..core.controllers import CONTROLLERS
-from ..core.errors import ConfigError
+from ..core.errors import ConfigError, reject_unknown_keys
 from ..engine.scenario import load_scenario, load_topology, scenario_from_dict
 from ..engine.yamlio import load_yaml_file
 from .cells import csv_table, is_finite
@@ -123,9 +123,7 @@ def load_study(path: str | Path, *, samples: int | None = None, duration: float 
     where = f'{path}: study'
     allowed = {'name', 'description', 'scenario', 'duration', 'design', 'samples', 'seed', 'controllers', 'gains',
                'topologies', 'factors'}
-    unknown = sorted(set(raw) - allowed)
-    if unknown:
-        raise ConfigError(f'{where}.{unknown[0]}: unknown key; expected one of {", ".join(sorted(allowed))}')
+    reject_unknown_keys(raw, allowed, where, f'; expected one of {", ".join(sorted(allowed))}')
     base_dir = path.resolve().parent
     if not isinstance(raw.get('scenario'), str):
         raise ConfigError(f'{where}.scenario: must name the base scenario file')
