@@ -42,6 +42,7 @@ def deliveries_per_step(topology: Any, recording: str = 'direct', layout: str = 
     Topics between nodes of one process (``layout``) go in-process: ``in_process`` counts those
     deliveries, which are neither DDS publications nor deliveries.
     """
+    from hydro_sync_nodes.contract import TOPIC_VIZ, run_topics
     from hydro_sync_nodes.nodes import graph_spec
     from hydro_sync_nodes.nodes.node_set import process_groups
 
@@ -54,8 +55,7 @@ def deliveries_per_step(topology: Any, recording: str = 'direct', layout: str = 
         for e in eps:
             if e.topic in (graph_spec.TOPIC_NODE_STATUS, graph_spec.DIAGNOSTICS, graph_spec.VIZ):
                 continue  # not once per step
-            if (recording == 'direct' and e.direction == 'pub'
-                    and e.topic.rsplit('/', 1)[-1] in graph_spec.RECORDER_ONLY):
+            if recording == 'direct' and e.direction == 'pub' and graph_spec.recorder_only(e.topic):
                 continue  # goes to the recorder's socket only
             (pubs if e.direction == 'pub' else subs).setdefault('/' + e.topic, []).append(node)
     out: dict[str, int] = {}
@@ -74,7 +74,7 @@ def deliveries_per_step(topology: Any, recording: str = 'direct', layout: str = 
     out['published'] = published
     out['in_process'] = in_process
     if recording == 'direct':
-        out['record_link'] = 1 + 6 * topology.n  # the reference and six follower topics per arm
+        out['record_link'] = sum(1 for t in run_topics(topology.n) if t != TOPIC_VIZ)  # one of each per step
     assert set(group_of) == set(names)
     return out
 

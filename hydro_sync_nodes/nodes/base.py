@@ -266,7 +266,7 @@ class RunNode(Node):
         if topic in self._local_topics:
             pub = LocalPublisher(pub, self._bus, topic, topic in self._remote_subscribers)
         if self.record_link is not None and topic in self._recorded_pos:
-            live = self._live_streams or topic.rsplit('/', 1)[-1] not in graph_spec.RECORDER_ONLY
+            live = self._live_streams or not graph_spec.recorder_only(topic)
             return RecordedPublisher(pub, self.record_link, self._recorded_pos[topic], live)
         return pub
 

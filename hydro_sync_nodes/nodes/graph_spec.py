@@ -62,6 +62,7 @@ __all__ = [
     'endpoints',
     'expected_matches',
     'local_topics',
+    'recorder_only',
     'node_name',
     'node_names',
     'system_endpoints',
@@ -77,6 +78,11 @@ RECORDING_MODES = ('direct', 'topics')
 RECORDER_ONLY = ('plant_state', 'plant_internals', 'controller_state')
 """Follower-topic leaves no node but the recorder reads (published on DDS with direct recording only
 when ``live_streams`` is set)."""
+
+
+def recorder_only(topic: str) -> bool:
+    """Whether ``topic`` (``arm_1/plant_state``, absolute or relative) is one of :data:`RECORDER_ONLY`."""
+    return topic.rsplit('/', 1)[-1] in RECORDER_ONLY
 
 
 @dataclass(frozen=True)

@@ -97,6 +97,9 @@ class RecorderNode(RunNode):
             if self.recording == 'topics':
                 live = partial(self._on_liveliness, topic in self._plant_topics, topic)
                 self.subscription(topic, partial(self._on_message, cid, pos, stamp), liveliness=live)
+        recorded = {topic for topic, _ in self.topics}
+        self._published_by = {node: ['/' + e.topic for e in eps if e.direction == 'pub' and '/' + e.topic in recorded]
+                              for node, eps in graph_spec.system_endpoints(sc.topology, self.recording).items()}
         self.n_bad_frames = 0
         self._server: RecordServer | None = None
         if self.recording == 'direct':
@@ -193,12 +196,7 @@ class RecorderNode(RunNode):
         """The recorded topics node ``name`` publishes (the plant: one stands for all), ``None`` if not ours."""
         if name == 'plant':
             return ['/arm_1/plant_state']
-        if name == 'leader':
-            return [TOPIC_REFERENCE]
-        if name.startswith('follower_') and name[9:].isdigit() and 1 <= int(name[9:]) <= self.scenario.n_followers:
-            i = name[9:]
-            return [f'/arm_{i}/command', f'/arm_{i}/shared_state', f'/arm_{i}/controller_state']
-        return None
+        return self._published_by.get(name)
 
     def _on_diagnostics(self, data: bytes) -> None:
         if not self._bag_open:  # a node's last diagnostics may come after the bag is closed
