@@ -33,6 +33,8 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import REPO, S0, write_json  # noqa: E402
 
+from hydro_sync_nodes.evaluation.paper import PAPER_CONTROLLERS  # noqa: E402 - the paper's seven laws
+
 COMPARISON_RESULTS = REPO / 'runs' / 'comparison' / 'results.json'
 TARGET_COMPARISON_S = 10.0
 
@@ -58,7 +60,6 @@ def recorded_comparison(path: Path = COMPARISON_RESULTS) -> dict[str, Any] | Non
     return out
 
 
-PAPER_CONTROLLERS = ('ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc')
 TARGET_SCENARIOS = ('s0_step_disturbances', 's1_continuous_disturbance', 's2_p1_mass', 's2_p2_damping', 's2_p3_both',
                     's3_nonideal')
 

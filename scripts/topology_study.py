@@ -25,7 +25,7 @@ def main() -> int:
     parser.add_argument('--doc', type=Path, default=Path('docs/topology_study.md'))
     parser.add_argument('--jobs', type=int, default=None, help='processes (default: every core)')
     parser.add_argument('--sizes', type=int, nargs='+', default=list(study.SIZES))
-    parser.add_argument('--controllers', nargs='+', default=list(study.CONTROLLERS))
+    parser.add_argument('--controllers', nargs='+', default=list(study.study_controllers()))
     parser.add_argument('--no-before', action='store_true', help='skip the runs without leader estimators')
     args = parser.parse_args()
     cases = study.study_cases(sizes=args.sizes, controllers=args.controllers, before=not args.no_before)

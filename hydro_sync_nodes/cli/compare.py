@@ -149,6 +149,8 @@ def run(args: argparse.Namespace) -> int:
           f'results: {args.out / "results.md"}, {args.out / "results.csv"}, {args.out / "results.json"}')
     for s in result.skipped:
         print(f'skipped {s["controller"]} on {s["scenario"]} (gains {s["gains"]}): {s["reason"]}')
+    for note in result.info.get('notes', []):
+        print(note)
     bad = [r for r in runs if r.status != 'completed']
     if args.report is not None:
         from ..evaluation.report import generate_report

@@ -9,7 +9,8 @@ from typing import Sequence
 from .. import __version__
 from ..signals import exit_code, restore_default_sigint
 from ..core.errors import ConfigError, CoreError
-from .common import EXIT_BAD_INPUT, EXIT_FAILURE, error
+from ..core.plugins import FAILURE_HOOKS
+from .common import EXIT_BAD_INPUT, EXIT_FAILURE, error, warning
 
 __all__ = ['build_parser', 'main']
 
@@ -48,6 +49,8 @@ def _output_closed() -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     restore_default_sigint()  # Ctrl-C and kill -INT work even where the parent shell ignored SIGINT
+    if warning not in FAILURE_HOOKS:  # a plugin
+        FAILURE_HOOKS.append(warning)  # a plugin that fails to load is named, and the rest works
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

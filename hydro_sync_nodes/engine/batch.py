@@ -17,7 +17,7 @@ bit the run :func:`~hydro_sync_nodes.engine.simulate.simulate` makes of ``scenar
 (tested), metadata included.
 
 Not supported (the per-step engine runs them): plants without a lane form (only the normalized
-cylinder has one), link faults.
+cylinder has one), controllers without one (``Controller.lane_form``), link faults.
 """
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.controllers import CONTROLLERS
 from ..core.controllers.common import lane_params, stack_params
 from ..core.errors import ConfigError
 from ..core.nonideal import Actuator, LaneActuator, LaneSensor
@@ -50,11 +51,14 @@ def batch_key(scenario: Scenario) -> str:
     """What runs of one batch must share: the resolved scenario without :data:`BATCH_VARYING` and
     without the controller's numeric gains (those may differ too; its options may not).
 
-    Raises ConfigError for a scenario that cannot run in a batch at all (link faults, a plant
-    without a lane form).
+    Raises ConfigError for a scenario that cannot run in a batch at all (link faults, a plant or
+    a controller without a lane form).
     """
     if scenario.links:
         raise ConfigError(f'scenario {scenario.name!r} has link faults, which batch mode does not support')
+    if not CONTROLLERS.lookup(scenario.controller.name).lane_form:
+        raise ConfigError(f'controller {scenario.controller.name!r} has no lane form (Controller.lane_form), '
+                          'which batch mode needs')
     plant = scenario.true_plant(0)
     type(plant).lanes([plant])  # raises for plants without a lane form
     data = scenario.resolved()

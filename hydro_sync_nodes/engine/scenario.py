@@ -629,7 +629,11 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
     ni.done()
 
     cs = top.section('controller')
-    cname = cs.string('name', choices=tuple(sorted(CONTROLLERS)))
+    cname = cs.string('name')
+    try:
+        CONTROLLERS.lookup(cname)
+    except ConfigError as exc:
+        raise cs.fail('name', str(exc)) from None
     cparams_raw = cs.mapping('params', {})
     try:
         cparams = make_params(cname, cparams_raw)

@@ -19,19 +19,19 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ..core.controllers import make_params
-from .config import (DEFAULT_CONTROLLERS, DEFAULT_SEEDS, SPEC_GAINS, ComparisonConfig, GainSet, ScenarioEntry,
+from .config import (DEFAULT_SEEDS, SPEC_GAINS, ComparisonConfig, GainSet, ScenarioEntry,
                      TuningSpec, display_path, gain_set_from_dir, load_comparison, parse_controllers, read_gain_file)
 from .executors import Executor, ProcessExecutor
 from .formats import (COLUMN_HELP, COLUMN_LABELS, CSV_FIELDS, RESULTS_FORMAT, format_csv, format_json, format_markdown,
                       read_results, write_results)
 from .rows import METRIC_FIELDS, Row
-from .runs import (BATCH_MAX_RUNS, ProgressFn, RunTask, bag_name, batches, estimated_cost, execute, execute_batch,
+from .runs import (BATCH_MAX_RUNS, tasks_alone_note, ProgressFn, RunTask, bag_name, batches, estimated_cost, execute, execute_batch,
                    clear_output, plan_runs, run_tasks, score_run)
 from .summary import ComparisonResult, merge_results, summarize
 from .tuning import tune_gains
 
 __all__ = [
-    'BATCH_MAX_RUNS', 'COLUMN_HELP', 'COLUMN_LABELS', 'CSV_FIELDS', 'DEFAULT_CONTROLLERS', 'DEFAULT_SEEDS',
+    'BATCH_MAX_RUNS', 'COLUMN_HELP', 'COLUMN_LABELS', 'CSV_FIELDS', 'DEFAULT_SEEDS',
     'METRIC_FIELDS', 'RESULTS_FORMAT', 'SPEC_GAINS', 'ComparisonConfig', 'ComparisonResult', 'GainSet', 'Row',
     'RunTask', 'ScenarioEntry', 'TuningSpec', 'bag_name', 'batches', 'display_path', 'estimated_cost', 'execute',
     'execute_batch', 'format_csv', 'format_json', 'format_markdown', 'gain_set_from_dir',
@@ -101,6 +101,9 @@ def run_comparison(
         'gain_sets': [_gain_set_info(g, config.controllers) for g in config.gain_sets],
         'report': dict(config.report),
     }
+    note = tasks_alone_note(tasks, batch)
+    if note:
+        info['notes'] = [note]
     if config.draws is not None:
         info['draws'] = {'count': config.draws.count, 'seed': config.draws.seed,
                          'initial_positions': list(config.draws.initial_positions),

@@ -25,15 +25,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from ..core.controllers import CONTROLLERS, make_params
+from ..core.controllers import CONTROLLERS, default_controllers, make_params
+from ..core.controllers.base import gain_file_path
 from ..core.errors import ConfigError, did_you_mean, reject_unknown_keys
 from ..engine.scenario import Scenario, load_scenario, merge_config, scenario_from_dict
 from ..engine.yamlio import load_yaml_file
 
 __all__ = [
-    'DEFAULT_CONTROLLERS',
     'DEFAULT_SEEDS',
-    'DEFAULT_TUNED_GAINS',
     'DrawSpec',
     'apply_draw',
     'SPEC_GAINS',
@@ -43,6 +42,7 @@ __all__ = [
     'TUNING_OBJECTIVES',
     'TUNING_SAMPLERS',
     'TuningSpec',
+    'default_tuned_gains',
     'display_path',
     'gain_set_from_dir',
     'load_comparison',
@@ -52,8 +52,6 @@ __all__ = [
 
 #: Name of the built-in gain set: every controller's ``Params`` defaults (spec values).
 SPEC_GAINS = 'spec'
-#: Controllers compared by default: every registered law except the feedforward-only reference.
-DEFAULT_CONTROLLERS: tuple[str, ...] = tuple(name for name in CONTROLLERS if name != 'nominal')
 #: Default number of seeds of a noise-driven scenario.
 DEFAULT_SEEDS = 10
 
@@ -148,12 +146,11 @@ class GainSet:
     missing: tuple[str, ...] = ()
 
 
-#: Tuned gains of every position-stage law when a config names none (a scenario file given to ``tune``).
-DEFAULT_TUNED_GAINS: dict[str, tuple[str, ...]] = {
-    'ftsmc': ('lambda1', 'K2', 'gamma_a'), 'smc': ('K', 'lam'), 'etasmc': ('K0', 'gamma_K', 'lam'),
-    'pid': ('Kp', 'Ki', 'Kd'), 'fixed_time_smc': ('k1', 'k2', 'lam'), 'dobc': ('lam', 'k_s', 'L'),
-    'asmc': ('K0', 'gamma_K', 'lam'),
-}
+def default_tuned_gains() -> dict[str, tuple[str, ...]]:
+    """Tuned gains of every law that declares them (``Controller.tuned_gains``), for a config that names none."""
+    return {name: cls.tuned_gains for name, cls in CONTROLLERS.items() if cls.tuned_gains}
+
+
 #: Samplers of the tuning studies: Optuna's TPE, and random search as the baseline.
 TUNING_SAMPLERS = ('tpe', 'random')
 #: Tuning objectives: ``pareto`` (tracking error and energy, two objectives), ``single`` (error, energy capped).
@@ -272,9 +269,10 @@ def parse_controllers(text: str | Sequence[str] | None, source: str = 'controlle
     if names == ['all']:
         return tuple(CONTROLLERS)
     for n in names:
-        if n not in CONTROLLERS:
-            raise ConfigError(f'{source}: unknown controller {n!r}{did_you_mean(n, CONTROLLERS)}; '
-                              f'expected one of {sorted(CONTROLLERS)}')
+        try:
+            CONTROLLERS.lookup(n)
+        except ConfigError as exc:
+            raise ConfigError(f'{source}: {exc}') from None
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
         raise ConfigError(f'{source}: controller {dup!r} is listed twice')
@@ -318,12 +316,15 @@ def _gain_set(raw: Any, where: str, base_dir: Path, controllers: Sequence[str]) 
 
 def gain_set_from_dir(name: str, directory: Path, controllers: Sequence[str],
                       scenarios: tuple[str, ...] | None = None) -> GainSet:
-    """Gain set from ``directory/<controller>.yaml`` files; controllers without a file are ``missing``."""
+    """Gain set from ``directory/<controller>.yaml`` files, else the law's own tuned gains
+    (``Controller.gain_file``); controllers with neither are ``missing``."""
     if not directory.is_dir():
         raise ConfigError(f'{directory}: gain directory not found (`hydrosync tune CONFIG` writes it)')
     params, missing = {}, []
     for c in controllers:
         path = directory / f'{c}.yaml'
+        if not path.is_file():
+            path = gain_file_path(CONTROLLERS[c]) or path
         if path.is_file():
             params[c] = read_gain_file(path, c)
         else:
@@ -360,9 +361,10 @@ def _tuning(raw: Any, where: str, base_dir: Path) -> TuningSpec:
         raise ConfigError(f'{where}.gains: must map controller names to lists of parameter names')
     checked: dict[str, tuple[str, ...]] = {}
     for c, names in gains.items():
-        if c not in CONTROLLERS:
-            raise ConfigError(f'{where}.gains: unknown controller {c!r}{did_you_mean(c, CONTROLLERS)}; '
-                              f'expected one of {sorted(CONTROLLERS)}')
+        try:
+            CONTROLLERS.lookup(c)
+        except ConfigError as exc:
+            raise ConfigError(f'{where}.gains: {exc}') from None
         fields = {f.name: f for f in dataclasses.fields(CONTROLLERS[c].Params)}
         if not isinstance(names, list) or not 1 <= len(names) <= 3:
             raise ConfigError(f'{where}.gains.{c}: must list 1 to 3 parameter names, got {names!r}')
@@ -440,7 +442,7 @@ def load_comparison(
     n_seeds = seeds or DEFAULT_SEEDS
     entries = tuple(_entry(p, duration=duration, seeds=n_seeds) for p in paths)
     _check_unique(entries, 'CONFIG')
-    ctrl = chosen or DEFAULT_CONTROLLERS
+    ctrl = chosen or default_controllers()
     sets = _resolve_gain_sets(gains, {SPEC_GAINS: GainSet(SPEC_GAINS, SPEC_GAINS, {})}, ctrl, Path('.'), 'gains')
     return ComparisonConfig(name='comparison', description='', scenarios=entries, controllers=ctrl,
                             gain_sets=sets, seeds=n_seeds, source=', '.join(display_path(p) for p in paths))
@@ -491,7 +493,7 @@ def _load_comparison_file(path: Path, controllers: tuple[str, ...] | None, seeds
         raise ConfigError(f'{where}.seeds: must be an integer >= 1, got {cfg_seeds!r}')
     n_seeds = seeds or cfg_seeds
     draw_spec = _draws(raw.get('draws'), f'{where}.draws', seeds)
-    ctrl = controllers or parse_controllers(raw.get('controllers'), f'{where}.controllers') or DEFAULT_CONTROLLERS
+    ctrl = controllers or parse_controllers(raw.get('controllers'), f'{where}.controllers') or default_controllers()
     items = raw.get('scenarios')
     if not isinstance(items, list) or not items:
         raise ConfigError(f'{where}.scenarios: must be a non-empty list of {{file: ...}} entries')

@@ -26,7 +26,6 @@ from .paper import PAPER, PAPER_CONTROLLERS
 from .report_arc import arc_data, arc_section, arc_summary
 from .report_robust import explain_differences, finite_time_lines, partial_graph_section, robust_section
 from .report_view import (
-    LABELS,
     ResultsView,
     compare_pairs,
     fmt,
@@ -480,8 +479,9 @@ def _figure_recovery(result: ComparisonResult, res: ResultsView, mapping: Mappin
         return None
     from .plots import plot_recovery
 
+    names = {name for _, series in panels for name in series}
     return plot_recovery(figures_dir / 'position_stage_errors.png', panels, eps=eps, injections=injections,
-                         labels=LABELS)
+                         labels={c: label(c) for c in names})
 
 
 def _section_tables(lines: list[str], res: ResultsView, mapping: Mapping[str, Any], gains: Sequence[str],

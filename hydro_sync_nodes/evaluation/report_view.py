@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from ..core.controllers import make_params
+from ..core.controllers import CONTROLLERS, label_of, make_params
 from .cells import is_finite
 from .config import SPEC_GAINS
 from .formats import summary_cell
@@ -19,18 +19,16 @@ from .paper import PAPER_CONTROLLERS
 from .rows import Row
 from .summary import ComparisonResult
 
-__all__ = ['LABELS', 'ResultsView', 'compare_pairs', 'fmt', 'join_words', 'label', 'num_list', 'ordering',
+__all__ = ['ResultsView', 'compare_pairs', 'fmt', 'join_words', 'label', 'num_list', 'ordering',
            'pairs_sentence', 'rel_path', 'spread']
 
-#: How the report names each controller.
-LABELS = {'ftsmc': 'FTSMC(C)', 'smc': 'SMC', 'etasmc': 'ETASMC', 'pid': 'PID', 'fixed_time_smc': 'Fixed-Time',
-          'dobc': 'DOBC', 'asmc': 'ASMC', 'arc': 'ARC', 'nominal': 'nominal'}
 #: Printed precision of each ordered metric (values equal at it are ties).
 _ORDER_FORMATS = {'rmse': '.5f', 'st2': '.3f', 'energy_u2': '.3f'}
 
 
 def label(c: str) -> str:
-    return LABELS.get(c, c)
+    """How tables and figures name controller ``c``: its declared label (``Controller.label``)."""
+    return label_of(CONTROLLERS[c]) if c in CONTROLLERS else c
 
 
 class ResultsView:

@@ -16,7 +16,7 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
 from .executors import Executor, ProcessExecutor
 from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, Row
 
-__all__ = ['BATCH_MAX_RUNS', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'clear_output', 'estimated_cost',
+__all__ = ['BATCH_MAX_RUNS', 'alone_note', 'runs_alone', 'tasks_alone_note', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'clear_output', 'estimated_cost',
            'execute',
            'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'score_run', 'task_from_data']
 
@@ -115,6 +115,27 @@ def plan_runs(config: ComparisonConfig, *, bags: bool = True) -> tuple[list[RunT
                     tasks.append(make_task(len(tasks), entry, c, gs.params.get(c, {}), seed, gs.name, bag,
                                            f'gains {gs.name}'))
     return tasks, skipped
+
+
+def runs_alone(controller: str, plant_kind: str) -> bool:
+    """True if runs of ``controller`` on ``plant_kind`` run one by one only because the law has no lane
+    form (``Controller.lane_form``) while the plant has one."""
+    return not CONTROLLERS[controller].lane_form and plant_class(plant_kind).lane_form
+
+
+def alone_note(controllers: Iterable[str]) -> str | None:
+    """The one line that says which controllers' runs ran one by one for want of a lane form (None: none)."""
+    alone = sorted(set(controllers))
+    if not alone:
+        return None
+    return (f'note: {", ".join(alone)} {"has" if len(alone) == 1 else "have"} no lane form: '
+            f'{"its" if len(alone) == 1 else "their"} runs ran one by one (batch mode runs the others; the rows are the same)')
+
+
+def tasks_alone_note(tasks: Sequence[RunTask], batch: bool = True) -> str | None:
+    """:func:`alone_note` of the controllers of ``tasks`` that run alone for want of a lane form."""
+    return alone_note(t.controller for t in tasks if batch and t.batch is None
+                      and runs_alone(t.controller, t.data['plant']['kind']))
 
 
 def _batch_of(scenario: Scenario) -> str | None:

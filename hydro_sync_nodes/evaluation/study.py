@@ -52,7 +52,7 @@ from .cells import csv_table, is_finite
 from .config import SPEC_GAINS, display_path, gain_set_from_dir, parse_controllers
 from .executors import Executor, ProcessExecutor
 from .rows import METRIC_FIELDS, Row
-from .runs import ProgressFn, RunTask, clear_output, run_tasks, task_from_data
+from .runs import ProgressFn, RunTask, clear_output, run_tasks, task_from_data, tasks_alone_note
 from .summary import bootstrap_ci
 
 __all__ = ['DESIGNS', 'FACTORS', 'SUMMARY_METRICS', 'StudyConfig', 'StudyPoint', 'load_study', 'plan_study',
@@ -316,6 +316,9 @@ def run_study(config: StudyConfig, out_dir: str | Path, *, jobs: int = 1, execut
     if progress is not None:
         progress(f'{config.name}: {len(config.points)} points x {len(config.topologies)} topologies x '
                  f'{len(config.controllers)} controllers = {len(tasks)} runs ({config.design})')
+    note = tasks_alone_note(tasks, batch)
+    if note and progress is not None:
+        progress(note)
     start = time.perf_counter()
     rows = run_tasks(tasks, str(out), jobs, progress, batch=batch, executor=executor)
     wall = time.perf_counter() - start

@@ -30,16 +30,22 @@ from typing import Any
 
 import numpy as np
 
+from ..core.controllers import CONTROLLERS, default_controllers
 from ..engine.batch import batch_key, simulate_batch
 from ..engine.scenario import Scenario, _load_with_bases, scenario_from_dict
 from .cells import md_table
 from .smoothness import LIMITS, smoothness
 
-__all__ = ['CONTROLLERS', 'StudyCase', 'apply_tracking_rule', 'before_after', 'case_scenario', 'pass_shares',
+__all__ = ['study_controllers', 'StudyCase', 'apply_tracking_rule', 'before_after', 'case_scenario', 'pass_shares',
            'random_graph', 'render', 'run_study', 'study_cases', 'study_scenarios', 'write']
 
 REPO = Path(__file__).resolve().parents[2]
-CONTROLLERS = ('ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc')
+
+
+def study_controllers() -> tuple[str, ...]:
+    """The laws the study runs by default: every one compared by default that applies to its position-stage plant."""
+    return tuple(c for c in default_controllers() if 'position' in CONTROLLERS[c].stages)
+
 TOPOLOGIES = ('chain', 'ring', 'star', 'random')
 SIZES = (3, 5, 10, 20)
 RANDOM_SIZE = 10
@@ -137,12 +143,13 @@ def case_scenario(case: StudyCase, duration: float = DURATION, seed: int = 1) ->
 
 
 def study_cases(topologies: Iterable[str] = TOPOLOGIES, sizes: Iterable[int] = SIZES,
-                pinnings: Iterable[str] = PINNINGS, controllers: Iterable[str] = CONTROLLERS,
+                pinnings: Iterable[str] = PINNINGS, controllers: Iterable[str] | None = None,
                 disturbances: Iterable[str] = DISTURBANCES, nonideal: Iterable[str] = NONIDEAL,
                 before: bool = False) -> list[StudyCase]:
     """The grid; the random graph enters at :data:`RANDOM_SIZE` only. ``before`` adds every partially
     pinned case with step disturbances and no non-idealities once more without leader estimators."""
     sizes = tuple(sizes)
+    controllers = study_controllers() if controllers is None else tuple(controllers)
     cases = [StudyCase(t, n, *rest) for t in topologies
              for n in ((RANDOM_SIZE,) if t == 'random' else sizes)
              for rest in itertools.product(pinnings, controllers, disturbances, nonideal)]
@@ -244,7 +251,8 @@ def pass_shares(rows: Sequence[dict[str, Any]]) -> list[list[Any]]:
 
 
 def _controllers(rows: Sequence[dict[str, Any]]) -> list[str]:
-    return sorted({r['controller'] for r in rows}, key=lambda c: CONTROLLERS.index(c) if c in CONTROLLERS else 99)
+    order = list(CONTROLLERS)
+    return sorted({r['controller'] for r in rows}, key=lambda c: order.index(c) if c in order else len(order))
 
 
 def before_after(rows: Sequence[dict[str, Any]], disturbance: str = 'steps', nonideal: str = 'none') -> list[list[Any]]:

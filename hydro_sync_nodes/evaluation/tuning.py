@@ -44,12 +44,12 @@ from ..core.controllers import CONTROLLERS, make_params
 from ..core.errors import ConfigError
 from ..engine.yamlio import dump_yaml
 from .cells import csv_table, is_finite
-from .config import (DEFAULT_TUNED_GAINS, TUNING_OBJECTIVES, TUNING_SAMPLERS, ComparisonConfig, DrawSpec,
-                     ScenarioEntry, TuningSpec, display_path)
+from .config import (TUNING_OBJECTIVES, TUNING_SAMPLERS, ComparisonConfig, DrawSpec,
+                     ScenarioEntry, TuningSpec, default_tuned_gains, display_path)
 from .executors import Executor, ProcessExecutor
 from .formats import json_value
 from .rows import Row
-from .runs import ProgressFn, RunTask, make_task, run_tasks
+from .runs import ProgressFn, RunTask, alone_note, make_task, run_tasks, runs_alone
 
 __all__ = ['STORAGE_NAME', 'TUNING_GAINS', 'default_tuning', 'describe_executor', 'open_studies', 'plot_pareto', 'training_entry',
            'trial_values', 'tune_gains']
@@ -66,7 +66,7 @@ def _round_sig(x: float, digits: int) -> float:
 
 def default_tuning(config: ComparisonConfig) -> TuningSpec:
     """The tuning of a config without a ``tuning`` section: its one scenario, the gains of
-    :data:`~.config.DEFAULT_TUNED_GAINS`, box [1/4, 4], no energy cap, out ``controllers/tuned``.
+    :func:`~.config.default_tuned_gains` (each law's ``tuned_gains``), box [1/4, 4], no energy cap, out ``controllers/tuned``.
 
     Raises:
         ConfigError: the config has more than one scenario (which one to tune on is not clear).
@@ -74,7 +74,7 @@ def default_tuning(config: ComparisonConfig) -> TuningSpec:
     if len(config.scenarios) != 1:
         raise ConfigError(f'{config.source}: no tuning section; add comparison.tuning or tune on one scenario file')
     return TuningSpec(scenario=config.scenarios[0].name, budget=16, box=(0.25, 4.0), sample_seed=0,
-                      energy_cap=math.inf, gains=dict(DEFAULT_TUNED_GAINS), out=Path('controllers/tuned'))
+                      energy_cap=math.inf, gains=default_tuned_gains(), out=Path('controllers/tuned'))
 
 
 def training_entry(config: ComparisonConfig, spec: TuningSpec) -> ScenarioEntry:
@@ -323,6 +323,7 @@ def tune_gains(
             if value not in choices:
                 raise ConfigError(f'--{key} must be one of {", ".join(choices)}, got {value!r}')
             spec = dataclasses.replace(spec, **{key: value})
+    spec = dataclasses.replace(spec, gains={**default_tuned_gains(), **spec.gains})  # the section's own first
     entry = config.scenario(spec.scenario)
     chosen = tuple(controllers) if controllers else tuple(c for c in config.controllers if c in spec.gains)
     if not chosen:
@@ -348,6 +349,9 @@ def tune_gains(
         if progress is not None:
             progress(f'tuning {len(chosen)} controllers: {spec.budget} trials each ({spec.sampler}, {spec.objective} '
                      f'objective) x {spec.train_draws} training draws on {entry.name}; {total_runs} runs')
+            note = alone_note(c for c in chosen if batch and runs_alone(c, entry.data['plant']['kind']))
+            if note:
+                progress(note)
         runs_done = 0
 
         def relay(message: str) -> None:

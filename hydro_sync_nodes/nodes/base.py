@@ -172,10 +172,6 @@ class RunNode(Node):
 
         self.param: dict[str, Any] = {}
         given = getattr(self, '_parameter_overrides', {})
-        unknown = params.unknown_parameters(given)
-        if unknown:
-            raise ConfigError(f'{self.get_name()}: unknown parameter(s) {", ".join(unknown)}; see --help for the '
-                              'parameters of this node')
         for p in params.for_kind(self.kind):
             if p.name == 'use_sim_time':
                 continue
@@ -197,6 +193,16 @@ class RunNode(Node):
             if not self.param[key] > 0.0:
                 raise ConfigError(f'{self.get_name()}: parameter {key} must be > 0 s, got {self.param[key]!r}')
         self.scenario: Scenario = load_scenario(self.param['scenario'])
+        gains = set(self.gain_names()) & set(given)
+        if gains:
+            g = sorted(gains)[0]
+            raise ConfigError(f'{self.get_name()}: parameter {g} is a gain of controller '
+                              f'{self.scenario.controller.name!r}, read-only on the node: set it in the scenario '
+                              f'(controller.params.{g}) so that the run records it')
+        unknown = params.unknown_parameters(given)
+        if unknown:
+            raise ConfigError(f'{self.get_name()}: unknown parameter(s) {", ".join(unknown)}; see --help for the '
+                              'parameters of this node')
         self.dt_ns = self.scenario.dt_ns
         self.n_steps = self.scenario.n_steps
         self.index = index
@@ -236,6 +242,10 @@ class RunNode(Node):
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=self.steady)
 
     # ------------------------------------------------------------------ endpoints
+
+    def gain_names(self) -> tuple[str, ...]:
+        """Names of the ROS parameters that show the law's gains (the follower's; none on other nodes)."""
+        return ()
 
     def create_timer(self, timer_period_sec: float, callback: Any, *args: Any, **kwargs: Any) -> Any:
         """rclpy's ``create_timer``; what the callback publishes in-process is delivered when it returns."""

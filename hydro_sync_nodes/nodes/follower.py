@@ -30,14 +30,18 @@ in the node status.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_estimate_name, leader_joint_name
+from ..core.controllers import CONTROLLERS
 from ..core.errors import ConfigError
+from ..core.schema import ParamSpec, schema
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
 from ..engine.simulate import reaching_entry
@@ -45,13 +49,35 @@ from ..engine.step import NeighbourInbox, ReferenceInbox, command_row
 from .base import ERROR, OK, WARN, RunNode, main_for
 from .wire import joint_state_wire, stamp_ns, trajectory_wire
 
-__all__ = ['FollowerNode', 'main']
+__all__ = ['FollowerNode', 'gain_descriptor', 'main']
 
 _NOTHING = np.zeros(0)
+_GAIN_TYPES = {'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
+               'bool': ParameterType.PARAMETER_BOOL, 'str': ParameterType.PARAMETER_STRING,
+               'floats': ParameterType.PARAMETER_DOUBLE_ARRAY}
+
+
+def gain_descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """The read-only ROS parameter descriptor of one gain: type, range and description from its schema."""
+    desc = ParameterDescriptor(name=spec.name, type=_GAIN_TYPES[spec.kind], read_only=True,
+                               description=spec.description + (f' [{spec.unit}]' if spec.unit else ''),
+                               additional_constraints=spec.range_text())
+    if spec.kind in ('float', 'floats') and (spec.low is not None or spec.high is not None):
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=-math.inf if spec.low is None else float(spec.low),
+            to_value=math.inf if spec.high is None else float(spec.high), step=0.0)]
+    elif spec.kind == 'int' and (spec.low is not None or spec.high is not None):
+        desc.integer_range = [IntegerRange(from_value=-2 ** 63 if spec.low is None else int(math.ceil(spec.low)),
+                                           to_value=2 ** 63 - 1 if spec.high is None else int(math.floor(spec.high)),
+                                           step=0)]
+    return desc
 
 
 class FollowerNode(RunNode):
     kind = 'follower'
+
+    def gain_names(self) -> tuple[str, ...]:
+        return tuple(spec.name for spec in schema(CONTROLLERS.lookup(self.scenario.controller.name).Params))
 
     def __init__(self, index: int | None = None) -> None:
         super().__init__(index)
@@ -70,6 +96,9 @@ class FollowerNode(RunNode):
         self.references = ReferenceInbox()
         ctrl = self.agent.controller
         self.diag_names = tuple(ctrl.diagnostic_names)
+        for spec in schema(type(ctrl.params)):
+            value = getattr(ctrl.params, spec.name)
+            self.declare_parameter(spec.name, list(value) if spec.kind == 'floats' else value, gain_descriptor(spec))
 
         self.js_in = joint_state_wire(measured, len(measured), len(measured), 0)
         self.estimating = self.agent.estimator is not None

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydro_sync_nodes.core.controllers import make_params
+from hydro_sync_nodes.core.controllers import CONTROLLERS, make_params
 from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.engine.batch import batch_key, check_batchable, simulate_batch
 from hydro_sync_nodes.engine.runlog import RunLog
@@ -16,7 +16,7 @@ from hydro_sync_nodes.engine.simulate import simulate
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 
-PAPER_CONTROLLERS = ('ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc')
+LANE_CONTROLLERS = tuple(name for name, cls in CONTROLLERS.items() if cls.lane_form and 'position' in cls.stages)
 ARRAYS = ('measured_position', 'measured_velocity', 'measured_extra', 'command',
           'diagnostics', 'true_position', 'true_velocity', 'applied_input', 'internals')
 
@@ -66,14 +66,32 @@ def _variants(s0_dict: dict, controller: str) -> list[dict]:
     return [base, s1, p3, shifted]
 
 
-@pytest.mark.parametrize('controller', PAPER_CONTROLLERS)
+def test_every_law_with_a_lane_form_is_covered():
+    assert set(LANE_CONTROLLERS) == set(GAIN_SETS) >= {'ftsmc', 'smc', 'etasmc', 'pid', 'fixed_time_smc', 'dobc', 'asmc'}
+
+
+def test_a_law_without_a_lane_form_runs_alone(s0_dict):
+    class Unlaned(type(CONTROLLERS['pid'])):
+        lane_form = False
+
+    scenario = scenario_from_dict({**s0_dict, 'controller': {'name': 'pid'}})
+    original = CONTROLLERS['pid']
+    CONTROLLERS._items['pid'] = Unlaned
+    try:
+        with pytest.raises(ConfigError, match="controller 'pid' has no lane form"):
+            batch_key(scenario)
+    finally:
+        CONTROLLERS._items['pid'] = original
+
+
+@pytest.mark.parametrize('controller', LANE_CONTROLLERS)
 def test_each_lane_equals_its_run_alone(s0_dict, controller):
     scenarios = [scenario_from_dict(d) for d in _variants(s0_dict, controller)]
     for lane, sc in zip(simulate_batch(scenarios), scenarios):
         assert_same_run(lane, simulate(sc))
 
 
-@pytest.mark.parametrize('controller', PAPER_CONTROLLERS)
+@pytest.mark.parametrize('controller', LANE_CONTROLLERS)
 def test_noisy_delayed_saturated_lanes_equal_their_runs_alone(s0_dict, controller):
     data = copy.deepcopy(s0_dict)
     data.update(duration=0.4, controller={'name': controller},
@@ -178,10 +196,11 @@ GAIN_SETS = {  # per controller: lanes with other gains, limits switched on in s
     'fixed_time_smc': [{}, {'k1': 2.0, 'k2': 0.5, 'lam': 1.6}, {'alpha': 0.7, 'beta': 2.0}],
     'dobc': [{}, {'lam': 1.6, 'k_s': 2.5, 'L': 40.0}, {'L': 5.0}],
     'asmc': [{}, {'K0': 2.0, 'gamma_K': 1.0, 'lam': 1.2}, {'K_max': 1.4, 'leakage': 0.5, 'K_min': 1.0}],
+    'nominal': [{}, {'kp': 30.0, 'kd': 8.0}, {'kp': 10.0}],
 }
 
 
-@pytest.mark.parametrize('controller', PAPER_CONTROLLERS)
+@pytest.mark.parametrize('controller', LANE_CONTROLLERS)
 def test_lanes_with_other_gains_equal_their_runs_alone(s0_dict, controller):
     base = _variants(s0_dict, controller)[0]
     scenarios = [scenario_from_dict({**base, 'controller': {'name': controller, 'params': gains}})
@@ -193,7 +212,8 @@ def test_lanes_with_other_gains_equal_their_runs_alone(s0_dict, controller):
     for lane, sc in zip(simulate_batch(scenarios), scenarios):
         assert_same_run(lane, simulate(sc))
     with pytest.raises(ConfigError, match=r"'controller' differs"):  # an option is structure
-        option = {'ftsmc': {'switch': 'sat'}, 'pid': {'antiwindup': 'none'}}.get(controller, {'error': 'consensus'})
+        option = {'ftsmc': {'switch': 'sat'}, 'pid': {'antiwindup': 'none'},
+                  'nominal': {'accel_source': 'estimate'}}.get(controller, {'error': 'consensus'})
         check_batchable([scenarios[0], scenario_from_dict({**base, 'controller': {'name': controller, 'params': option}})])
 
 

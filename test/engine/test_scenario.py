@@ -72,7 +72,7 @@ def _mutations():
         ('unknown plant parameter', set_(['plant', 'params'], {'mas': 1.0}), "'mas'"),
         ('plant parameter wrong type', set_(['plant', 'params'], {'mass': 'heavy'}), "'mass'"),
         ('wrong number of initial positions', set_(['plant', 'initial_positions'], [0.1, 0.2]), 'plant.initial_positions: must have 3 rows'),
-        ('unknown controller', set_(['controller', 'name'], 'magic'), 'controller.name: must be one of'),
+        ('unknown controller', set_(['controller', 'name'], 'magic'), "controller.name: unknown controller 'magic'"),
         ('unknown controller parameter', set_(['controller', 'params'], {'gain_typo': 1.0}), "'gain_typo'"),
         ('disconnected graph', set_(['topology'], {'adjacency': [[0, 0, 0], [0, 0, 0], [0, 0, 0]], 'pinning': [1, 0, 0]}),
          'followers 2, 3 cannot be reached'),

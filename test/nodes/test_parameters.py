@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from hydro_sync_nodes.core.controllers.ftsmc import FtsmcParams
+from hydro_sync_nodes.core.schema import schema
 from hydro_sync_nodes.nodes import params
 from hydro_sync_nodes.nodes.system import ProcessGroup, free_domain_id, node_command, ros_env
 
@@ -88,7 +90,13 @@ names = sorted(wait(client.list_parameters()).result.names)
 values = wait(client.get_parameters(['startup_timeout', 'follower', 'scenario', 'mode'])).values
 described = wait(client.describe_parameters(['startup_timeout'])).descriptors[0]
 refused = wait(client.set_parameters([Parameter('wait_budget', value=0.9)])).results[0]
-print(json.dumps({'names': names, 'startup_timeout': values[0].double_value, 'follower': values[1].integer_value,
+gains = {d.name: {'type': d.type, 'description': d.description, 'read_only': d.read_only,
+                  'constraints': d.additional_constraints,
+                  'range': [[r.from_value, r.to_value] for r in d.floating_point_range]}
+         for d in wait(client.describe_parameters(['K2', 'gamma', 'switch'])).descriptors}
+gains['K2']['value'] = wait(client.get_parameters(['K2'])).values[0].double_value
+gain_refused = wait(client.set_parameters([Parameter('K2', value=9.0)])).results[0]
+print(json.dumps({'gains': gains, 'gain_set_ok': gain_refused.successful, 'names': names, 'startup_timeout': values[0].double_value, 'follower': values[1].integer_value,
                   'scenario': values[2].string_value, 'mode': values[3].string_value,
                   'read_only': described.read_only, 'description': described.description,
                   'set_ok': refused.successful, 'set_reason': refused.reason}))
@@ -112,3 +120,19 @@ def test_ros2_param_sees_the_read_only_parameters(config, tmp_path):
     assert (got['startup_timeout'], got['follower'], got['scenario'], got['mode']) == (30.0, 2, str(config), 'lockstep')
     assert got['read_only'] and got['description'].startswith('wall time to wait')
     assert not got['set_ok'] and 'read-only' in got['set_reason']
+    # the law's gains, described from its parameter schema (scenario S0: ftsmc with K2 = 5)
+    gains = got['gains']
+    assert set(schema(FtsmcParams)) and {s.name for s in schema(FtsmcParams)} <= set(got['names'])
+    assert gains['K2'] == {'type': 3, 'description': 'linear reaching gain [1/s]', 'read_only': True,
+                           'constraints': '>= 0', 'range': [[0.0, float('inf')]], 'value': 5.0}
+    assert gains['gamma']['constraints'] == 'in (0, 1)' and gains['gamma']['range'] == [[0.0, 1.0]]
+    assert gains['switch']['type'] == 4 and gains['switch']['constraints'] == "one of ('tanh', 'sat', 'sign')"
+    assert not got['gain_set_ok']
+
+
+def test_a_gain_given_to_a_follower_is_refused_with_where_to_set_it(config):
+    proc = _node('follower', '-p', f'scenario:={config}', '-p', 'follower:=1', '-p', 'K2:=3.0')
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == (
+        "hydro_sync_nodes: error: follower_1: parameter K2 is a gain of controller 'ftsmc', read-only on the node: "
+        'set it in the scenario (controller.params.K2) so that the run records it')

@@ -1,5 +1,5 @@
 """Follower controllers (pure numpy) and their registry."""
-from .base import Controller
-from .registry import CONTROLLERS, make_controller, make_params, register
+from .base import Controller, label_of
+from .registry import CONTROLLERS, default_controllers, make_controller, make_params, register
 
-__all__ = ['CONTROLLERS', 'Controller', 'make_controller', 'make_params', 'register']
+__all__ = ['CONTROLLERS', 'Controller', 'default_controllers', 'label_of', 'make_controller', 'make_params', 'register']

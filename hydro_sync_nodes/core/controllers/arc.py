@@ -44,7 +44,6 @@ Without a leader sample the reference becomes the current pose at rest and adapt
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +52,7 @@ from .. import exact
 from ..errors import ConfigError
 from ..models import ArmStageModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import check_dt
@@ -89,51 +89,39 @@ class ArcParams:
         valve_guard: smallest denominator of the valve inversion [m^2/(s V)], > 0.
     """
 
-    k1: float = 200.0
-    K2: tuple[float, ...] = (310.0, 250.0, 240.0)
-    K3: tuple[float, ...] = (310.0, 250.0, 240.0)
-    k_o1: float = 500.0
-    K_o2: tuple[float, ...] = (500.0, 1000.0, 1000.0)
-    K_o2s: tuple[float, ...] = (0.0, 0.0, 0.0)
-    k_os: float = 0.0
-    k_s2: float = 0.0
-    k_s3: float = 0.0
-    Gamma: tuple[float, ...] = (1.0, 100.0, 20.0, 1.0, 3.0e-4)
-    Gamma_o: tuple[float, ...] = (100.0, 100.0, 100.0, 100.0)
-    theta0: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 2.0e8)
-    theta_min: tuple[float, ...] = (0.0, -500.0, -500.0, -500.0, 1.0e8)
-    theta_max: tuple[float, ...] = (50.0, 500.0, 500.0, 500.0, 5.0e8)
-    beta_scale: float = 1.0e8
-    fd_step: float = 1.0e-6
-    jerk_feedforward: bool = True
-    u_limit: float = 10.0
-    valve_guard: float = 1.0e-9
+    k1: float = param(200.0, 'position-error gain', unit='1/s', gt=0.0)
+    K2: tuple[float, ...] = param((310.0, 250.0, 240.0), 'step-1 gains (3)', unit='N m s/rad', gt=0.0)
+    K3: tuple[float, ...] = param((310.0, 250.0, 240.0), 'step-2 gains (3)', unit='1/s', gt=0.0)
+    k_o1: float = param(500.0, 'observer position gain', unit='1/s', gt=0.0)
+    K_o2: tuple[float, ...] = param((500.0, 1000.0, 1000.0), 'observer velocity gains (3)', unit='N m s/rad', gt=0.0)
+    K_o2s: tuple[float, ...] = param((0.0, 0.0, 0.0), 'extra nonlinear observer gains (3)', unit='N m s/rad', ge=0.0)
+    k_os: float = param(0.0, 'robust observer feedback T_os = k_os e_o2', unit='N m s/rad', ge=0.0)
+    k_s2: float = param(0.0, 'constant step-1 robust gain', ge=0.0)
+    k_s3: float = param(0.0, 'constant step-2 robust gain', ge=0.0)
+    Gamma: tuple[float, ...] = param((1.0, 100.0, 20.0, 1.0, 3.0e-4),
+                                     'adaptation gains (5) for m_L, T_n1..3, beta_e / beta_scale', ge=0.0)
+    Gamma_o: tuple[float, ...] = param((100.0, 100.0, 100.0, 100.0), 'observer adaptation gains (4) for m_L, T_n1..3',
+                                       ge=0.0)
+    theta0: tuple[float, ...] = param((0.0, 0.0, 0.0, 0.0, 2.0e8), 'initial estimates (5) [m_L, T_n (3), beta_e]',
+                                      unit='kg, N m (3), Pa')
+    theta_min: tuple[float, ...] = param((0.0, -500.0, -500.0, -500.0, 1.0e8), 'lower bounds (5) of the estimates',
+                                         unit='kg, N m (3), Pa')
+    theta_max: tuple[float, ...] = param((50.0, 500.0, 500.0, 500.0, 5.0e8), 'upper bounds (5) of the estimates',
+                                         unit='kg, N m (3), Pa')
+    beta_scale: float = param(1.0e8, 'unit of the adapted theta_3 = beta_e / beta_scale', unit='Pa', gt=0.0)
+    fd_step: float = param(1.0e-6, 'step of the central difference for dP_Ldc/dt', unit='s', gt=0.0)
+    jerk_feedforward: bool = param(True, 'include the reference jerk (backward difference) in dP_Ldc/dt')
+    u_limit: float = param(10.0, 'valve command saturation', unit='V', gt=0.0)
+    valve_guard: float = param(1.0e-9, 'smallest denominator of the valve inversion', unit='m^2/(s V)', gt=0.0)
 
     def validate(self) -> None:
-        for name in ('k1', 'k_o1', 'beta_scale', 'fd_step', 'u_limit', 'valve_guard'):
-            value = getattr(self, name)
-            if not (value > 0.0 and math.isfinite(value)):
-                raise ConfigError(f'{name} must be a finite number > 0, got {value}')
-        for name in ('k_os', 'k_s2', 'k_s3'):
-            value = getattr(self, name)
-            if not (value >= 0.0 and math.isfinite(value)):
-                raise ConfigError(f'{name} must be a finite number >= 0, got {value}')
-        for name, size, positive in (('K2', 3, True), ('K3', 3, True), ('K_o2', 3, True), ('K_o2s', 3, False),
-                                     ('Gamma', 5, False), ('Gamma_o', 4, False), ('theta0', 5, False),
-                                     ('theta_min', 5, False), ('theta_max', 5, False)):
+        for name, size in (('K2', 3), ('K3', 3), ('K_o2', 3), ('K_o2s', 3), ('Gamma', 5), ('Gamma_o', 4),
+                           ('theta0', 5), ('theta_min', 5), ('theta_max', 5)):
             value = getattr(self, name)
             if len(value) != size:
                 hint = ' (drop the fifth entry 0 of the paper: no beta_e adaptation in the observer)' \
                     if name == 'Gamma_o' and len(value) == 5 else ''
                 raise ConfigError(f'{name} must have {size} entries, got {len(value)}{hint}')
-            if not all(math.isfinite(v) for v in value):
-                raise ConfigError(f'{name} must be finite, got {list(value)}')
-            if name in ('theta0', 'theta_min', 'theta_max'):
-                continue
-            if positive and not all(v > 0.0 for v in value):
-                raise ConfigError(f'{name} must be > 0, got {list(value)}')
-            if not positive and not all(v >= 0.0 for v in value):
-                raise ConfigError(f'{name} must be >= 0, got {list(value)}')
         lo, hi, th0 = self.theta_min, self.theta_max, self.theta0
         if not all(lo[k] <= hi[k] for k in range(5)):
             raise ConfigError(f'theta_min must be <= theta_max elementwise, got {list(lo)} and {list(hi)}')
@@ -176,6 +164,7 @@ class ArcController(Controller):
     """Observer-based ARC of the swing/boom/stick arm (spec 11); the reference is ``inp.leader``."""
 
     name = 'arc'
+    label = 'ARC'
     stages = ('arm3',)
     Params = ArcParams
     needs_leader = True

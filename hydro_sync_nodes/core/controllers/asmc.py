@@ -17,9 +17,10 @@ from .. import lanes
 from ..errors import ConfigError
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
-from .baseline import BaselineController, check_common
-from .common import SWITCHES, check_dt, make_switch
+from .baseline import BaselineController
+from .common import ACCEL_SOURCES, ERROR_MODES, SWITCHES, check_dt, make_switch
 
 __all__ = ['AsmcController', 'AsmcParams']
 
@@ -46,41 +47,34 @@ class AsmcParams:
             pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
-    K0: float = 1.2
-    gamma_K: float = 2.0
-    phi: float = 0.05
-    lam: float = 0.8
-    switch: str = 'sat'
-    dead_zone: bool = False
-    leakage: float = 0.1
-    K_min: float = 0.0
-    K_max: float = 0.0
-    feedforward: bool = True
-    error: str = 'auto'
-    accel_source: str = 'leader'
+    K0: float = param(1.2, 'initial switching gain K_hat(0)', unit='valve units (rad/s^2 on the angle stage)', ge=0.0)
+    gamma_K: float = param(2.0, 'adaptation rate of K_hat', unit='1/(s * unit of s)', ge=0.0)
+    phi: float = param(0.05, 'boundary-layer width', unit='unit of s', gt=0.0)
+    lam: float = param(0.8, 'sliding-surface slope', unit='1/s', gt=0.0)
+    switch: str = param('sat', 'switching function replacing sign(s) (spec: sat)', choices=SWITCHES)
+    dead_zone: bool = param(False, 'adapt only while |s| > phi')
+    leakage: float = param(0.1, 'leakage rate sigma towards K0 (0: none)', unit='1/s', ge=0.0)
+    K_min: float = param(0.0, 'lower bound of K_hat, <= K0', ge=0.0)
+    K_max: float = param(0.0, 'upper bound of K_hat, >= K0 (0: unbounded)')
+    feedforward: bool = param(True, 'use the model feedforward u_eq')
+    error: str = param('auto', 'error definition (auto: tracking where pinned, else consensus)', choices=ERROR_MODES)
+    accel_source: str = param('leader', "source of the neighbours' accelerations (leader: a_0 where pinned)",
+                              choices=ACCEL_SOURCES)
 
     def validate(self) -> None:
-        if not self.K0 >= 0.0:
-            raise ConfigError(f'K0 must be >= 0, got {self.K0}')
-        if not self.gamma_K >= 0.0:
-            raise ConfigError(f'gamma_K must be >= 0, got {self.gamma_K}')
-        if not self.phi > 0.0:
-            raise ConfigError(f'phi must be > 0, got {self.phi}')
-        if self.switch not in SWITCHES:
-            raise ConfigError(f'switch must be one of {SWITCHES}, got {self.switch!r}')
-        if not self.leakage >= 0.0:
-            raise ConfigError(f'leakage must be >= 0, got {self.leakage}')
-        if not 0.0 <= self.K_min <= self.K0:
+        if not self.K_min <= self.K0:
             raise ConfigError(f'K_min must be in [0, K0 = {self.K0}], got {self.K_min}')
         if not (self.K_max == 0.0 or self.K_max >= self.K0):
             raise ConfigError(f'K_max must be 0 (unbounded) or >= K0 = {self.K0}, got {self.K_max}')
-        check_common(self)
 
 
 class AsmcController(BaselineController):
     """ASMC, ``u = u_eq - K_hat sat(s/phi)`` with an adaptive gain per joint."""
 
     name = 'asmc'
+    label = 'ASMC'
+    lane_form = True
+    tuned_gains = ('K0', 'gamma_K', 'lam')
     Params = AsmcParams
 
     def __init__(self, params: AsmcParams, local: LocalGraph, model: ControlModel,

@@ -9,7 +9,9 @@ except through ``ControlInput.neighbours``. Given the same inputs it returns the
 """
 from __future__ import annotations
 
+import sys
 from abc import ABC, abstractmethod
+from pathlib import Path
 from typing import Any, ClassVar
 
 from ..errors import ConfigError
@@ -17,7 +19,7 @@ from ..models import ControlModel, model_stage
 from ..nonideal import Actuator
 from ..types import ControlInput, ControlOutput, LocalGraph
 
-__all__ = ['Controller']
+__all__ = ['Controller', 'gain_file_path', 'label_of']
 
 
 class Controller(ABC):
@@ -28,6 +30,9 @@ class Controller(ABC):
         stages: plant families the law applies to (``'position'``, ``'angle'``, ``'arm3'``).
         Params: frozen dataclass of gains with defaults and a ``validate()`` method.
         needs_leader: True if every follower running it must be pinned (``b_i > 0``).
+        label, lane_form, tuned_gains, gain_file, compared_by_default: what tables, batch mode,
+            tuning and comparisons need to know (below); ``Params`` declares its parameters with
+            :func:`~hydro_sync_nodes.core.schema.param`.
 
     The model is the follower's nominal plant; what a law may read of it is the protocol of its
     stage (:mod:`hydro_sync_nodes.core.models`), checked here with the pinning the law needs.
@@ -39,9 +44,21 @@ class Controller(ABC):
     """
 
     name: ClassVar[str]
+    label: ClassVar[str] = ''
+    """Name in tables and figures (the registry name where empty): :func:`label_of`."""
     stages: ClassVar[tuple[str, ...]]
     Params: ClassVar[type]
     needs_leader: ClassVar[bool] = False
+    lane_form: ClassVar[bool] = False
+    """True if one instance can run many runs at once, each value a lane array on its last axis
+    (:mod:`hydro_sync_nodes.core.lanes`): batch mode then runs it; otherwise every run runs alone."""
+    tuned_gains: ClassVar[tuple[str, ...]] = ()
+    """The main gains ``hydrosync tune`` searches (2-3 names of ``Params`` fields); none: not tuned."""
+    gain_file: ClassVar[str] = ''
+    """Tuned gains shipped with the law: a YAML file of ``Params`` overrides, relative to the law's
+    module; a comparison's tuned gain set takes it where its directory has no file for the law."""
+    compared_by_default: ClassVar[bool] = True
+    """Part of a comparison that names no controllers (the nominal law is not)."""
     pinning_hint: ClassVar[str] = ''
     """Appended to the error for a follower that must be pinned but is not."""
 
@@ -80,3 +97,15 @@ class Controller(ABC):
         return arrays the controller does not modify afterwards (a held command may be returned
         again, as long as it is not changed in place). ``inp`` must not be modified.
         """
+
+
+def label_of(cls: type[Controller]) -> str:
+    """The law's name in tables and figures."""
+    return cls.label or cls.name
+
+
+def gain_file_path(cls: type[Controller]) -> Path | None:
+    """The law's own tuned-gain file (``gain_file``, relative to its module), None if it declares none."""
+    if not cls.gain_file:
+        return None
+    return Path(sys.modules[cls.__module__].__file__ or '.').resolve().parent / cls.gain_file

@@ -22,8 +22,6 @@ with every neighbour missing and no leader) the reference becomes "stop where yo
 """
 from __future__ import annotations
 
-import dataclasses
-import math
 from typing import Any
 
 import numpy as np
@@ -34,23 +32,9 @@ from ..models import ControlModel
 from ..nonideal import Actuator
 from ..types import ControlInput, LocalGraph
 from .base import Controller
-from .common import ACCEL_SOURCES, ERROR_MODES, local_errors
+from .common import local_errors
 
-__all__ = ['BaselineController', 'check_common']
-
-
-def check_common(params: Any, *, has_lam: bool = True) -> None:
-    """Validate what every baseline shares: finite numbers, ``lam``, ``error``, ``accel_source``."""
-    for f in dataclasses.fields(params):
-        value = getattr(params, f.name)
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ConfigError(f'{f.name} must be finite, got {value}')
-    if has_lam and not params.lam > 0.0:
-        raise ConfigError(f'lam must be > 0, got {params.lam}')
-    if params.error not in ERROR_MODES:
-        raise ConfigError(f'error must be one of {ERROR_MODES}, got {params.error!r}')
-    if params.accel_source not in ACCEL_SOURCES:
-        raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {params.accel_source!r}')
+__all__ = ['BaselineController']
 
 
 class BaselineController(Controller):

@@ -25,12 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import exact, lanes
-from ..errors import ConfigError
 from ..models import AngleStageModel, ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
-from .baseline import BaselineController, check_common
-from .common import ERROR_MODES, check_dt
+from .baseline import BaselineController
+from .common import ACCEL_SOURCES, ERROR_MODES, check_dt
 
 __all__ = ['OBSERVER_INPUTS', 'DobcController', 'DobcParams', 'ElDisturbanceObserver', 'ScalarDisturbanceObserver']
 
@@ -124,37 +124,28 @@ class DobcParams:
             ``'commanded'``.
     """
 
-    lam: float = 0.8
-    k_s: float = 5.0
-    L: float = 20.0
-    feedforward: bool = True
-    error: str = 'auto'
-    accel_source: str = 'leader'
-    angle_lam: float = 5.0
-    angle_k_s: float = 20.0
-    angle_error: str = 'consensus'
-    observer_input: str = 'applied'
-
-    def validate(self) -> None:
-        check_common(self)
-        if not self.k_s >= 0.0:
-            raise ConfigError(f'k_s must be >= 0, got {self.k_s}')
-        if not self.L > 0.0:
-            raise ConfigError(f'L must be > 0, got {self.L}')
-        if not self.angle_lam > 0.0:
-            raise ConfigError(f'angle_lam must be > 0, got {self.angle_lam}')
-        if not self.angle_k_s >= 0.0:
-            raise ConfigError(f'angle_k_s must be >= 0, got {self.angle_k_s}')
-        if self.angle_error not in ERROR_MODES:
-            raise ConfigError(f'angle_error must be one of {ERROR_MODES}, got {self.angle_error!r}')
-        if self.observer_input not in OBSERVER_INPUTS:
-            raise ConfigError(f'observer_input must be one of {OBSERVER_INPUTS}, got {self.observer_input!r}')
+    lam: float = param(0.8, 'sliding-surface slope on the position stage (spec 4: 0.8)', unit='1/s', gt=0.0)
+    k_s: float = param(5.0, 'linear sliding gain on the position stage', unit='valve units per unit of s', ge=0.0)
+    L: float = param(20.0, 'observer gain (both stages)', unit='1/s', gt=0.0)
+    feedforward: bool = param(True, 'use the model feedforward')
+    error: str = param('auto', 'position-stage errors (auto: tracking where pinned, else consensus)',
+                       choices=ERROR_MODES)
+    accel_source: str = param('leader', "source of the neighbours' accelerations (leader: a_0 where pinned)",
+                              choices=ACCEL_SOURCES)
+    angle_lam: float = param(5.0, 'sliding-surface slope on the angle stage (spec 2.3: 5)', unit='1/s', gt=0.0)
+    angle_k_s: float = param(20.0, 'linear sliding gain on the angle stage (spec 2.3: 20)', unit='1/s', ge=0.0)
+    angle_error: str = param('consensus', 'angle-stage errors (spec 2.3/4.6: consensus)', choices=ERROR_MODES)
+    observer_input: str = param('applied', 'input the observer integrates (applied: after the actuator model)',
+                                choices=OBSERVER_INPUTS)
 
 
 class DobcController(BaselineController):
     """Sliding-surface law with a linear gain plus disturbance-observer compensation."""
 
     name = 'dobc'
+    label = 'DOBC'
+    lane_form = True
+    tuned_gains = ('lam', 'k_s', 'L')
     Params = DobcParams
 
     @classmethod

@@ -21,6 +21,7 @@ from .. import lanes
 from ..errors import ConfigError
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .asmc import AsmcController, AsmcParams
 from .common import check_dt
@@ -40,18 +41,12 @@ class EtasmcParams(AsmcParams):
         max_hold: maximum time between events [s], >= 0 (0: unbounded).
     """
 
-    delta_s: float = 0.02
-    min_inter_event: float = 0.0
-    max_hold: float = 0.0
+    delta_s: float = param(0.02, 'trigger threshold on the change of s since the last event', ge=0.0)
+    min_inter_event: float = param(0.0, 'minimum time between events (0: none)', unit='s', ge=0.0)
+    max_hold: float = param(0.0, 'maximum time between events (0: unbounded)', unit='s', ge=0.0)
 
     def validate(self) -> None:
-        super().validate()
-        if not self.delta_s >= 0.0:
-            raise ConfigError(f'delta_s must be >= 0, got {self.delta_s}')
-        if not self.min_inter_event >= 0.0:
-            raise ConfigError(f'min_inter_event must be >= 0, got {self.min_inter_event}')
-        if not self.max_hold >= 0.0:
-            raise ConfigError(f'max_hold must be >= 0 (0: unbounded), got {self.max_hold}')
+        super().validate()  # the ASMC rules
         if self.max_hold > 0.0 and self.max_hold < self.min_inter_event:
             raise ConfigError(
                 f'max_hold must be >= min_inter_event = {self.min_inter_event}, got {self.max_hold}'
@@ -62,6 +57,9 @@ class EtasmcController(AsmcController):
     """ASMC recomputed at events, held in between; counts events."""
 
     name = 'etasmc'
+    label = 'ETASMC'
+    lane_form = True
+    tuned_gains = ('K0', 'gamma_K', 'lam')
     Params = EtasmcParams
 
     def __init__(self, params: EtasmcParams, local: LocalGraph, model: ControlModel,

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import ConfigError
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
-from .baseline import BaselineController, check_common
-from .common import check_dt, sig_f
+from .baseline import BaselineController
+from .common import ACCEL_SOURCES, ERROR_MODES, check_dt, sig_f
 
 __all__ = ['FixedTimeSmcController', 'FixedTimeSmcParams', 'fixed_time_bound']
 
@@ -41,25 +41,15 @@ class FixedTimeSmcParams:
             pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
-    k1: float = 3.0
-    k2: float = 3.0
-    alpha: float = 0.5
-    beta: float = 1.5
-    lam: float = 0.8
-    feedforward: bool = True
-    error: str = 'auto'
-    accel_source: str = 'leader'
-
-    def validate(self) -> None:
-        if not self.k1 > 0.0:
-            raise ConfigError(f'k1 must be > 0, got {self.k1}')
-        if not self.k2 > 0.0:
-            raise ConfigError(f'k2 must be > 0, got {self.k2}')
-        if not 0.0 < self.alpha < 1.0:
-            raise ConfigError(f'alpha must be in (0, 1), got {self.alpha}')
-        if not self.beta > 1.0:
-            raise ConfigError(f'beta must be > 1, got {self.beta}')
-        check_common(self)
+    k1: float = param(3.0, 'gain of the sig^alpha term', unit='valve units (rad/s^2 on the angle stage)', gt=0.0)
+    k2: float = param(3.0, 'gain of the sig^beta term', gt=0.0)
+    alpha: float = param(0.5, 'exponent of the sig^alpha term', gt=0.0, lt=1.0)
+    beta: float = param(1.5, 'exponent of the sig^beta term', gt=1.0)
+    lam: float = param(0.8, 'sliding-surface slope', unit='1/s', gt=0.0)
+    feedforward: bool = param(True, 'use the model feedforward u_eq')
+    error: str = param('auto', 'error definition (auto: tracking where pinned, else consensus)', choices=ERROR_MODES)
+    accel_source: str = param('leader', "source of the neighbours' accelerations (leader: a_0 where pinned)",
+                              choices=ACCEL_SOURCES)
 
 
 def fixed_time_bound(params: FixedTimeSmcParams, input_scale: float = 1.0) -> float:
@@ -78,6 +68,9 @@ class FixedTimeSmcController(BaselineController):
     """Fixed-time SMC per joint; :meth:`reaching_time_bound` reports the fixed-time bound."""
 
     name = 'fixed_time_smc'
+    label = 'Fixed-Time'
+    lane_form = True
+    tuned_gains = ('k1', 'k2', 'lam')
     Params = FixedTimeSmcParams
 
     def __init__(self, params: FixedTimeSmcParams, local: LocalGraph, model: ControlModel,

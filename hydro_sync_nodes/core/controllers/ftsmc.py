@@ -40,6 +40,7 @@ from .. import exact, lanes
 from ..errors import ConfigError
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, SWITCHES, check_dt, local_errors, make_switch
@@ -85,56 +86,37 @@ class FtsmcParams:
         angle_sigma_theta: sigma-modification rate ``sigma_theta`` [1/s], >= 0.
     """
 
-    lambda1: float = 2.0
-    lambda2: float = 1.0
-    gamma: float = 0.6
-    k_t: float = 20.0
-    K2: float = 5.0
-    phi: float = 0.02
-    K1_0: float = 1.2
-    gamma_a: float = 5.0
-    K_min: float = 0.0
-    K_max: float = 20.0
-    sigma_a: float = 0.1
-    dead_zone: float = 0.0
-    switch: str = 'tanh'
-    use_do: bool = False
-    L_do: float = 20.0
-    observer_input: str = 'applied'
-    accel_source: str = 'leader'
-    angle_lam: float = 5.0
-    angle_k0: float = 2.0
-    angle_k_s: float = 20.0
-    angle_phi: float = 0.05
-    angle_gamma_theta: float = 10.0
-    angle_sigma_theta: float = 0.1
+    lambda1: float = param(2.0, 'linear surface weight', unit='1/s', gt=0.0)
+    lambda2: float = param(1.0, 'fractional-power surface weight', ge=0.0)
+    gamma: float = param(0.6, 'exponent of |e|^gamma', gt=0.0, lt=1.0)
+    k_t: float = param(20.0, 'tanh slope replacing sign inside psi', unit='1/unit of e', gt=0.0)
+    K2: float = param(5.0, 'linear reaching gain', unit='1/s', ge=0.0)
+    phi: float = param(0.02, 'tanh boundary layer of the reaching term', unit='unit of s', gt=0.0)
+    K1_0: float = param(1.2, 'initial adaptive reaching gain K1_hat(0) and leakage target, in [K_min, K_max]')
+    gamma_a: float = param(5.0, 'adaptation rate of K1_hat', ge=0.0)
+    K_min: float = param(0.0, 'lower projection bound of K1_hat', ge=0.0)
+    K_max: float = param(20.0, 'upper projection bound of K1_hat, >= K_min')
+    sigma_a: float = param(0.1, 'leakage rate towards K1_0 (0: none)', unit='1/s', ge=0.0)
+    dead_zone: float = param(0.0, 'adapt only while |s| > dead_zone (0: always)', unit='unit of s', ge=0.0)
+    switch: str = param('tanh', 'switching function of the reaching term (spec: tanh)', choices=SWITCHES)
+    use_do: bool = param(False, 'subtract a disturbance-observer estimate (spec 4.6)')
+    L_do: float = param(20.0, 'observer gain', unit='1/s', gt=0.0)
+    observer_input: str = param('applied', 'input the observer integrates (applied: after the actuator model)',
+                                choices=OBSERVER_INPUTS)
+    accel_source: str = param('leader', "source of the neighbours' accelerations (leader: a_0 where pinned)",
+                              choices=ACCEL_SOURCES)
+    angle_lam: float = param(5.0, 'angle-stage surface slope lambda', unit='1/s', gt=0.0)
+    angle_k0: float = param(2.0, 'angle-stage constant switching gain k0', unit='rad/s^2', ge=0.0)
+    angle_k_s: float = param(20.0, 'angle-stage linear reaching gain k_s', unit='1/s', ge=0.0)
+    angle_phi: float = param(0.05, 'angle-stage boundary layer varphi', unit='rad/s', gt=0.0)
+    angle_gamma_theta: float = param(10.0, 'angle-stage adaptation rate gamma_theta', ge=0.0)
+    angle_sigma_theta: float = param(0.1, 'angle-stage sigma-modification rate sigma_theta', unit='1/s', ge=0.0)
 
     def validate(self) -> None:
-        if not math.isfinite(self.K1_0):
-            raise ConfigError(f'K1_0 must be finite, got {self.K1_0}')
-        positive = ('lambda1', 'k_t', 'phi', 'L_do', 'angle_lam', 'angle_phi')
-        nonnegative = ('lambda2', 'K2', 'gamma_a', 'K_min', 'sigma_a', 'dead_zone', 'angle_k0', 'angle_k_s',
-                       'angle_gamma_theta', 'angle_sigma_theta')
-        for name in positive:
-            value = getattr(self, name)
-            if not (value > 0.0 and math.isfinite(value)):
-                raise ConfigError(f'{name} must be a finite number > 0, got {value}')
-        for name in nonnegative:
-            value = getattr(self, name)
-            if not (value >= 0.0 and math.isfinite(value)):
-                raise ConfigError(f'{name} must be a finite number >= 0, got {value}')
-        if not 0.0 < self.gamma < 1.0:
-            raise ConfigError(f'gamma must be in (0, 1), got {self.gamma}')
-        if not (self.K_max >= self.K_min and math.isfinite(self.K_max)):
-            raise ConfigError(f'K_max must be finite and >= K_min = {self.K_min}, got {self.K_max}')
+        if not self.K_max >= self.K_min:
+            raise ConfigError(f'K_max must be >= K_min = {self.K_min}, got {self.K_max}')
         if not self.K_min <= self.K1_0 <= self.K_max:
             raise ConfigError(f'K1_0 must be in [K_min, K_max] = [{self.K_min}, {self.K_max}], got {self.K1_0}')
-        if self.switch not in SWITCHES:
-            raise ConfigError(f'switch must be one of {SWITCHES}, got {self.switch!r}')
-        if self.observer_input not in OBSERVER_INPUTS:
-            raise ConfigError(f'observer_input must be one of {OBSERVER_INPUTS}, got {self.observer_input!r}')
-        if self.accel_source not in ACCEL_SOURCES:
-            raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {self.accel_source!r}')
 
 
 def fractional_term(e: lanes.Value, gamma: float, k_t: float) -> tuple[lanes.Value, lanes.Value]:
@@ -192,6 +174,9 @@ class FtsmcController(Controller):
     """Distributed adaptive finite-time sliding-mode consensus (position and angle stage)."""
 
     name = 'ftsmc'
+    label = 'FTSMC(C)'
+    lane_form = True
+    tuned_gains = ('lambda1', 'K2', 'gamma_a')
     stages = ('position', 'angle')
     Params = FtsmcParams
     needs_leader = False

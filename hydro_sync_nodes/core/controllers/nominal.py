@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import exact
-from ..errors import ConfigError
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
 from .base import Controller
 from .common import ACCEL_SOURCES, check_dt, local_errors
@@ -32,23 +32,19 @@ class NominalParams:
             pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
-    kp: float = 25.0
-    kd: float = 10.0
-    accel_source: str = 'leader'
-
-    def validate(self) -> None:
-        if not self.kp >= 0.0:
-            raise ConfigError(f'kp must be >= 0, got {self.kp}')
-        if not self.kd >= 0.0:
-            raise ConfigError(f'kd must be >= 0, got {self.kd}')
-        if self.accel_source not in ACCEL_SOURCES:
-            raise ConfigError(f'accel_source must be one of {ACCEL_SOURCES}, got {self.accel_source!r}')
+    kp: float = param(25.0, 'consensus position gain', unit='1/s^2', ge=0.0, finite=False)
+    kd: float = param(10.0, 'consensus velocity gain', unit='1/s', ge=0.0, finite=False)
+    accel_source: str = param('leader', "source of the neighbours' accelerations (leader: a_0 where pinned)",
+                              choices=ACCEL_SOURCES)
 
 
 class NominalController(Controller):
     """``a_cmd = (ff - kp e_p - kd e_v) / d_i`` mapped through the nominal plant model."""
 
     name = 'nominal'
+    label = 'nominal'
+    lane_form = True
+    compared_by_default = False
     stages = ('position', 'angle')
     Params = NominalParams
 

@@ -34,9 +34,10 @@ from .. import exact, lanes
 from ..errors import ConfigError
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
-from .baseline import BaselineController, check_common
-from .common import check_dt, per_lane
+from .baseline import BaselineController
+from .common import ACCEL_SOURCES, ERROR_MODES, check_dt, per_lane
 
 __all__ = ['ANTIWINDUP_STRATEGIES', 'PidController', 'PidParams']
 
@@ -63,28 +64,24 @@ class PidParams:
             pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
-    Kp: float = 40.0
-    Ki: float = 10.0
-    Kd: float = 12.0
-    antiwindup: str = 'conditional_integration'
-    u_limit: float = 0.0
-    i_clamp: float = 0.0
-    tracking_time_constant: float = 0.0
-    feedforward: bool = False
-    error: str = 'auto'
-    accel_source: str = 'leader'
+    Kp: float = param(40.0, 'proportional gain', unit='output unit per unit of e_p', ge=0.0)
+    Ki: float = param(10.0, 'integral gain', unit='output unit per (unit of e_p * s)', ge=0.0)
+    Kd: float = param(12.0, 'derivative gain', unit='output unit per unit of e_v', ge=0.0)
+    antiwindup: str = param('conditional_integration', 'anti-windup strategy', choices=ANTIWINDUP_STRATEGIES)
+    u_limit: float = param(0.0, 'saturation the anti-windup acts at (0: the known actuator saturation, if any)',
+                           unit='output unit', ge=0.0)
+    i_clamp: float = param(0.0, 'integral clamp |I| <= i_clamp (0: none)', unit='output unit', ge=0.0)
+    tracking_time_constant: float = param(0.0, 'back-calculation time constant T_t (0: derived from the gains)',
+                                          unit='s', ge=0.0)
+    feedforward: bool = param(False, 'add the model feedforward u_ff')
+    error: str = param('auto', 'error definition (auto: tracking where pinned, else consensus)', choices=ERROR_MODES)
+    accel_source: str = param('leader', "source of the neighbours' accelerations (leader: a_0 where pinned)",
+                              choices=ACCEL_SOURCES)
 
     def validate(self) -> None:
-        for name in ('Kp', 'Ki', 'Kd', 'u_limit', 'i_clamp', 'tracking_time_constant'):
-            value = getattr(self, name)
-            if not (value >= 0.0 and math.isfinite(value)):
-                raise ConfigError(f'{name} must be a finite number >= 0, got {value}')
-        if self.antiwindup not in ANTIWINDUP_STRATEGIES:
-            raise ConfigError(f'antiwindup must be one of {ANTIWINDUP_STRATEGIES}, got {self.antiwindup!r}')
         if self.antiwindup == 'back_calculation' and self.Ki > 0.0 and self.tracking_time_constant == 0.0 \
                 and self.Kd == 0.0 and self.Kp == 0.0:
             raise ConfigError('tracking_time_constant must be > 0 when Kp = Kd = 0 with back_calculation')
-        check_common(self, has_lam=False)
 
     def tracking_time(self) -> float:
         """Effective back-calculation time constant ``T_t`` [s] (inf when ``Ki = 0``)."""
@@ -101,6 +98,9 @@ class PidController(BaselineController):
     """Per-joint PID with integral anti-windup."""
 
     name = 'pid'
+    label = 'PID'
+    lane_form = True
+    tuned_gains = ('Kp', 'Ki', 'Kd')
     Params = PidParams
 
     def __init__(self, params: PidParams, local: LocalGraph, model: ControlModel,

@@ -5,8 +5,10 @@ import dataclasses
 from typing import Any, Mapping
 
 from ..errors import ConfigError, did_you_mean
+from ..plugins import BUILTIN_PACKAGE, Registry
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import check_params
 from ..types import LocalGraph
 from .arc import ArcController
 from .asmc import AsmcController
@@ -19,17 +21,30 @@ from .nominal import NominalController
 from .pid import PidController
 from .smc import SmcController
 
-__all__ = ['CONTROLLERS', 'leader_required', 'make_controller', 'make_params', 'register']
-
-CONTROLLERS: dict[str, type[Controller]] = {}
+__all__ = ['CONTROLLERS', 'default_controllers', 'leader_required', 'make_controller', 'make_params', 'register']
 
 
-def register(cls: type[Controller]) -> type[Controller]:
-    """Add a controller class to the registry under ``cls.name``."""
-    if cls.name in CONTROLLERS and CONTROLLERS[cls.name] is not cls:
-        raise ValueError(f'controller name {cls.name!r} is already registered')
-    CONTROLLERS[cls.name] = cls
-    return cls
+def _check_controller(item: Any) -> str | None:
+    if not (isinstance(item, type) and issubclass(item, Controller)):
+        return f'{item!r} is not a subclass of hydro_sync_nodes.core.controllers.Controller'
+    missing = [a for a in ('name', 'stages', 'Params') if not hasattr(item, a)]
+    if missing:
+        return f'controller class {item.__name__} does not declare {", ".join(missing)}'
+    if not dataclasses.is_dataclass(item.Params):
+        return f'{item.__name__}.Params is not a dataclass'
+    return None
+
+
+CONTROLLERS: Registry[type[Controller]] = Registry('controller', lambda cls: cls.name, _check_controller)
+"""Registry: config name -> controller class (built in, then the ``hydro_sync_nodes.controllers`` entry points)."""
+
+
+def register(cls: type[Controller], package: str = BUILTIN_PACKAGE) -> type[Controller]:
+    """Add a controller class under ``cls.name``; a name already taken by another class is a ConfigError."""
+    problem = _check_controller(cls)
+    if problem:
+        raise ConfigError(problem)
+    return CONTROLLERS.register(cls, package)
 
 
 for _cls in (
@@ -44,6 +59,11 @@ for _cls in (
     ArcController,
 ):
     register(_cls)
+
+
+def default_controllers() -> tuple[str, ...]:
+    """The laws a comparison runs when it names none: every registered one that is compared by default."""
+    return tuple(name for name, cls in CONTROLLERS.items() if cls.compared_by_default)
 
 
 def _coerce(name: str, field: dataclasses.Field, value: Any, controller: str) -> Any:
@@ -71,9 +91,7 @@ def _coerce(name: str, field: dataclasses.Field, value: Any, controller: str) ->
 
 def make_params(name: str, values: Mapping[str, Any] | None = None) -> Any:
     """Validated parameter dataclass of controller ``name`` from a plain mapping (unknown keys rejected)."""
-    if name not in CONTROLLERS:
-        raise ConfigError(f'unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}')
-    cls = CONTROLLERS[name].Params
+    cls = CONTROLLERS.lookup(name).Params
     fields = {f.name: f for f in dataclasses.fields(cls)}
     values = dict(values or {})
     unknown = sorted(set(values) - set(fields))
@@ -84,7 +102,7 @@ def make_params(name: str, values: Mapping[str, Any] | None = None) -> Any:
         )
     kwargs = {k: _coerce(k, fields[k], v, name) for k, v in values.items()}
     params = cls(**kwargs)
-    params.validate()
+    check_params(params)
     return params
 
 
@@ -101,9 +119,7 @@ def make_controller(name: str, params: Any, local: LocalGraph, model: ControlMod
                     actuator: Actuator | None = None) -> Controller:
     """Build controller ``name`` for one follower. ``params`` is a mapping or a ready Params instance;
     ``actuator`` the law's copy of the follower's actuator model (see :class:`Controller`)."""
-    if name not in CONTROLLERS:
-        raise ConfigError(f'unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}')
-    cls = CONTROLLERS[name]
+    cls = CONTROLLERS.lookup(name)
     if params is None or isinstance(params, Mapping):
         params = make_params(name, params)
     return cls(params, local, model, actuator)

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import ConfigError
 from ..models import ControlModel
 from ..nonideal import Actuator
+from ..schema import param
 from ..types import ControlInput, ControlOutput, LocalGraph
-from .baseline import BaselineController, check_common
-from .common import SWITCHES, check_dt, make_switch
+from .baseline import BaselineController
+from .common import ACCEL_SOURCES, ERROR_MODES, SWITCHES, check_dt, make_switch
 
 __all__ = ['SmcController', 'SmcParams']
 
@@ -37,29 +37,24 @@ class SmcParams:
             pinned, else its local estimate, :mod:`~hydro_sync_nodes.core.neighbours`) or ``'estimate'``.
     """
 
-    K: float = 1.2
-    lam: float = 0.8
-    switch: str = 'sign'
-    phi: float = 0.05
-    pure_switching: bool = False
-    feedforward: bool = True
-    error: str = 'auto'
-    accel_source: str = 'leader'
-
-    def validate(self) -> None:
-        if not self.K > 0.0:
-            raise ConfigError(f'K must be > 0, got {self.K}')
-        if self.switch not in SWITCHES:
-            raise ConfigError(f'switch must be one of {SWITCHES}, got {self.switch!r}')
-        if not self.phi > 0.0:
-            raise ConfigError(f'phi must be > 0, got {self.phi}')
-        check_common(self)
+    K: float = param(1.2, 'switching gain (spec 4.1: 1.2)', unit='valve units (rad/s^2 on the angle stage)', gt=0.0)
+    lam: float = param(0.8, 'sliding-surface slope (spec 4: 0.8)', unit='1/s', gt=0.0)
+    switch: str = param('sign', 'switching function replacing sign(s) (spec: sign)', choices=SWITCHES)
+    phi: float = param(0.05, 'boundary-layer width of sat/tanh', unit='unit of s', gt=0.0)
+    pure_switching: bool = param(False, 'drop the model feedforward (spec 4.1 option)')
+    feedforward: bool = param(True, 'use the model feedforward u_eq (ignored when pure_switching)')
+    error: str = param('auto', 'error definition (auto: tracking where pinned, else consensus)', choices=ERROR_MODES)
+    accel_source: str = param('leader', "source of the neighbours' accelerations (leader: a_0 where pinned)",
+                              choices=ACCEL_SOURCES)
 
 
 class SmcController(BaselineController):
     """Utkin SMC, ``u = u_eq - K sw(s)`` per joint."""
 
     name = 'smc'
+    label = 'SMC'
+    lane_form = True
+    tuned_gains = ('K', 'lam')
     Params = SmcParams
 
     def __init__(self, params: SmcParams, local: LocalGraph, model: ControlModel,

@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from ..errors import ConfigError, did_you_mean
+from ..plugins import BUILTIN_PACKAGE, Registry
 from ._common import ConfiguredPlant, PlantParams
 from .base import Plant
 from .excavator_arm import ExcavatorArm, ExcavatorArmParams
@@ -38,12 +39,28 @@ __all__ = [
     'make_params',
     'make_plant',
     'plant_class',
+    'register',
 ]
 
-PLANTS: dict[str, type[ConfiguredPlant]] = {
-    cls.kind: cls for cls in (NormalizedCylinder, SingleRodCylinder, TwoLinkArm, ExcavatorArm)
-}
-"""Registry: config name -> plant class."""
+def _check_plant(item: Any) -> str | None:
+    if not (isinstance(item, type) and issubclass(item, ConfiguredPlant)):
+        return f'{item!r} is not a subclass of hydro_sync_nodes.core.plants.ConfiguredPlant'
+    missing = [a for a in ('kind', 'stage', 'Params') if not hasattr(item, a)]
+    return f'plant class {item.__name__} does not declare {", ".join(missing)}' if missing else None
+
+
+PLANTS: Registry[type[ConfiguredPlant]] = Registry('plant', lambda cls: cls.kind, _check_plant)
+"""Registry: config name -> plant class (built in, then the ``hydro_sync_nodes.plants`` entry points)."""
+for _cls in (NormalizedCylinder, SingleRodCylinder, TwoLinkArm, ExcavatorArm):
+    PLANTS.register(_cls)
+
+
+def register(cls: type[ConfiguredPlant], package: str = BUILTIN_PACKAGE) -> type[ConfiguredPlant]:
+    """Add a plant class under ``cls.kind``; a kind already taken by another class is a ConfigError."""
+    problem = _check_plant(cls)
+    if problem:
+        raise ConfigError(problem)
+    return PLANTS.register(cls, package)
 
 
 def plant_class(kind: Any) -> type[ConfiguredPlant]:
@@ -51,9 +68,9 @@ def plant_class(kind: Any) -> type[ConfiguredPlant]:
     if not isinstance(kind, str):
         raise ConfigError(f'plant kind must be a string, got {kind!r}')
     try:
-        return PLANTS[kind]
-    except KeyError:
-        raise ConfigError(f'unknown plant kind {kind!r}; expected one of {", ".join(sorted(PLANTS))}') from None
+        return PLANTS.lookup(kind)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace('unknown plant ', 'unknown plant kind ', 1)) from None
 
 
 def make_params(kind: str, params: Mapping[str, Any] | None = None) -> PlantParams:
@@ -93,4 +110,4 @@ def make_plant(kind: str, params: Mapping[str, Any] | None = None) -> Configured
         1.3
     """
     resolved = make_params(kind, params)
-    return PLANTS[kind](resolved)  # type: ignore[arg-type]
+    return plant_class(kind)(resolved)  # type: ignore[arg-type]

@@ -27,6 +27,8 @@ class Plant(ABC):
     """
 
     kind: ClassVar[str]
+    lane_form: ClassVar[bool] = False
+    """True if :meth:`lanes` is implemented (batch mode can run the plant)."""
     joint_names: tuple[str, ...]
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]

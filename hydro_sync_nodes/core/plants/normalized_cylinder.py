@@ -66,6 +66,7 @@ class NormalizedCylinder(ConfiguredPlant):
     """
 
     kind: ClassVar[str] = 'normalized_cylinder'
+    lane_form: ClassVar[bool] = True
     stage: ClassVar[str] = 'position'
     position_unit: ClassVar[str] = 'm, normalized'
     input_label: ClassVar[str] = 'valve command [-]'
