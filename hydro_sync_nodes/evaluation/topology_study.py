@@ -32,14 +32,16 @@ import numpy as np
 
 from ..core.controllers import CONTROLLERS, default_controllers
 from ..engine.batch import batch_key, simulate_batch
-from ..engine.scenario import Scenario, _load_with_bases, scenario_from_dict
+from ..engine.scenario import Scenario, scenario_from_dict
+from ..engine.yamlio import load_yaml_file
 from .cells import md_table
 from .smoothness import LIMITS, smoothness
 
 __all__ = ['study_controllers', 'StudyCase', 'apply_tracking_rule', 'before_after', 'case_scenario', 'pass_shares',
            'random_graph', 'render', 'run_study', 'study_cases', 'study_scenarios', 'write']
 
-REPO = Path(__file__).resolve().parents[2]
+STUDY_BASE = Path(__file__).resolve().parent / 'topology_study.yaml'
+"""The study's base scenario (S0 and the non-idealities of S3), shipped with the package."""
 
 
 def study_controllers() -> tuple[str, ...]:
@@ -127,8 +129,8 @@ def _disturbance(kind: str) -> dict[str, Any]:
 
 def case_scenario(case: StudyCase, duration: float = DURATION, seed: int = 1) -> Scenario:
     """The scenario of one study case (``duration`` shortens it, the disturbance times stay)."""
-    scenarios = REPO / 'config' / 'scenarios'
-    d = copy.deepcopy(_load_with_bases(scenarios / 's0_step_disturbances.yaml'))
+    base = load_yaml_file(STUDY_BASE)
+    d = copy.deepcopy(base['scenario'])
     n = case.n
     d.update(name=case.name, description='topology study', duration=duration, seed=seed,
              topology=_topology(case), leader_estimator={'mode': case.estimator},
@@ -138,7 +140,7 @@ def case_scenario(case: StudyCase, duration: float = DURATION, seed: int = 1) ->
     d['plant']['initial_velocities'] = [0.0] * n
     d['plant'].pop('heterogeneity', None)
     if case.nonideal == 'S3':
-        d['nonideal'] = copy.deepcopy(_load_with_bases(scenarios / 's3_nonideal.yaml')['nonideal'])
+        d['nonideal'] = copy.deepcopy(base['nonideal_s3'])
     return scenario_from_dict(d, case.name)
 
 

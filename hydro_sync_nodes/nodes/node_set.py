@@ -25,8 +25,8 @@ from ..contract import normalize_namespace
 if TYPE_CHECKING:
     from ..engine.scenario import Scenario
 
-__all__ = ['LAYOUTS', 'RECORDINGS', 'ProcessSpec', 'RunFiles', 'node_environment', 'node_set', 'prepare_run',
-           'process_groups', 'process_name', 'record_socket']
+__all__ = ['FASTDDS_PROFILES', 'LAYOUTS', 'RECORDINGS', 'ProcessSpec', 'RunFiles', 'node_environment', 'node_set',
+           'prepare_run', 'process_groups', 'process_name', 'record_socket']
 
 PACKAGE = 'hydro_sync_nodes'
 
@@ -133,14 +133,43 @@ class RunFiles:
     profiles: Path
 
 
+FASTDDS_PROFILES = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Fast DDS settings of a hydro_sync_nodes run (written by hydro_sync_nodes.nodes.node_set.prepare_run). -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="hydro_sync_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <!-- announce every 0.1 s for 3 s: participants started a moment apart find each
+                 other at once instead of at the next 3 s lease announcement -->
+            <initialAnnouncements>
+              <count>30</count>
+              <period><sec>0</sec><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+    <data_writer profile_name="hydro_sync_writer" is_default_profile="true">
+      <times>
+        <!-- a reliable sample lost on the way is repaired after at most one heartbeat:
+             0.1 s instead of the default 3 s (the last messages of a run included) -->
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+  </profiles>
+</dds>
+"""
+"""Fast DDS XML profile of a run: faster initial discovery and a 0.1 s heartbeat (see the comments)."""
+
+
 def prepare_run(scenario: Scenario, out: Path | str) -> RunFiles:
     """Create ``<out>.run/`` with the resolved scenario and the Fast DDS profile of the run.
 
     Raises:
         FileExistsError: ``out`` exists already (the recorder never overwrites a bag).
     """
-    from .system import FASTDDS_PROFILES
-
     out = Path(out).absolute()
     if out.exists():
         raise FileExistsError(f'{out} exists already')

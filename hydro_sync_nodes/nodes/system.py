@@ -32,7 +32,7 @@ from typing import Any
 
 from ..engine.scenario import Scenario
 from ..signals import exit_code
-from .node_set import LAYOUTS, node_set, prepare_run, process_groups, process_name
+from .node_set import FASTDDS_PROFILES, LAYOUTS, node_set, prepare_run, process_groups, process_name
 
 __all__ = [
     'FASTDDS_PROFILES',
@@ -154,37 +154,6 @@ def free_domain_id(rng: random.Random | None = None, low: int = DOMAIN_RANGE[0],
     if free:  # every free domain has leftovers: take one anyway (runs usually start fine beside them)
         return free[0]
     raise RuntimeError(f'no free ROS_DOMAIN_ID in {low}..{high}')
-
-
-FASTDDS_PROFILES = """<?xml version="1.0" encoding="UTF-8" ?>
-<!-- Fast DDS settings of a hydro_sync_nodes run (written by hydro_sync_nodes.nodes.system). -->
-<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <profiles>
-    <participant profile_name="hydro_sync_participant" is_default_profile="true">
-      <rtps>
-        <builtin>
-          <discovery_config>
-            <!-- announce every 0.1 s for 3 s: participants started a moment apart find each
-                 other at once instead of at the next 3 s lease announcement -->
-            <initialAnnouncements>
-              <count>30</count>
-              <period><sec>0</sec><nanosec>100000000</nanosec></period>
-            </initialAnnouncements>
-          </discovery_config>
-        </builtin>
-      </rtps>
-    </participant>
-    <data_writer profile_name="hydro_sync_writer" is_default_profile="true">
-      <times>
-        <!-- a reliable sample lost on the way is repaired after at most one heartbeat:
-             0.1 s instead of the default 3 s (the last messages of a run included) -->
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
-      </times>
-    </data_writer>
-  </profiles>
-</dds>
-"""
-"""Fast DDS XML profile of a run: faster initial discovery and a 0.1 s heartbeat (see the comments)."""
 
 _PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 

@@ -81,3 +81,17 @@ def test_the_tracking_rule_compares_each_run_with_its_graph_all_pinned():
     assert [r['passed'] for r in rows] == [True, True, False, False]
     assert rows[1]['tracking_ratio'] == pytest.approx(1.95) and rows[2]['tracking_ratio'] == pytest.approx(15.0)
     assert rows[3]['failures'] == ['tracking: worst recovery RMSE 2.5x the all-pinned worst']
+
+
+def test_the_packaged_base_scenario_is_s0_and_the_nonidealities_of_s3():
+    from pathlib import Path
+
+    from hydro_sync_nodes.engine.scenario import _load_with_bases
+    from hydro_sync_nodes.engine.yamlio import load_yaml_file
+    from hydro_sync_nodes.evaluation.topology_study import STUDY_BASE
+
+    scenarios = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
+    packaged = load_yaml_file(STUDY_BASE)
+    s0 = _load_with_bases(scenarios / 's0_step_disturbances.yaml')
+    s0.pop('topology')
+    assert packaged == {'scenario': s0, 'nonideal_s3': _load_with_bases(scenarios / 's3_nonideal.yaml')['nonideal']}
