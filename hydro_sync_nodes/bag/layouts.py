@@ -26,6 +26,7 @@ from hydro_sync_nodes.contract import (
     joint_name,
     normalize_namespace,
 )
+from hydro_sync_nodes.core.plants import plant_class
 from hydro_sync_nodes.engine.viz import FRAME_ID
 
 if TYPE_CHECKING:
@@ -154,7 +155,7 @@ def foxglove_layout(scenario: Scenario, namespace: str = '') -> dict:
     """A Foxglove layout (import it with Layouts > Import from file) for bags of ``scenario``."""
     ns = normalize_namespace(namespace)
     arms = layout_signals(scenario)
-    unit = 'rad' if scenario.plant.kind in ('two_link_arm', 'excavator_arm') else 'm'
+    unit = plant_class(scenario.plant.kind).position_unit.split(',')[0]  # 'm, normalized' is plotted in m
     config: dict[str, dict] = {}
     tabs = []
     for a in arms:

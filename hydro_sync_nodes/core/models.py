@@ -75,7 +75,8 @@ class ArmStageModel(ControlModel, Protocol):
 
 
 STAGE_MODELS: dict[str, type] = {'position': PositionStageModel, 'angle': AngleStageModel, 'arm3': ArmStageModel}
-"""Plant stage -> the protocol its models provide."""
+"""Plant stage -> the protocol its models provide; a stage of a plugin plant that is not listed
+provides :class:`ControlModel` only, and the laws that declare that stage agree with it on the rest."""
 
 
 def model_stage(model: Any, name: str, stages: tuple[str, ...]) -> str:
@@ -83,7 +84,7 @@ def model_stage(model: Any, name: str, stages: tuple[str, ...]) -> str:
     stage = getattr(model, 'stage', None)
     if stage not in stages:
         raise ConfigError(f'controller {name!r} does not apply to plant stage {stage!r}; it supports {stages}')
-    protocol = STAGE_MODELS[stage]
+    protocol = STAGE_MODELS.get(stage, ControlModel)
     if not isinstance(model, protocol):
         missing = [m for m in dir(protocol) if not m.startswith('_') and not hasattr(model, m)]
         raise ConfigError(f'model {type(model).__name__} declares stage {stage!r} but lacks {", ".join(missing)}')

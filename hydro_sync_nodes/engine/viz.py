@@ -2,7 +2,8 @@
 
 A 3D view draws every follower's arm from its true joint positions (``plant_state``) at the
 steps :func:`viz_steps` picks (about :data:`VIZ_RATE_HZ`), in the fixed frame :data:`FRAME_ID`,
-arm ``i`` at ``y = (i - (N - 1) / 2) * spacing``:
+arm ``i`` at ``y = (i - (N - 1) / 2) * spacing``, as its plant declares (``ConfiguredPlant.drawing``,
+:class:`~hydro_sync_nodes.core.plants.PlantDrawing`):
 
 - position stage (``cylinder`` joint): the barrel (translucent), the rod at the current stroke
   (``x = x_min`` fully retracted) and the load on the rod; stroke ``[x_min, x_max]`` from the
@@ -11,7 +12,7 @@ arm ``i`` at ``y = (i - (N - 1) / 2) * spacing``:
   lengths 1.0 m and 0.8 m (the plant's lumped parameters give none; a drawing only);
 - ``arm3`` (swing, boom, stick): the swing offset ``l1`` turned by the swing angle, boom and
   stick pitching in the turned vertical plane, lengths from the plant parameters;
-- any other plant: a planar chain of 1 m links.
+- a plant that declares nothing else: a planar chain of 1 m links.
 
 Every number comes from ``math`` functions per element, so the offline export
 (:mod:`hydro_sync_nodes.bag.export`) and the plant node compute the same bits, and the
@@ -26,7 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..core.errors import CoreError
-from ..core.plants import make_params
+from ..core.plants import PLANTS, PlantDrawing, make_plant
 from .yamlio import load_yaml_text
 
 __all__ = ['FRAME_ID', 'VIZ_RATE_HZ', 'ArmsView', 'Marker', 'arms_view', 'viz_every', 'viz_steps']
@@ -43,7 +44,6 @@ _PALETTE = ((0.122, 0.467, 0.706), (1.0, 0.498, 0.055), (0.173, 0.627, 0.173), (
 _GREY = (0.62, 0.64, 0.67)
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
 _NORMALIZED_STROKE = (-1.5, 1.5)
-_TWO_LINK_LENGTHS = (1.0, 0.8)
 
 
 def viz_every(dt_ns: int) -> int:
@@ -78,14 +78,14 @@ def _finite(values: Sequence[float], fallback: float = 0.0) -> list[float]:
 class ArmsView:
     """The drawing of the arms of one run: :meth:`markers` of the joint positions of every arm."""
 
-    def __init__(self, stage: str, n_arms: int, *, stroke: tuple[float, float] = _NORMALIZED_STROKE,
+    def __init__(self, shape: str, n_arms: int, *, stroke: tuple[float, float] = _NORMALIZED_STROKE,
                  lengths: Sequence[float] = (), n_joints: int = 1) -> None:
-        self.stage = stage
+        self.shape = shape
         self.n_arms = int(n_arms)
         self.stroke = (float(stroke[0]), float(stroke[1]))
         self.lengths = tuple(float(v) for v in lengths)
         self.n_joints = int(n_joints)
-        if stage == 'position':
+        if shape == 'stroke':
             size = self.stroke[1] - self.stroke[0]
             self.spacing = 0.8 * size
         else:
@@ -99,7 +99,7 @@ class ArmsView:
         """Every arm's markers for one instant; ``positions[i]``: arm i's joint positions."""
         out: list[Marker] = []
         for i, q in enumerate(positions):
-            draw = self._cylinder if self.stage == 'position' else self._links
+            draw = self._cylinder if self.shape == 'stroke' else self._links
             out.extend(draw(i, _finite(q)))
         return out
 
@@ -125,7 +125,7 @@ class ArmsView:
 
     def _chain(self, q: list[float]) -> list[tuple[float, float, float]]:
         """Joint points of one arm at the origin (x forward, z up)."""
-        if self.stage == 'arm3':
+        if self.shape == 'swing_arm':
             l1, l2, l3 = self.lengths
             swing, boom, stick = (q + [0.0, 0.0, 0.0])[:3]
             cx, cy = math.cos(swing), math.sin(swing)
@@ -157,10 +157,6 @@ class ArmsView:
         ]
 
 
-_STAGE_OF_JOINTS = {('cylinder',): 'position', ('primary_swing', 'foot_swing'): 'angle',
-                    ('swing', 'boom', 'stick'): 'arm3'}
-
-
 def _plant_section(config_yaml: str | None) -> Mapping[str, Any] | None:
     if not config_yaml:
         return None
@@ -173,29 +169,23 @@ def _plant_section(config_yaml: str | None) -> Mapping[str, Any] | None:
 
 
 def arms_view(config_yaml: str | None, n_arms: int, joint_names: Sequence[str]) -> ArmsView:
-    """The drawing of a run from its resolved config (``config_yaml``: the plant kind and parameters).
+    """The drawing of a run from its resolved config (``config_yaml``: the plant kind and parameters),
+    as the plant declares it (``ConfiguredPlant.drawing``).
 
-    Without a readable config (a hand-made run log) the joint names choose the drawing and the
-    parameters are the defaults.
+    Without a readable config (a hand-made run log) the first registered plant with these joint
+    names draws it, with its default parameters; a chain of unit links if none has them.
     """
     joints = tuple(joint_names)
-    plant = _plant_section(config_yaml)
-    kind = plant['kind'] if plant is not None else None
-    params: Any = None
-    if kind is not None:
+    plant = None
+    section = _plant_section(config_yaml)
+    if section is not None:
         try:
-            params = make_params(kind, plant.get('params') or {})
+            plant = make_plant(section['kind'], section.get('params') or {})
         except (CoreError, TypeError, ValueError):
-            params = None
-    stage = _STAGE_OF_JOINTS.get(joints, 'chain')
-    if stage == 'position':
-        lo, hi = (getattr(params, 'x_min', None), getattr(params, 'x_max', None))
-        stroke = (float(lo), float(hi)) if lo is not None and hi is not None else _NORMALIZED_STROKE
-        return ArmsView('position', n_arms, stroke=stroke)
-    if stage == 'arm3':
-        lengths = getattr(params, 'lengths', None)
-        values = [float(v) for v in lengths] if lengths is not None else [0.3683, 0.9906, 0.8001]
-        return ArmsView('arm3', n_arms, lengths=values, n_joints=3)
-    if stage == 'angle':
-        return ArmsView('angle', n_arms, lengths=_TWO_LINK_LENGTHS, n_joints=2)
-    return ArmsView('chain', n_arms, lengths=[1.0] * max(1, len(joints)), n_joints=max(1, len(joints)))
+            plant = None
+    if plant is None or tuple(plant.joint_names) != joints:
+        plant = next((p for p in (cls() for cls in PLANTS.values()) if tuple(p.joint_names) == joints), None)
+    drawing = plant.drawing() if plant is not None else PlantDrawing('links', lengths=(1.0,) * max(1, len(joints)))
+    if drawing.shape == 'stroke':
+        return ArmsView('stroke', n_arms, stroke=drawing.stroke)
+    return ArmsView(drawing.shape, n_arms, lengths=drawing.lengths, n_joints=len(drawing.lengths))

@@ -116,3 +116,31 @@ def test_a_broken_plugin_is_one_warning_and_the_other_laws_run(plugin_dir, tmp_p
     assert proc.returncode == 2 and 'Traceback' not in proc.stderr
     last = proc.stderr.strip().splitlines()[-1]
     assert last.startswith('hydrosync: error: ') and 'controller.name: entry point broken = no_such_module:Law' in last
+
+
+def test_a_plugin_plant_runs_in_sim_and_draws_as_it_declares(tmp_path, kit):
+    site = tmp_path / 'site'
+    info = site / 'stiff_cylinder-0.1.dist-info'
+    info.mkdir(parents=True)
+    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: stiff-cylinder\nVersion: 0.1\n')
+    (info / 'entry_points.txt').write_text('[hydro_sync_nodes.plants]\nstiff_cylinder = stiff_cylinder:StiffCylinder\n')
+    (site / 'stiff_cylinder.py').write_text(
+        'from hydro_sync_nodes.core.plants import NormalizedCylinder, PlantDrawing\n\n\n'
+        'class StiffCylinder(NormalizedCylinder):\n'
+        "    kind = 'stiff_cylinder'\n\n"
+        '    def drawing(self):\n'
+        "        return PlantDrawing('stroke', stroke=(-0.5, 0.5))\n")
+    scenario = tmp_path / 'stiff.yaml'
+    scenario.write_text(f'base: {S0}\nname: STIFF\nduration: 0.5\nplant: {{kind: stiff_cylinder, params: {{mass: 2.0}}, '
+                        'initial_positions: [0.2, -0.15, 0.1], initial_velocities: [0.0, 0.0, 0.0]}\n')
+    proc = hydrosync(site, 'sim', str(scenario), '--out', str(tmp_path / 'bag'))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    run = read_run(tmp_path / 'bag')
+    assert 'kind: stiff_cylinder' in run.metadata['config_yaml'] and run.metadata['status'] == 'completed'
+    from hydro_sync_nodes.bag.markers import encode_marker_array
+    from hydro_sync_nodes.contract import TOPIC_VIZ
+    from hydro_sync_nodes.engine.viz import ArmsView
+
+    stamp, first = kit.raw_messages(tmp_path / 'bag')[TOPIC_VIZ][0]
+    positions = [[float(f.plant_state.position[0, 0])] for f in run.followers]
+    assert first == encode_marker_array(stamp, ArmsView('stroke', 3, stroke=(-0.5, 0.5)).markers(positions))

@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from ..errors import ConfigError, did_you_mean
 from ..plugins import BUILTIN_PACKAGE, Registry
-from ._common import ConfiguredPlant, PlantParams
+from ._common import ConfiguredPlant, PlantDrawing, PlantParams
 from .base import Plant
 from .excavator_arm import ExcavatorArm, ExcavatorArmParams
 from .normalized_cylinder import NormalizedCylinder, NormalizedCylinderParams
@@ -31,6 +31,7 @@ __all__ = [
     'NormalizedCylinder',
     'NormalizedCylinderParams',
     'Plant',
+    'PlantDrawing',
     'PlantParams',
     'SingleRodCylinder',
     'SingleRodCylinderParams',

@@ -21,6 +21,7 @@ from .base import Plant
 
 __all__ = [
     'ConfiguredPlant',
+    'PlantDrawing',
     'PlantParams',
     'as_joint_vector',
     'check_nonnegative',
@@ -116,6 +117,23 @@ class PlantParams:
     __hash__ = None  # type: ignore[assignment]
 
 
+@dataclasses.dataclass(frozen=True)
+class PlantDrawing:
+    """What the arm markers draw for a plant.
+
+    Attributes:
+        shape: ``'stroke'`` (a cylinder whose rod moves along ``stroke``), ``'links'`` (serial links
+            in a vertical plane, one per joint, of ``lengths``) or ``'swing_arm'`` (swing, boom and
+            stick: link 1 turned about the vertical by joint 1, links 2-3 pitching in the turned plane).
+        stroke: ``(low, high)`` rod travel [position unit] of a ``'stroke'`` drawing.
+        lengths: link lengths [m] of a ``'links'`` drawing.
+    """
+
+    shape: str
+    stroke: tuple[float, float] = (-1.5, 1.5)
+    lengths: tuple[float, ...] = ()
+
+
 class ConfiguredPlant(Plant):
     """A :class:`Plant` built from a validated ``Params`` dataclass.
 
@@ -150,6 +168,11 @@ class ConfiguredPlant(Plant):
             )
         params.validate()
         self.params = params
+
+    def drawing(self) -> PlantDrawing:
+        """How the arm markers (``/viz/arms``) draw this plant: by default a chain of unit-length links,
+        one per joint; plants with a shape of their own say so."""
+        return PlantDrawing('links', lengths=(1.0,) * max(1, len(self.joint_names)))
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved parameters as plain Python types (see :meth:`PlantParams.to_dict`)."""

@@ -40,7 +40,9 @@ import numpy as np
 
 from .. import exact
 from ..errors import ConfigError
-from ._common import ConfiguredPlant, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale
+from ._common import (
+    ConfiguredPlant, PlantDrawing, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale,
+)
 
 __all__ = ['ExcavatorArm', 'ExcavatorArmParams']
 
@@ -145,6 +147,10 @@ class ExcavatorArm(ConfiguredPlant):
     run_cost: ClassVar[float] = 4.0
     Params: ClassVar[type[ExcavatorArmParams]] = ExcavatorArmParams
     params: ExcavatorArmParams
+
+    def drawing(self) -> PlantDrawing:
+        """The swing offset turned about the vertical, boom and stick pitching in the turned plane."""
+        return PlantDrawing('swing_arm', lengths=tuple(float(v) for v in self.params.lengths))
 
     def __init__(self, params: ExcavatorArmParams | None = None) -> None:
         self._init_params(params)

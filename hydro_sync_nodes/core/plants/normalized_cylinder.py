@@ -24,7 +24,9 @@ import numpy as np
 from ..errors import ConfigError
 from ..types import PositionModel
 from .base import Plant
-from ._common import ConfiguredPlant, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale
+from ._common import (
+    ConfiguredPlant, PlantDrawing, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale,
+)
 
 __all__ = ['NormalizedCylinder', 'NormalizedCylinderParams']
 
@@ -72,6 +74,10 @@ class NormalizedCylinder(ConfiguredPlant):
     input_label: ClassVar[str] = 'valve command [-]'
     Params: ClassVar[type[NormalizedCylinderParams]] = NormalizedCylinderParams
     params: NormalizedCylinderParams
+
+    def drawing(self) -> PlantDrawing:
+        """A cylinder along the normalized stroke [-1.5, 1.5]."""
+        return PlantDrawing('stroke', stroke=(-1.5, 1.5))
 
     def __init__(self, params: NormalizedCylinderParams | None = None) -> None:
         self._init_params(params)

@@ -45,7 +45,9 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..types import PositionModel
-from ._common import ConfiguredPlant, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale
+from ._common import (
+    ConfiguredPlant, PlantDrawing, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale,
+)
 
 __all__ = ['CylinderLinearization', 'SingleRodCylinder', 'SingleRodCylinderParams']
 
@@ -176,6 +178,10 @@ class SingleRodCylinder(ConfiguredPlant):
     run_cost: ClassVar[float] = 2.0
     Params: ClassVar[type[SingleRodCylinderParams]] = SingleRodCylinderParams
     params: SingleRodCylinderParams
+
+    def drawing(self) -> PlantDrawing:
+        """A cylinder along its stroke [x_min, x_max]."""
+        return PlantDrawing('stroke', stroke=(float(self.params.x_min), float(self.params.x_max)))
 
     def __init__(self, params: SingleRodCylinderParams | None = None) -> None:
         self._init_params(params)

@@ -26,7 +26,9 @@ import numpy as np
 
 from .. import exact
 from ..errors import ConfigError
-from ._common import ConfiguredPlant, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale
+from ._common import (
+    ConfiguredPlant, PlantDrawing, PlantParams, as_joint_vector, check_nonnegative, check_positive, check_scale,
+)
 
 __all__ = ['TwoLinkArm', 'TwoLinkArmParams']
 
@@ -88,6 +90,10 @@ class TwoLinkArm(ConfiguredPlant):
     run_cost: ClassVar[float] = 1.5
     Params: ClassVar[type[TwoLinkArmParams]] = TwoLinkArmParams
     params: TwoLinkArmParams
+
+    def drawing(self) -> PlantDrawing:
+        """Two links of 1 m and 0.8 m (a sketch: the model has no link lengths)."""
+        return PlantDrawing('links', lengths=(1.0, 0.8))
 
     def __init__(self, params: TwoLinkArmParams | None = None) -> None:
         self._init_params(params)
