@@ -144,3 +144,24 @@ def test_a_plugin_plant_runs_in_sim_and_draws_as_it_declares(tmp_path, kit):
     stamp, first = kit.raw_messages(tmp_path / 'bag')[TOPIC_VIZ][0]
     positions = [[float(f.plant_state.position[0, 0])] for f in run.followers]
     assert first == encode_marker_array(stamp, ArmsView('stroke', 3, stroke=(-0.5, 0.5)).markers(positions))
+
+
+def test_a_law_without_a_lane_form_runs_alone_with_the_same_rows(tmp_path):
+    site = tmp_path / 'site'
+    info = site / 'alone_law-0.1.dist-info'
+    info.mkdir(parents=True)
+    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: alone-law\nVersion: 0.1\n')
+    (info / 'entry_points.txt').write_text('[hydro_sync_nodes.controllers]\npid_alone = alone_law:PidAlone\n')
+    (site / 'alone_law.py').write_text('from hydro_sync_nodes.core.controllers.pid import PidController\n\n\n'
+                                       "class PidAlone(PidController):\n    name = 'pid_alone'\n    lane_form = False\n")
+    s3 = REPO / 'config' / 'scenarios' / 's3_nonideal.yaml'
+    proc = hydrosync(site, 'compare', str(s3), '--controllers', 'pid,pid_alone', '--seeds', '3', '--duration', '1',
+                     '--out', str(tmp_path / 'cmp'), '--quiet', '--no-bags', '--jobs', '1')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    notes = [line for line in proc.stdout.splitlines() if 'lane form' in line]
+    assert notes == ['note: pid_alone has no lane form: its runs ran one by one (batch mode runs the others; '
+                     'the rows are the same)']
+    rows = json.loads((tmp_path / 'cmp' / 'results.json').read_text())['rows']
+    by = {c: [{k: v for k, v in r.items() if k not in ('controller', 'wall_s', 'bag')} for r in rows
+              if r['controller'] == c] for c in ('pid', 'pid_alone')}
+    assert [r['stat'] for r in by['pid']].count('run') == 3 and by['pid'] == by['pid_alone']  # summary rows too
