@@ -7,7 +7,7 @@ list its items joined with ``;``.
 
 Human tables (Markdown, text) write a number with :func:`number`: NaN as ``NaN``, otherwise the
 format spec of the table, a number of significant digits (:func:`sig`) or, for the metric columns
-of the comparison tables, the fixed decimals of :data:`COLUMN_FORMATS`.
+of the comparison tables, the fixed decimals of the metric table (:func:`column_format`).
 """
 from __future__ import annotations
 
@@ -18,14 +18,16 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ['COLUMN_FORMATS', 'column_number', 'csv_cell', 'csv_table', 'is_finite', 'md_cell', 'md_table',
-           'mean_std_text', 'number', 'sig', 'to_float']
+from ..core.metrics.table import METRICS, metrics_in
+from .rows import WALL_COLUMN
 
-#: Format spec of each metric column in the comparison's human tables (other columns: ``.4g``).
-COLUMN_FORMATS: dict[str, str] = {'rmse': '.5f', 'rmse_transient': '.5f', 'rmse_recovery': '.5f', 'rmse_worst': '.5f',
-                                  'rmse_recovery_worst': '.5f', 'settled_share': '.2f', 'st1': '.3f', 'st2': '.3f',
-                                  'st2_max': '.3f', 'energy_u2': '.3f', 'energy_l2': '.4f', 'peak_error': '.5f',
-                                  'events': '.0f', 'wall_s': '.2f'}
+__all__ = ['COLUMN_FORMATS', 'column_format', 'column_number', 'csv_cell', 'csv_table', 'is_finite', 'md_cell',
+           'md_table', 'mean_std_text', 'number', 'sig', 'to_float']
+
+#: Format spec of each built-in metric column in the comparison's human tables (the metric table's
+#: formats; other columns: ``.4g``).
+COLUMN_FORMATS: dict[str, str] = {**{m.name: m.format for m in metrics_in('comparison', builtin=True)},
+                                  WALL_COLUMN.name: WALL_COLUMN.format}
 
 
 def to_float(value: Any) -> float:
@@ -77,9 +79,17 @@ def sig(value: Any, digits: int = 6) -> str:
     return number(value, f'.{digits}g')
 
 
+def column_format(key: str) -> str:
+    """Format spec of column ``key`` in the human tables: its metric's format (``.4g`` for another column)."""
+    if key == WALL_COLUMN.name:
+        return WALL_COLUMN.format
+    metric = METRICS.get(key)
+    return metric.format if metric is not None else '.4g'
+
+
 def column_number(key: str, value: Any) -> str:
-    """Human number in the format of comparison column ``key`` (:data:`COLUMN_FORMATS`, else ``.4g``)."""
-    return number(value, COLUMN_FORMATS.get(key, '.4g'))
+    """Human number in the format of comparison column ``key`` (:func:`column_format`)."""
+    return number(value, column_format(key))
 
 
 def mean_std_text(mean: float, std: float, digits: int = 6, std_digits: int = 3) -> str:

@@ -22,9 +22,9 @@ from ..core.controllers import make_params
 from .config import (DEFAULT_SEEDS, SPEC_GAINS, ComparisonConfig, GainSet, ScenarioEntry,
                      TuningSpec, display_path, gain_set_from_dir, load_comparison, parse_controllers, read_gain_file)
 from .executors import Executor, ProcessExecutor
-from .formats import (COLUMN_HELP, COLUMN_LABELS, CSV_FIELDS, RESULTS_FORMAT, format_csv, format_json, format_markdown,
-                      read_results, write_results)
-from .rows import METRIC_FIELDS, Row
+from .formats import (COLUMN_HELP, COLUMN_LABELS, CSV_FIELDS, RESULTS_FORMAT, csv_fields, format_csv, format_json,
+                      format_markdown, read_results, write_results)
+from .rows import METRIC_FIELDS, Row, metric_fields
 from .runs import (BATCH_MAX_RUNS, tasks_alone_note, ProgressFn, RunTask, bag_name, batches, estimated_cost, execute, execute_batch,
                    clear_output, plan_runs, run_tasks, score_run)
 from .summary import ComparisonResult, merge_results, summarize
@@ -33,9 +33,9 @@ from .tuning import tune_gains
 __all__ = [
     'BATCH_MAX_RUNS', 'COLUMN_HELP', 'COLUMN_LABELS', 'CSV_FIELDS', 'DEFAULT_SEEDS',
     'METRIC_FIELDS', 'RESULTS_FORMAT', 'SPEC_GAINS', 'ComparisonConfig', 'ComparisonResult', 'GainSet', 'Row',
-    'RunTask', 'ScenarioEntry', 'TuningSpec', 'bag_name', 'batches', 'display_path', 'estimated_cost', 'execute',
-    'execute_batch', 'format_csv', 'format_json', 'format_markdown', 'gain_set_from_dir',
-    'load_comparison', 'merge_results', 'parse_controllers', 'plan_runs', 'read_gain_file', 'read_results',
+    'RunTask', 'ScenarioEntry', 'TuningSpec', 'bag_name', 'batches', 'csv_fields', 'display_path', 'estimated_cost',
+    'execute', 'execute_batch', 'format_csv', 'format_json', 'format_markdown', 'gain_set_from_dir',
+    'load_comparison', 'merge_results', 'metric_fields', 'parse_controllers', 'plan_runs', 'read_gain_file', 'read_results',
     'run_comparison', 'run_tasks', 'score_run', 'summarize', 'tune_gains', 'write_results',
 ]
 

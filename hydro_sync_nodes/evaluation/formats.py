@@ -14,54 +14,52 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..core import metrics
 from ..core.errors import ConfigError
+from ..core.metrics.table import METRICS, Metric, definitions, metrics_in
 from .cells import column_number, csv_table, is_finite
-from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, Row
+from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, WALL_COLUMN, Row, metric_fields, per_follower_fields
 from .summary import ComparisonResult
 
-__all__ = ['COLUMN_HELP', 'COLUMN_LABELS', 'CSV_FIELDS', 'RESULTS_FORMAT', 'format_csv', 'format_json',
-           'format_markdown', 'json_value', 'read_results', 'result_cell', 'write_results']
+__all__ = ['COLUMN_HELP', 'COLUMN_LABELS', 'CSV_FIELDS', 'RESULTS_FORMAT', 'column_help', 'column_label',
+           'csv_fields', 'format_csv', 'format_json', 'format_markdown', 'json_value', 'read_results', 'result_cell',
+           'write_results']
 
-#: Columns of ``results.csv``, in order.
-CSV_FIELDS = ('gains', 'scenario', 'controller', 'seed', 'stat', 'n', *METRIC_FIELDS, 'wall_s', 'status', 'bag',
-              *PER_FOLLOWER_FIELDS)
-#: Column labels (Markdown) and what each column means (``results.md`` and the report).
-COLUMN_LABELS = {
-    'rmse': 'RMSE',
-    'rmse_transient': 'RMSE [0, t_d)',
-    'rmse_recovery': 'RMSE [t_d, T]',
-    'rmse_worst': 'RMSE worst',
-    'rmse_recovery_worst': 'RMSE [t_d, T] worst',
-    'settled_share': 'settled',
-    'st1': 'ST1 [s]',
-    'st2': 'ST2 [s]',
-    'st2_max': 'ST2 worst [s]',
-    'energy_u2': 'E = ∫u²dt',
-    'energy_l2': '‖u‖L2 = √E',
-    'peak_error': 'peak \\|e\\|',
-    'events': 'events',
-    'wall_s': 'wall [s]',
-}
-COLUMN_HELP = {
-    'rmse': 'RMSE of the original tracking error e = x_i - x_0 - Delta_i over the whole run, mean over followers',
-    'rmse_transient': 'RMS of e before the disturbance instant t_d (the start from the initial offsets), mean '
-                      'over followers',
-    'rmse_recovery': 'RMS of e from t_d on (the tracking under the disturbances), mean over followers',
-    'rmse_worst': 'the largest RMSE of the run\'s followers',
-    'rmse_recovery_worst': 'the largest recovery RMS of the run\'s followers',
-    'settled_share': 'share of the followers that settled before t_d (ST1 finite)',
-    'st1': 'initial convergence time (enters and stays in |e| <= eps for T_w before t_d), mean over followers; '
-           'NaN: a follower did not settle',
-    'st2': 'recovery time after t_d (first time after t_d the error stays in the band for T_w, minus t_d), mean '
-           'over followers; NaN: a follower never settles, or had not settled before t_d',
-    'st2_max': 'worst ST2 over every disturbance injection instant',
-    'energy_u2': 'control energy ∫u²dt of the input that reached the plant (after saturation/rate limit)',
-    'energy_l2': 'its square root, the L2 norm of u',
-    'peak_error': 'peak |e| at or after t_d, mean over followers',
-    'events': 'ETASMC only: final value of the cumulative event counter (updates of the held command)',
-    'wall_s': 'wall time of the simulation of the run [s] (bag writing excluded)',
-}
+
+def _csv_columns(metric_columns: Sequence[str], list_columns: Sequence[str]) -> tuple[str, ...]:
+    return ('gains', 'scenario', 'controller', 'seed', 'stat', 'n', *metric_columns, WALL_COLUMN.name, 'status', 'bag',
+            *list_columns)
+
+
+def csv_fields() -> tuple[str, ...]:
+    """Columns of ``results.csv``, in order: the row's key, the metric columns, wall time, status, bag, lists."""
+    return _csv_columns(metric_fields(), per_follower_fields())
+
+
+def _comparison_column(key: str) -> Metric | None:
+    if key == WALL_COLUMN.name:
+        return WALL_COLUMN
+    metric = METRICS.get(key)
+    return metric if metric is not None and 'comparison' in metric.views else None
+
+
+def column_label(key: str) -> str:
+    """Markdown label of comparison column ``key`` (the metric table's label; the key for another column)."""
+    column = _comparison_column(key)
+    return column.label if column is not None else key
+
+
+def column_help(key: str) -> str | None:
+    """What comparison column ``key`` means (``results.md``, ``results.json``): the metric table's help, else
+    its definition; None for a column without either."""
+    column = _comparison_column(key)
+    return (column.help or column.definition or '') if column is not None else None
+
+
+#: Columns of the built-in ``results.csv``, in order (:func:`csv_fields` adds the metrics of other packages).
+CSV_FIELDS = _csv_columns(METRIC_FIELDS, PER_FOLLOWER_FIELDS)
+#: Markdown label and meaning of each built-in metric column and the wall time (the metric table's).
+COLUMN_LABELS = {m.name: m.label for m in (*metrics_in('comparison', builtin=True), WALL_COLUMN)}
+COLUMN_HELP = {m.name: m.help for m in (*metrics_in('comparison', builtin=True), WALL_COLUMN)}
 RESULTS_FORMAT = 'hydro_sync_comparison/1'
 #: Significant digits of the floats of ``results.json``.
 JSON_DIGITS = 6
@@ -82,26 +80,28 @@ def json_value(v: Any) -> Any:
     return v
 
 
-def _csv_row(row: Row) -> dict[str, Any]:
+def _csv_row(row: Row, columns: Sequence[str]) -> dict[str, Any]:
     """The row's ``results.csv`` cells: ``events`` NaN (a law without events) is not applicable."""
-    out = {k: row.get(k, '') for k in CSV_FIELDS}
+    out = {k: row.get(k, '') for k in columns}
     if isinstance(out['events'], float) and math.isnan(out['events']):
         out['events'] = None
     return out
 
 
 def format_csv(result: ComparisonResult) -> str:
-    return csv_table(CSV_FIELDS, [_csv_row(r) for r in result.rows])
+    columns = csv_fields()
+    return csv_table(columns, [_csv_row(r, columns) for r in result.rows])
 
 
 def format_json(result: ComparisonResult) -> str:
+    columns = csv_fields()
     payload = {
         'format': RESULTS_FORMAT,
         'info': json_value(result.info),
-        'columns': {k: COLUMN_HELP.get(k, '') for k in CSV_FIELDS if k in COLUMN_HELP},
-        'definitions': metrics.METRIC_DEFINITIONS,
+        'columns': {k: text for k in columns if (text := column_help(k)) is not None},
+        'definitions': definitions(),
         'skipped': result.skipped,
-        'rows': [{k: json_value(r.get(k)) for k in CSV_FIELDS} for r in result.rows],
+        'rows': [{k: json_value(r.get(k)) for k in columns} for r in result.rows],
     }
     return json.dumps(payload, indent=1, allow_nan=False, ensure_ascii=False) + '\n'
 
@@ -128,7 +128,7 @@ def summary_cell(row: Row, key: str) -> str:
 
 def format_markdown(result: ComparisonResult, *, columns: Sequence[str] | None = None, heading_level: int = 2) -> str:
     """Summary tables: one per (gain set, scenario); seed groups as ``mean ± std (n)``."""
-    cols = tuple(columns or (*METRIC_FIELDS, 'wall_s'))
+    cols = tuple(columns or (*metric_fields(), WALL_COLUMN.name))
     h = '#' * heading_level
     info = result.info
     lines = [f'{h} Results: {info.get("name", "comparison")}', '']
@@ -151,7 +151,7 @@ def format_markdown(result: ComparisonResult, *, columns: Sequence[str] | None =
         lines += [f'{h}# {scenario}, gains `{gains}`', '']
         if desc:
             lines += [f'{desc} (seed{"s" if isinstance(seeds, str) else ""} {seeds}).', '']
-        lines.append('| controller | ' + ' | '.join(COLUMN_LABELS[c] for c in cols) + ' | status |')
+        lines.append('| controller | ' + ' | '.join(column_label(c) for c in cols) + ' | status |')
         lines.append('|---|' + '---:|' * len(cols) + '---|')
         for r in rows:
             lines.append(f'| {r.controller} | ' + ' | '.join(summary_cell(r, c) for c in cols) + f' | {r.status} |')
@@ -163,7 +163,7 @@ def format_markdown(result: ComparisonResult, *, columns: Sequence[str] | None =
     if orphan:
         lines += [f'{h}# Skipped', ''] + [f'- `{s["controller"]}` on {s["scenario"]} (gains `{s["gains"]}`): '
                                           f'{s["reason"]}' for s in orphan] + ['']
-    lines += [f'{h}# Columns', ''] + [f'- **{COLUMN_LABELS[c]}**: {COLUMN_HELP[c]}.' for c in cols] + ['']
+    lines += [f'{h}# Columns', ''] + [f'- **{column_label(c)}**: {column_help(c)}.' for c in cols] + ['']
     return '\n'.join(lines)
 
 
@@ -207,7 +207,7 @@ def read_results(path: str | Path) -> ComparisonResult:
     rows = []
     for r in payload.get('rows', []):
         row = dict(r)
-        for k in (*METRIC_FIELDS, 'wall_s'):
+        for k in (*metric_fields(), WALL_COLUMN.name):
             if row.get(k) is None:
                 row[k] = math.nan
         rows.append(Row.from_mapping(row))

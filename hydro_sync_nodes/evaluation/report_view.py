@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ..core.controllers import CONTROLLERS, label_of, make_params
-from .cells import is_finite
+from .cells import column_format, is_finite
 from .config import SPEC_GAINS
 from .formats import summary_cell
 from .paper import PAPER_CONTROLLERS
@@ -22,8 +22,6 @@ from .summary import ComparisonResult
 __all__ = ['ResultsView', 'compare_pairs', 'fmt', 'join_words', 'label', 'num_list', 'ordering',
            'pairs_sentence', 'rel_path', 'spread']
 
-#: Printed precision of each ordered metric (values equal at it are ties).
-_ORDER_FORMATS = {'rmse': '.5f', 'st2': '.3f', 'energy_u2': '.3f'}
 
 
 def label(c: str) -> str:
@@ -141,7 +139,7 @@ def spread(values: Sequence[float]) -> float:
 
 def ordering(values: Mapping[str, float], key: str) -> str:
     """``A < B = C < D`` (lower is better); ties are values equal at the printed precision; NaN last."""
-    spec = _ORDER_FORMATS.get(key, '.4g')
+    spec = column_format(key)  # values equal at the printed precision are ties
     finite = sorted((v, c) for c, v in values.items() if is_finite(v))
     parts: list[list[str]] = []
     last = None
@@ -161,7 +159,7 @@ def ordering(values: Mapping[str, float], key: str) -> str:
 
 def compare_pairs(paper: Mapping[str, float], ours: Mapping[str, float], key: str) -> dict[str, list[str]]:
     """Pairs of methods ordered differently: ``reversed``, ``tied_ours`` (paper strict), ``split_ours`` (paper tie)."""
-    spec = _ORDER_FORMATS.get(key, '.4g')
+    spec = column_format(key)  # values equal at the printed precision are ties
 
     def rel(a: float, b: float, printed: bool) -> int:
         if not is_finite(a) and not is_finite(b):

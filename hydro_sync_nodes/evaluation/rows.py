@@ -5,14 +5,31 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-__all__ = ['IDENTITY', 'METRIC_FIELDS', 'PER_FOLLOWER_FIELDS', 'Row']
+from ..core.metrics.table import Metric, names_in
 
-#: Metric columns of a comparison row, in order: the mean over the run's followers, then its worst
-#: follower's RMSE and the share of followers that settled before t_d.
-METRIC_FIELDS = ('rmse', 'rmse_transient', 'rmse_recovery', 'st1', 'st2', 'st2_max', 'energy_u2', 'energy_l2',
-                 'peak_error', 'events', 'rmse_worst', 'rmse_recovery_worst', 'settled_share')
-#: List columns of a comparison row: one value per follower.
-PER_FOLLOWER_FIELDS = ('rmse_per_follower', 'rmse_recovery_per_follower', 'st1_per_follower', 'energy_per_follower')
+__all__ = ['IDENTITY', 'METRIC_FIELDS', 'PER_FOLLOWER_FIELDS', 'WALL_COLUMN', 'Row', 'metric_fields',
+           'per_follower_fields']
+
+
+def metric_fields() -> tuple[str, ...]:
+    """Metric columns of a comparison row, in order (the table's ``comparison`` view): the mean over
+    the run's followers, its worst follower's RMSE, the share of followers that settled before t_d,
+    then the metrics other packages add."""
+    return names_in('comparison')
+
+
+def per_follower_fields() -> tuple[str, ...]:
+    """List columns of a comparison row (one value per follower; the ``comparison_lists`` view)."""
+    return names_in('comparison_lists')
+
+
+#: The built-in :func:`metric_fields`.
+METRIC_FIELDS = names_in('comparison', builtin=True)
+#: The built-in :func:`per_follower_fields`.
+PER_FOLLOWER_FIELDS = names_in('comparison_lists', builtin=True)
+#: The wall-time column of a comparison row (not a metric of the run: no definition, in no view).
+WALL_COLUMN = Metric('wall_s', label='wall [s]', unit='s', format='.2f', views=(),
+                     help='wall time of the simulation of the run [s] (bag writing excluded)')
 #: Columns a :class:`Row` holds as attributes; every other column is in ``Row.values``.
 IDENTITY = ('gains', 'scenario', 'controller', 'seed', 'stat', 'n', 'status', 'bag', 'follower')
 

@@ -14,6 +14,7 @@ import copy
 import math
 import shutil
 import time
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
@@ -22,12 +23,13 @@ import numpy as np
 
 from ..core.controllers import CONTROLLERS
 from ..core.errors import ConfigError
+from ..core.metrics.table import MetricError, computed_in
 from ..core.plants import plant_class
 from ..engine.scenario import Scenario, scenario_from_dict
 from .cells import sig
 from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
 from .executors import Executor, ProcessExecutor
-from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, Row
+from .rows import Row, metric_fields, per_follower_fields
 
 __all__ = ['BATCH_MAX_RUNS', 'alone_note', 'runs_alone', 'tasks_alone_note', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'clear_output', 'estimated_cost',
            'execute',
@@ -149,24 +151,28 @@ def _batch_of(scenario: Scenario) -> str | None:
 
 
 def score_run(log: Any, scenario: Scenario) -> dict[str, Any]:
-    """Metrics of one run: the mean over its followers (``METRIC_FIELDS``; ``events`` NaN if the law
-    has none), its worst follower's RMSE, the share of followers settled before ``t_d`` and the
-    per-follower lists (``PER_FOLLOWER_FIELDS``)."""
+    """Metrics of one run: the mean over its followers (:func:`~.rows.metric_fields`; ``events`` NaN if
+    the law has none), its worst follower's RMSE, the share of followers settled before ``t_d``, the
+    per-follower lists (:func:`~.rows.per_follower_fields`) and the mean over its followers of every
+    metric added to the metric table's ``comparison`` view."""
     from .score import ScoreSettings, score_trace
     from .trace import trace_from_runlog
 
     m = scenario.metrics
     settings = ScoreSettings(eps=m.eps, t_w=m.t_w, t_d=m.t_d)
-    trace = trace_from_runlog(log)
-    undefined: dict[str, Any] = {**{k: math.nan for k in METRIC_FIELDS}, **{k: [] for k in PER_FOLLOWER_FIELDS}}
+    trace = dataclasses.replace(trace_from_runlog(log), source=f'the run {scenario.source} seed {scenario.seed}')
+    fields, lists = metric_fields(), per_follower_fields()
+    undefined: dict[str, Any] = {**{k: math.nan for k in fields}, **{k: [] for k in lists}}
     if len(trace.t) < 2:
         return undefined
     try:
         score = score_trace(trace, settings, details=False)
+    except MetricError:  # another package's metric failed: not a property of this run
+        raise
     except ConfigError:  # a diverged run ends in non-finite samples: its metrics are undefined
         return undefined
     followers = list(score.followers.values())
-    out: dict[str, Any] = {k: float(score.mean[k]) for k in METRIC_FIELDS if k in score.mean}
+    out: dict[str, Any] = {k: float(score.mean[k]) for k in fields if k in score.mean}
     out['st2_max'] = float(np.mean([s.st2_max for s in followers]))
     events = [float(f.diagnostics[-1, f.diagnostic_names.index('events')]) for f in log.followers
               if 'events' in f.diagnostic_names and len(f.diagnostics)]
@@ -178,7 +184,9 @@ def score_run(log: Any, scenario: Scenario) -> dict[str, Any]:
     out['rmse_recovery_per_follower'] = [float(s.rmse_recovery) for s in followers]
     out['st1_per_follower'] = [float(s.st1) for s in followers]
     out['energy_per_follower'] = [float(s.energy_u2) for s in followers]
-    return {k: out.get(k, math.nan) for k in (*METRIC_FIELDS, *PER_FOLLOWER_FIELDS)}
+    for metric in computed_in('comparison'):
+        out[metric.name] = float(np.mean([c[metric.name] for c in score.computed.values()]))
+    return {k: out.get(k, math.nan) for k in (*fields, *lists)}
 
 
 def execute(task: RunTask, out_dir: str | None) -> Row:

@@ -2,7 +2,9 @@
 
 Beside the paper's metrics (:data:`PRIMARY_KEYS`) every follower gets :class:`FollowerDetails`:
 actuator saturation, chattering, controller events, per-injection peaks and, for plants that
-record them, chamber pressures against the supply and tank pressures.
+record them, chamber pressures against the supply and tank pressures. The metrics other packages
+add to the metric table (:mod:`hydro_sync_nodes.core.metrics.table`) are computed for every
+follower from its :class:`~hydro_sync_nodes.core.metrics.FollowerSeries`.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import yaml
 
 from ..core import metrics
 from ..core.errors import ConfigError
+from ..core.metrics.table import Metric, MetricError, computed_in, names_in
 from ..core.plants import plant_class
 from ..engine.yamlio import load_yaml_text
 from .cells import number
@@ -26,10 +29,10 @@ from .trace import FollowerTrace, RunTrace
 __all__ = ['DETAIL_KEYS', 'PRIMARY_KEYS', 'FollowerDetails', 'RunScore', 'ScoreSettings', 'format_details',
            'format_table', 'realtime_record', 'scenario_config', 'score_trace']
 
-PRIMARY_KEYS = ('rmse', 'rmse_transient', 'rmse_recovery', 'st1', 'st2', 'energy_u2', 'energy_l2', 'peak_error')
-#: Scalar keys of :meth:`FollowerDetails.scalars`, in order.
-DETAIL_KEYS = ('saturation_limit', 'saturation_share', 'clipped_share', 'chattering', 'chattering_command',
-               'events', 'pressure_peak', 'time_at_supply', 'time_at_tank', 'time_at_pressure_limit')
+#: The built-in metrics of a run's mean and worst follower (the metric table's ``run`` view), in order.
+PRIMARY_KEYS = names_in('run', builtin=True)
+#: Scalar keys of :meth:`FollowerDetails.scalars`, in order (the ``details`` view).
+DETAIL_KEYS = names_in('details', builtin=True)
 
 
 @dataclass(frozen=True)
@@ -110,7 +113,8 @@ class RunScore:
         followers: 1-based follower number -> :class:`metrics.FollowerScore`.
         mean: mean over followers of each primary metric (NaN if any follower's is NaN), and
             ``settled_at_td``: every follower settled before ``t_d``.
-        worst: the worst follower's value of each primary metric (the largest; NaN if any is NaN).
+        worst: the worst follower's value of each primary metric (the largest, the smallest of an
+            added metric whose higher values are better; NaN if any is NaN).
         sync: synchronization error between followers (None with a single follower).
         evaluated: the follower the paper's tables report (``metrics.follower`` of the config).
         details: 1-based follower number -> :class:`FollowerDetails` (empty if not computed).
@@ -120,6 +124,9 @@ class RunScore:
             for other runs.
         estimator: 1-based follower -> its leader estimate's convergence against the bound
             (:mod:`~hydro_sync_nodes.evaluation.leader_estimation`); empty without leader estimators.
+        computed: 1-based follower -> the value of each metric added to the metric table (those
+            with a ``compute`` function); empty without such metrics. Those of the ``run`` view
+            are also in ``mean`` and ``worst``.
     """
 
     source: str
@@ -138,6 +145,7 @@ class RunScore:
     reaching: dict[int, Any] = field(default_factory=dict)
     realtime: dict[str, Any] = field(default_factory=dict)
     estimator: dict[int, Any] = field(default_factory=dict)
+    computed: dict[int, dict[str, float]] = field(default_factory=dict)
 
     def sync_pairs(self) -> list[tuple[int, int, float, float]]:
         """``(i, j, max, rms)`` for every follower pair i < j (1-based), empty with one follower."""
@@ -153,7 +161,8 @@ class RunScore:
             'status': self.status,
             'settings': self.settings.to_dict(),
             'evaluated_follower': self.evaluated,
-            'followers': {str(i): {**s.to_dict(), **(self.reaching[i].to_dict() if i in self.reaching else {}),
+            'followers': {str(i): {**s.to_dict(), **{k: _json_float(v) for k, v in self.computed.get(i, {}).items()},
+                                   **(self.reaching[i].to_dict() if i in self.reaching else {}),
                                    **(self.estimator[i].to_dict() if i in self.estimator else {})}
                           for i, s in self.followers.items()},
             'mean': {k: (v if isinstance(v, bool) else _json_float(v)) for k, v in self.mean.items()},
@@ -292,7 +301,8 @@ def score_trace(
 ) -> RunScore:
     """Score every follower (or the 1-based ``followers`` given) of a run.
 
-    With ``details`` (default) each scored follower also gets its :class:`FollowerDetails`.
+    With ``details`` (default) each scored follower also gets its :class:`FollowerDetails`. The
+    metrics added to the metric table are computed for every scored follower (``RunScore.computed``).
     """
     settings = settings or ScoreSettings()
     n = len(trace.followers)
@@ -308,11 +318,14 @@ def score_trace(
     dt = trace.dt
     scores: dict[int, metrics.FollowerScore] = {}
     extended: dict[int, FollowerDetails] = {}
+    added = computed_in()
+    computed: dict[int, dict[str, float]] = {}
     cfg = scenario_config(trace) if details else None
     offsets = _offsets(cfg if cfg is not None else scenario_config(trace), n, trace.reference.shape[1])
     for i in chosen:
         f = trace.followers[i - 1]
         e = f.position - trace.reference - offsets[i - 1]  # e_i = x_i - x_0 - Delta_i
+        series = _series(trace, f, e, i, settings, injections) if added else None
         e = e[:, 0] if e.shape[1] == 1 else e
         u = f.applied_input
         u = u[:, 0] if u.shape[1] == 1 else u
@@ -322,9 +335,16 @@ def score_trace(
         )
         if details:
             extended[i] = _details(trace, f, e, injections, cfg)
+        if series is not None:
+            computed[i] = {m.name: _computed(m, series, trace.source) for m in added}
     mean: dict[str, Any] = {k: float(np.mean([getattr(s, k) for s in scores.values()])) for k in PRIMARY_KEYS}
     mean['settled_at_td'] = all(s.settled_at_td for s in scores.values())
     worst = {k: float(np.max([getattr(s, k) for s in scores.values()])) for k in PRIMARY_KEYS}
+    for m in added:
+        if 'run' in m.views:
+            values = [c[m.name] for c in computed.values()]
+            mean[m.name] = float(np.mean(values))
+            worst[m.name] = float(np.min(values) if m.direction == 'higher' else np.max(values))
     reaching = ({i: c for i, c in reaching_checks(trace, cfg, settings.t_d).items() if i in scores}
                 if details else {})
     if reaching:
@@ -354,7 +374,34 @@ def score_trace(
         reaching=reaching,
         realtime=realtime_record(trace.metadata),
         estimator=({i: c for i, c in estimator_convergence(trace).items() if i in scores} if details else {}),
+        computed=computed,
     )
+
+
+def _computed(metric: Metric, series: metrics.FollowerSeries, source: str) -> float:
+    """The value of an added metric for one follower; a MetricError naming it when its function fails."""
+    where = f'metric {metric.name!r} (package {metrics.METRICS.package(metric.name)}) on follower {series.follower} of {source}'
+    try:
+        value = metric.compute(series)
+    except Exception as exc:  # noqa: BLE001 - any failure of another package's function is one line
+        raise MetricError(f'{where} failed: {type(exc).__name__}: {exc}') from exc
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise MetricError(f'{where} returned {type(value).__name__} {value!r:.60}, not a number')
+    return float(value)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = np.asarray(a, dtype=float).view()
+    view.flags.writeable = False
+    return view
+
+
+def _series(trace: RunTrace, f: FollowerTrace, e: np.ndarray, follower: int, settings: ScoreSettings,
+            injections: tuple[float, ...]) -> metrics.FollowerSeries:
+    """What a computed metric gets of follower ``follower`` (``e``: its (K, n) tracking error)."""
+    return metrics.FollowerSeries(t=_read_only(trace.t), e=_read_only(e), u=_read_only(f.applied_input),
+                                  command=_read_only(f.command), dt=float(trace.dt), eps=settings.eps,
+                                  t_w=settings.t_w, t_d=settings.t_d, injection_times=injections, follower=follower)
 
 
 def _offsets(cfg: dict[str, Any] | None, n: int, nj: int) -> np.ndarray:
@@ -369,9 +416,11 @@ def _offsets(cfg: dict[str, Any] | None, n: int, nj: int) -> np.ndarray:
 
 def format_table(score: RunScore) -> str:
     """Plain-text table: one row per follower, then the mean and the worst follower; the reaching
-    check below for laws with a finite-time bound."""
+    check below for laws with a finite-time bound. The added metrics of the ``run`` view follow the
+    paper's, headed by their label."""
+    added = [m for m in computed_in('run') if any(m.name in c for c in score.computed.values())]
     head = (f'{"follower":>8}  {"RMSE":>9}  {"[0,t_d)":>9}  {"[t_d,T]":>9}  {"ST1 [s]":>8}  {"ST2 [s]":>8}  '
-            f'{"E=∫u²dt":>10}  {"‖u‖L2":>8}  {"peak|e|":>9}')
+            f'{"E=∫u²dt":>10}  {"‖u‖L2":>8}  {"peak|e|":>9}' + ''.join(f'  {m.label:>{_width(m)}}' for m in added))
     lines = [f'{score.scenario} / {score.controller}  ({score.source})', head, '-' * len(head)]
 
     def fmt(v: float, width: int, prec: int) -> str:
@@ -380,11 +429,12 @@ def format_table(score: RunScore) -> str:
     def row(label: str, vals: dict[str, float]) -> str:
         return (f'{label:>8}  {fmt(vals["rmse"], 9, 5)}  {fmt(vals["rmse_transient"], 9, 5)}  '
                 f'{fmt(vals["rmse_recovery"], 9, 5)}  {fmt(vals["st1"], 8, 3)}  {fmt(vals["st2"], 8, 3)}  '
-                f'{fmt(vals["energy_u2"], 10, 3)}  {fmt(vals["energy_l2"], 8, 3)}  {fmt(vals["peak_error"], 9, 5)}')
+                f'{fmt(vals["energy_u2"], 10, 3)}  {fmt(vals["energy_l2"], 8, 3)}  {fmt(vals["peak_error"], 9, 5)}'
+                + ''.join(f'  {_cell(vals.get(m.name), m):>{_width(m)}}' for m in added))
 
     for i, s in score.followers.items():
         mark = '*' if i == score.evaluated else ' '
-        lines.append(row(f'{mark}{i}', {k: getattr(s, k) for k in PRIMARY_KEYS}))
+        lines.append(row(f'{mark}{i}', {**{k: getattr(s, k) for k in PRIMARY_KEYS}, **score.computed.get(i, {})}))
     if len(score.followers) > 1:
         lines.append(row('mean', score.mean))
         if score.worst:
@@ -418,6 +468,14 @@ def format_table(score: RunScore) -> str:
     if score.status != 'completed':
         lines.append(f'run status: {score.status}')
     return '\n'.join(lines)
+
+
+def _width(metric: Metric) -> int:
+    return max(len(metric.label), 9)
+
+
+def _cell(v: float | None, metric: Metric) -> str:
+    return 'NaN' if v is None else number(v, metric.format)
 
 
 def _num(v: float | None, spec: str = '.4g') -> str:

@@ -17,35 +17,43 @@ from typing import Any, Sequence
 
 from ..core import metrics
 from ..core.errors import ConfigError
+from ..core.metrics.table import names_in
 from .cells import csv_table, md_table, mean_std_text, sig
-from .group import GROUP_DEFINITIONS, GROUP_METRICS, RANK_DIRECTIONS, CrossBagTable, group_runs, run_row
+from .group import CrossBagTable, group_definitions, group_metrics, group_runs, rank_directions, run_row
 from .rows import Row
 from .score import RunScore, ScoreSettings, format_details, format_table, score_trace
 from .trace import RunTrace
 
 __all__ = ['FOLLOWER_COLUMNS', 'GROUP_ID_COLUMNS', 'TEXT_GROUP_METRICS', 'ScoreTables', 'ScoredBag', 'cross_rows',
-           'definitions', 'follower_rows', 'format_cross', 'groups_csv_path', 'score_bags', 'to_markdown',
-           'write_plots', 'write_text']
+           'definitions', 'follower_columns', 'follower_rows', 'format_cross', 'groups_csv_path', 'score_bags',
+           'text_group_metrics', 'to_markdown', 'write_plots', 'write_text']
 
-#: Columns of the per-follower CSV and Markdown (one row per bag and follower), in order.
-FOLLOWER_COLUMNS: tuple[str, ...] = (
-    'bag', 'scenario', 'controller', 'seed', 'status', 'follower', 'evaluated', 'n_samples',
-    'rmse', 'rmse_transient', 'rmse_recovery', 'settled_at_td', 'st1', 'st2', 'st2_reason', 'st2_max', 'energy_u2',
-    'energy_l2', 'peak_error', 'peak_time', 'reaching_time', 'reaching_bound', 'reaching_bound_nominal',
-    'saturation_limit', 'saturation_share', 'clipped_share', 'chattering', 'chattering_command', 'events',
-    'sync_max', 'sync_rms', 'pressure_peak', 'time_at_supply', 'time_at_tank', 'time_at_pressure_limit',
-    'late_share', 'centred_steps', 'injection_times', 'st2_per_injection', 'peak_per_injection', 'chattering_per_channel',
-)
+_FOLLOWER_ID_COLUMNS = ('bag', 'scenario', 'controller', 'seed', 'status', 'follower', 'evaluated', 'n_samples')
+
+
+def follower_columns() -> tuple[str, ...]:
+    """Columns of the per-follower CSV and Markdown (one row per bag and follower), in order: the row's
+    key, then the metric table's ``follower`` view."""
+    return (*_FOLLOWER_ID_COLUMNS, *names_in('follower'))
+
+
+def text_group_metrics() -> tuple[str, ...]:
+    """Metrics of the cross-bag table in the text output (the ``cross_bag_text`` view; all of the
+    cross-bag metrics go to CSV, Markdown and JSON)."""
+    return names_in('cross_bag_text')
+
+
+#: The built-in :func:`follower_columns`.
+FOLLOWER_COLUMNS: tuple[str, ...] = (*_FOLLOWER_ID_COLUMNS, *names_in('follower', builtin=True))
 #: Leading columns of the cross-bag CSV (``<stem>_groups.csv``); the metric columns follow.
 GROUP_ID_COLUMNS: tuple[str, ...] = ('stat', 'scenario', 'controller', 'seed', 'n', 'bag')
-#: Metrics of the cross-bag table in the text output (all of them go to CSV, Markdown and JSON).
-TEXT_GROUP_METRICS: tuple[str, ...] = ('rmse', 'st1', 'st2', 'st2_max', 'energy_u2', 'peak_error', 'sync_rms',
-                                       'chattering')
+#: The built-in :func:`text_group_metrics`.
+TEXT_GROUP_METRICS: tuple[str, ...] = names_in('cross_bag_text', builtin=True)
 
 
 def definitions() -> dict[str, str]:
-    """Every metric definition: the core metrics and the cross-bag statistics."""
-    return {**metrics.METRIC_DEFINITIONS, **GROUP_DEFINITIONS}
+    """Every metric definition: the metric table's and the cross-bag statistics."""
+    return {**metrics.table.definitions(), **group_definitions()}
 
 
 @dataclass(frozen=True)
@@ -133,14 +141,14 @@ class ScoreTables:
         return json.dumps(payload, indent=2, allow_nan=False) + '\n'
 
     def csv(self) -> str:
-        """One row per (bag, follower), :data:`FOLLOWER_COLUMNS`."""
-        return csv_table(FOLLOWER_COLUMNS, follower_rows(self.scores))
+        """One row per (bag, follower), :func:`follower_columns`."""
+        return csv_table(follower_columns(), follower_rows(self.scores))
 
     def groups_csv(self) -> str | None:
         """The cross-bag table (None without one): :data:`GROUP_ID_COLUMNS`, then the group metrics."""
         if self.cross is None:
             return None
-        return csv_table((*GROUP_ID_COLUMNS, *GROUP_METRICS), cross_rows(self.cross))
+        return csv_table((*GROUP_ID_COLUMNS, *group_metrics()), cross_rows(self.cross))
 
     def markdown(self) -> str:
         return to_markdown(self.scores, self.cross)
@@ -176,8 +184,9 @@ def write_text(path: str | Path, text: str) -> None:
 
 
 def follower_rows(scores: Sequence[RunScore]) -> list[Row]:
-    """One row per (bag, follower) with the :data:`FOLLOWER_COLUMNS` (None: not applicable), then, for
+    """One row per (bag, follower) with the :func:`follower_columns` (None: not applicable), then, for
     a run of several followers, a ``mean`` and a ``worst`` row of its primary metrics."""
+    columns = follower_columns()[6:]  # after the bag, scenario, controller, seed, status and follower of a Row
     rows = []
     for score in scores:
         for i, s in score.followers.items():
@@ -202,13 +211,14 @@ def follower_rows(scores: Sequence[RunScore]) -> list[Row]:
             values['st2_per_injection'] = list(s.st2_per_injection)
             values['peak_per_injection'] = [p.value for p in d.peak_per_injection] if d is not None else []
             values['chattering_per_channel'] = list(d.chattering.per_channel) if d is not None else []
+            values.update(score.computed.get(i, {}))
             rows.append(Row(score.source, score.scenario, score.controller, score.seed, score.status, i,
-                            {k: values.get(k) for k in FOLLOWER_COLUMNS[6:]}))
+                            {k: values.get(k) for k in columns}))
         if len(score.followers) > 1:
             for label, stats in (('mean', score.mean), ('worst', score.worst)):
-                values = {k: stats.get(k) for k in FOLLOWER_COLUMNS[6:] if k in stats}
+                values = {k: stats.get(k) for k in columns if k in stats}
                 rows.append(Row(score.source, score.scenario, score.controller, score.seed, score.status, label,
-                                {k: values.get(k) for k in FOLLOWER_COLUMNS[6:]}))
+                                {k: values.get(k) for k in columns}))
     return rows
 
 
@@ -220,7 +230,7 @@ def cross_rows(cross: CrossBagTable) -> list[Row]:
         seeds = ';'.join(g.seeds)
         for stat, values in (('mean', g.mean), ('std', g.std)):
             out.append(Row('', g.scenario, g.controller, seeds, values=values, stat=stat, n=g.n))
-        out.append(Row('', g.scenario, g.controller, seeds, values={k: g.ranks.get(k) for k in GROUP_METRICS},
+        out.append(Row('', g.scenario, g.controller, seeds, values={k: g.ranks.get(k) for k in group_metrics()},
                        stat='rank_lower_is_better', n=g.n))
     return out
 
@@ -235,8 +245,9 @@ def to_markdown(scores: Sequence[RunScore], cross: CrossBagTable | None) -> str:
     lines = ['# hydrosync score', '', '## Scores per bag and follower', '',
              'Definitions: `hydrosync score --explain`. NaN: undefined (e.g. never settled); –: not applicable.', '']
     rows = follower_rows(scores)
+    added = tuple(c for c in follower_columns() if c not in FOLLOWER_COLUMNS)  # metrics of other packages
     ident = FOLLOWER_COLUMNS[:FOLLOWER_COLUMNS.index('rmse')]
-    paper = FOLLOWER_COLUMNS[FOLLOWER_COLUMNS.index('rmse'):FOLLOWER_COLUMNS.index('saturation_limit')]
+    paper = (*FOLLOWER_COLUMNS[FOLLOWER_COLUMNS.index('rmse'):FOLLOWER_COLUMNS.index('saturation_limit')], *added)
     rest = FOLLOWER_COLUMNS[FOLLOWER_COLUMNS.index('saturation_limit'):FOLLOWER_COLUMNS.index('injection_times')]
     lists = FOLLOWER_COLUMNS[FOLLOWER_COLUMNS.index('injection_times'):]
     lines += md_table((*ident, *paper), [[r[c] for c in (*ident, *paper)] for r in rows])
@@ -249,25 +260,35 @@ def to_markdown(scores: Sequence[RunScore], cross: CrossBagTable | None) -> str:
         lines += ['', '## Synchronization per follower pair', '']
         lines += md_table(('bag', 'pair', 'max', 'rms'), [(b, f'{i}-{j}', mx, rms) for b, i, j, mx, rms in pairs])
     if cross is not None:
+        keys = group_metrics()
         lines += ['', '## Runs', '']
-        lines += md_table(('scenario', 'controller', 'seed', 'bag', *GROUP_METRICS),
-                          [(r.scenario, r.controller, r.seed, r.bag, *(r.values[k] for k in GROUP_METRICS))
+        lines += md_table(('scenario', 'controller', 'seed', 'bag', *keys),
+                          [(r.scenario, r.controller, r.seed, r.bag, *(r.values[k] for k in keys))
                            for r in cross.rows])
         lines += ['', '## Groups: mean ± std over seeds', '']
-        lines += md_table(('scenario', 'controller', 'n', *GROUP_METRICS),
+        lines += md_table(('scenario', 'controller', 'n', *keys),
                           [(g.scenario, g.controller, g.n,
-                            *(mean_std_text(g.mean[k], g.std[k]) for k in GROUP_METRICS)) for g in cross.groups])
-        ranked = tuple(RANK_DIRECTIONS)
+                            *(mean_std_text(g.mean[k], g.std[k]) for k in keys)) for g in cross.groups])
+        ranked = rank_directions()
         lines += ['', '## Ranks within each scenario', '',
-                  'Rank 1 = best group mean; lower is better for every ranked metric; NaN ranks last.', '']
-        lines += md_table(('scenario', 'controller', *(f'{k} ({RANK_DIRECTIONS[k]})' for k in ranked)),
+                  f'Rank 1 = best group mean; {_better(ranked)}; NaN ranks last.', '']
+        lines += md_table(('scenario', 'controller', *(f'{k} ({d})' for k, d in ranked.items())),
                           [(g.scenario, g.controller, *(g.ranks[k] for k in ranked)) for g in cross.groups])
     return '\n'.join(lines) + '\n'
 
 
+def _better(ranked: dict[str, str]) -> str:
+    """``lower is better for every ranked metric``, naming those better higher when there are both."""
+    ways = sorted(set(ranked.values()))
+    if len(ways) <= 1:
+        return f'{ways[0] if ways else "lower"} is better for every ranked metric'
+    higher = [k for k, d in ranked.items() if d == 'higher']
+    return f'lower is better for every ranked metric but {", ".join(higher)} (higher is better)'
+
+
 def format_cross(cross: CrossBagTable) -> str:
-    """Plain-text cross-bag table: runs, then per group mean ± std and ranks (1 = best, lower is better)."""
-    keys = TEXT_GROUP_METRICS
+    """Plain-text cross-bag table: runs, then per group mean ± std and ranks (1 = best)."""
+    keys = text_group_metrics()
     width = 11
     head = f'{"scenario":<10} {"controller":<10} {"seed":>6}  ' + ' '.join(f'{k:>{width}}' for k in keys)
     lines = ['cross-bag table (mean over the followers of each run)', head, '-' * len(head)]
@@ -283,9 +304,8 @@ def format_cross(cross: CrossBagTable) -> str:
             lines.append(f'{"":<10} {"":<10} {"std":>6}  ' + cells(g.std))
         ranks = [f'#{g.ranks[k]}' if k in g.ranks else '' for k in keys]
         lines.append(f'{"":<10} {"":<10} {"rank":>6}  ' + ' '.join(f'{c:>{width}}' for c in ranks))
-    directions = sorted({d for d in RANK_DIRECTIONS.values()})
     lines.append(f'mean and sample std (ddof 1) over the seeds of each (scenario, controller); rank of the mean '
-                 f'within the scenario, 1 = best, {"/".join(directions)} is better for every ranked metric')
+                 f'within the scenario, 1 = best, {_better(rank_directions())}')
     return '\n'.join(lines)
 
 

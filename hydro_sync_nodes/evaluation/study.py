@@ -51,7 +51,7 @@ from ..engine.yamlio import load_yaml_file
 from .cells import csv_table, is_finite
 from .config import SPEC_GAINS, display_path, gain_set_from_dir, parse_controllers
 from .executors import Executor, ProcessExecutor
-from .rows import METRIC_FIELDS, Row
+from .rows import Row, metric_fields
 from .runs import ProgressFn, RunTask, clear_output, run_tasks, task_from_data, tasks_alone_note
 from .summary import bootstrap_ci
 
@@ -326,7 +326,7 @@ def run_study(config: StudyConfig, out_dir: str | Path, *, jobs: int = 1, execut
     table = []
     for r, m in zip(rows, meta):
         table.append(Row(r.bag, r.scenario, r.controller, r.seed, r.status, values={**m, **r.values}, gains=r.gains))
-    fields = ['point', *factor_names, 'seed', 'topology', 'controller', 'gains', *METRIC_FIELDS, 'status', 'wall_s',
+    fields = ['point', *factor_names, 'seed', 'topology', 'controller', 'gains', *metric_fields(), 'status', 'wall_s',
               'bag']
     files = [out / 'results.csv', out / 'summary.csv', out / 'study.json']
     files[0].write_text(csv_table(fields, table), encoding='utf-8')

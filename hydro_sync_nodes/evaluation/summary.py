@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from .cells import is_finite, to_float
-from .rows import METRIC_FIELDS, Row
+from .rows import WALL_COLUMN, Row, metric_fields
 
 __all__ = ['BOOTSTRAP_RESAMPLES', 'COMPARISON_KEY', 'ComparisonResult', 'SeedGroup', 'bootstrap_ci', 'group_by',
            'mean_std', 'merge_results', 'seed_groups', 'separated', 'summarize']
@@ -106,7 +106,8 @@ def summarize(run_rows: Sequence[Row | Mapping[str, Any]]) -> list[Row]:
     the mean (``ci_low``, ``ci_high``) (``seed``: ``'first-last'``)."""
     rows = [r if isinstance(r, Row) else Row.from_mapping(r) for r in run_rows]
     out: list[Row] = []
-    for g in seed_groups(rows, COMPARISON_KEY, (*METRIC_FIELDS, 'wall_s'), sort_by='seed'):
+    columns = (*metric_fields(), WALL_COLUMN.name)
+    for g in seed_groups(rows, COMPARISON_KEY, columns, sort_by='seed'):
         out.extend(g.members)
         if g.n < 2:
             continue
@@ -114,7 +115,7 @@ def summarize(run_rows: Sequence[Row | Mapping[str, Any]]) -> list[Row]:
         seeds = f'{g.members[0].seed}-{g.members[-1].seed}'
         statuses = sorted({r.status for r in g.members})
         status = statuses[0] if len(statuses) == 1 else 'mixed: ' + ', '.join(statuses)
-        cis = {c: bootstrap_ci([r.get(c) for r in g.members]) for c in (*METRIC_FIELDS, 'wall_s')}
+        cis = {c: bootstrap_ci([r.get(c) for r in g.members]) for c in columns}
         for stat, values in (('mean', g.mean), ('std', g.std), ('ci_low', {c: v[0] for c, v in cis.items()}),
                              ('ci_high', {c: v[1] for c, v in cis.items()})):
             out.append(Row('', scenario, controller, seeds, status, values=dict(values), gains=gains, stat=stat,
@@ -143,6 +144,7 @@ class ComparisonResult:
         """One row per (gains, scenario, controller): the run itself, or the mean row (``std`` and
         ``finite`` set)."""
         out = []
+        columns = metric_fields()
         for _, group in group_by(self.rows, COMPARISON_KEY):
             runs = [r for r in group if r.stat == 'run']
             if len(runs) == 1:
@@ -152,7 +154,7 @@ class ComparisonResult:
             std = next(r for r in group if r.stat == 'std')
             low = next((r for r in group if r.stat == 'ci_low'), None)
             high = next((r for r in group if r.stat == 'ci_high'), None)
-            finite = {k: sum(1 for r in runs if is_finite(r.get(k))) for k in METRIC_FIELDS}
+            finite = {k: sum(1 for r in runs if is_finite(r.get(k))) for k in columns}
             out.append(Row(mean.bag, mean.scenario, mean.controller, mean.seed, mean.status, mean.follower,
                            mean.values, mean.gains, mean.stat, mean.n, std=std, finite=finite, ci_low=low,
                            ci_high=high))

@@ -23,6 +23,9 @@ merges two distinct samples.
 Inputs must be finite; a record containing NaN or inf is rejected with
 :class:`~hydro_sync_nodes.core.errors.ConfigError` rather than scored. Metrics that are
 undefined for a valid record (e.g. a follower that never settles) are NaN.
+
+The metric table (:mod:`.table`) holds every metric's label, unit, format, definition and the
+tables it appears in; other packages add metrics to it (:class:`Metric`, :func:`register`).
 """
 from __future__ import annotations
 
@@ -51,14 +54,16 @@ from .base import (
     SyncScore,
     time_tolerance,
 )
-from .definitions import METRIC_DEFINITIONS
+from . import table
 from .sync import SyncPair, consensus_error, sync_error, sync_pairs, tracking_error
+from .table import METRIC_DEFINITIONS, METRICS, FollowerSeries, Metric, register
 from .tracking import control_energy, peak_error, rmse, score_follower, settling_time, st1, st2, st2_all
 
 __all__ = [
     'DEFAULT_EPS',
     'DEFAULT_T_D',
     'DEFAULT_T_W',
+    'METRICS',
     'METRIC_DEFINITIONS',
     'PRESSURE_LIMIT_RTOL',
     'SATURATION_RTOL',
@@ -66,6 +71,8 @@ __all__ = [
     'ChatteringIndex',
     'ControlEnergy',
     'FollowerScore',
+    'FollowerSeries',
+    'Metric',
     'PeakError',
     'PressureStats',
     'St2Result',
@@ -80,6 +87,7 @@ __all__ = [
     'peak_error',
     'peak_per_injection',
     'pressure_stats',
+    'register',
     'rmse',
     'score_follower',
     'settling_time',
@@ -89,6 +97,7 @@ __all__ = [
     'saturation_share',
     'sync_error',
     'sync_pairs',
+    'table',
     'time_tolerance',
     'tracking_error',
 ]
