@@ -69,7 +69,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(include=[PACKAGE, f'{PACKAGE}.*']),
-    package_data={PACKAGE: ['evaluation/*.yaml']},
+    package_data={PACKAGE: ['evaluation/*/*.yaml']},
     data_files=_data_files(),
     python_requires='>=3.10',
     install_requires=INSTALL_REQUIRES,

@@ -27,8 +27,8 @@ from rosbags.rosbag2 import Reader
 from hydro_sync_nodes.bag import jazzy_typestore, write_run
 from hydro_sync_nodes.engine.scenario import load_scenario
 from hydro_sync_nodes.engine.simulate import simulate
-from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
-from hydro_sync_nodes.evaluation.score import score_trace
+from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
+from hydro_sync_nodes.evaluation.scoring.score import score_trace
 
 S0 = Path(__file__).resolve().parents[1] / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
 

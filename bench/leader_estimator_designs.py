@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hydro_sync_nodes.core.graph import Topology, preset  # noqa: E402
-from hydro_sync_nodes.evaluation.topology_study import random_graph  # noqa: E402
+from hydro_sync_nodes.evaluation.campaigns.topology_study import random_graph  # noqa: E402
 
 DT, T_END, T_SS = 1e-3, 12.0, 4.0
 A_BOUND = J_BOUND = 1.0  # sin t

@@ -5,8 +5,8 @@ Usage::
     .venv/bin/python bench/offline_engine.py [--controllers ftsmc pid dobc] [--duration 20] [--repeat 1]
         [--batch-sizes 1 10 100 300] [--no-target-comparison] [--json FILE]
 
-Each run is made as ``hydrosync compare`` makes it (:func:`hydro_sync_nodes.evaluation.compare.load_comparison`
-on S0, :func:`~hydro_sync_nodes.evaluation.compare.plan_runs`), then timed in two parts:
+Each run is made as ``hydrosync compare`` makes it (:func:`hydro_sync_nodes.evaluation.campaigns.compare.load_comparison`
+on S0, :func:`~hydro_sync_nodes.evaluation.campaigns.compare.plan_runs`), then timed in two parts:
 ``simulate`` alone (what the comparison's ``wall_s`` column holds) and ``write_run`` of the same
 log into a temporary bag. The figure is simulated seconds per wall second (the engine's
 real-time factor), without and with the bag. If ``runs/comparison/results.json`` exists, the
@@ -33,7 +33,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import REPO, S0, write_json  # noqa: E402
 
-from hydro_sync_nodes.evaluation.paper import PAPER_CONTROLLERS  # noqa: E402 - the paper's seven laws
+from hydro_sync_nodes.evaluation.paper.numbers import PAPER_CONTROLLERS  # noqa: E402 - the paper's seven laws
 
 COMPARISON_RESULTS = REPO / 'runs' / 'comparison' / 'results.json'
 TARGET_COMPARISON_S = 10.0
@@ -113,7 +113,7 @@ def power_kernel_cost(sizes: tuple[int, ...] = (10, 100), duration: float = 2.0,
     from hydro_sync_nodes.core import lanes
     from hydro_sync_nodes.engine.batch import simulate_batch
     from hydro_sync_nodes.engine.scenario import scenario_from_dict
-    from hydro_sync_nodes.evaluation.compare import load_comparison, plan_runs
+    from hydro_sync_nodes.evaluation.campaigns.compare import load_comparison, plan_runs
 
     current = lanes.power
     out: dict[str, Any] = {}
@@ -150,7 +150,7 @@ def target_comparison(duration: float = 20.0, seeds: int = 10, jobs: int | None 
 
     from hydro_sync_nodes.engine.scenario import scenario_from_dict
     from hydro_sync_nodes.engine.simulate import simulate
-    from hydro_sync_nodes.evaluation.compare import batches, load_comparison, plan_runs, run_tasks
+    from hydro_sync_nodes.evaluation.campaigns.compare import batches, load_comparison, plan_runs, run_tasks
 
     jobs = jobs or os.cpu_count() or 1
     files = [REPO / 'config' / 'scenarios' / f'{name}.yaml' for name in TARGET_SCENARIOS]
@@ -183,7 +183,7 @@ def run(controllers: tuple[str, ...] = ('ftsmc', 'pid', 'dobc'), duration: float
     from hydro_sync_nodes.bag.export import write_run
     from hydro_sync_nodes.engine.scenario import scenario_from_dict
     from hydro_sync_nodes.engine.simulate import simulate
-    from hydro_sync_nodes.evaluation.compare import load_comparison, plan_runs
+    from hydro_sync_nodes.evaluation.campaigns.compare import load_comparison, plan_runs
 
     config = load_comparison([S0], controllers=','.join(controllers), duration=duration)
     tasks, _ = plan_runs(config, bags=True)

@@ -4,7 +4,7 @@ Usage::
 
     .venv/bin/python bench/study_throughput.py [--runs 1000] [--workers 2] [--duration 2] [--tune-budget 8] [--json FILE]
 
-The study (:mod:`hydro_sync_nodes.evaluation.study`) is S0 for ``--duration`` seconds, FTSMC and
+The study (:mod:`hydro_sync_nodes.evaluation.campaigns.study`) is S0 for ``--duration`` seconds, FTSMC and
 PID at ``--runs / 2`` Monte Carlo points (initial offset, disturbance size, true mass drawn), no
 bags (only rows come back), batch mode. It runs first with a process pool of ``--workers``
 processes, then on a LocalCluster of ``--workers`` single-threaded workers (cluster start-up
@@ -43,8 +43,8 @@ def _rows(result: dict[str, Any]) -> list[tuple]:
 
 
 def run(runs: int = 1000, workers: int = 2, duration: float = 2.0, tune_budget: int = 8) -> dict[str, Any]:
-    from hydro_sync_nodes.evaluation.executors import DaskExecutor, ProcessExecutor
-    from hydro_sync_nodes.evaluation.study import load_study, run_study
+    from hydro_sync_nodes.evaluation.campaigns.executors import DaskExecutor, ProcessExecutor
+    from hydro_sync_nodes.evaluation.campaigns.study import load_study, run_study
 
     out: dict[str, Any] = {'runs_requested': runs, 'workers': workers, 'duration_s': duration}
     with tempfile.TemporaryDirectory() as tmp:
@@ -83,9 +83,9 @@ def run(runs: int = 1000, workers: int = 2, duration: float = 2.0, tune_budget: 
 
 
 def _tuning(folder: Path, budget: int, duration: float, workers: int) -> dict[str, Any]:
-    from hydro_sync_nodes.evaluation.compare import load_comparison
-    from hydro_sync_nodes.evaluation.executors import ProcessExecutor
-    from hydro_sync_nodes.evaluation.tuning import tune_gains
+    from hydro_sync_nodes.evaluation.campaigns.compare import load_comparison
+    from hydro_sync_nodes.evaluation.campaigns.executors import ProcessExecutor
+    from hydro_sync_nodes.evaluation.campaigns.tuning import tune_gains
 
     config = load_comparison([_common.S0], duration=duration)
     t0 = time.perf_counter()

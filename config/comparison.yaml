@@ -51,7 +51,7 @@ comparison:
       # position-stage gains, run on the scenarios the paper reports numbers for (not S3: its 10
       # seeds would add 70 runs to the regeneration time)
       scenarios: [S0, S0-L, S1, S2-P1, S2-P2, S2-P3]
-  # Equal-budget tuning on Optuna (`hydrosync tune config/comparison.yaml`, evaluation/tuning.py): one
+  # Equal-budget tuning on Optuna (`hydrosync tune config/comparison.yaml`, evaluation/campaigns/tuning.py): one
   # study per controller in controllers/tuned/tuning.db, the same sampler (TPE, seed 0) and budget for
   # every one; each of its 2-3 main gains log-uniform in [1/4, 4] x its spec default, trial 0 the spec
   # default. Objectives on S0, each the mean over the followers and 4 training draws: the tracking error

@@ -23,8 +23,8 @@ B0 = Path(__file__).resolve().parents[1] / 'config' / 'scenarios' / 'b0_arc_arm.
 def run(case: tuple[str, dict, float]) -> str:
     from hydro_sync_nodes.engine.scenario import _load_with_bases, scenario_from_dict
     from hydro_sync_nodes.engine.simulate import simulate
-    from hydro_sync_nodes.evaluation.arc_estimates import arc_estimates, arc_truth
-    from hydro_sync_nodes.evaluation.trace import trace_from_runlog
+    from hydro_sync_nodes.evaluation.scoring.arc_estimates import arc_estimates, arc_truth
+    from hydro_sync_nodes.evaluation.scoring.trace import trace_from_runlog
 
     label, params, duration = case
     data = copy.deepcopy(_load_with_bases(B0))

@@ -139,3 +139,22 @@ def test_every_layer_imports_only_its_own_and_lower_layers():
             if here is not None and there is not None and there > here:
                 offenders.append(f'{importer} imports {target}')
     assert not offenders, offenders
+
+
+EVALUATION_ROOMS = {'tables': 0, 'scoring': 1, 'campaigns': 2, 'paper': 3}
+"""The rooms of evaluation/ and their order: a room imports only itself and the rooms before it."""
+
+
+def test_every_evaluation_room_imports_only_itself_and_earlier_rooms():
+    graph = _import_graph()
+    prefix = 'hydro_sync_nodes.evaluation.'
+    modules = [name for name in graph if name.startswith(prefix)]
+    rooms = {name[len(prefix):].split('.')[0] for name in modules}
+    assert rooms == set(EVALUATION_ROOMS), f'modules outside a room: {rooms - set(EVALUATION_ROOMS)}'
+    offenders = []
+    for importer in modules:
+        here = EVALUATION_ROOMS[importer[len(prefix):].split('.')[0]]
+        for target in graph[importer]:
+            if target.startswith(prefix) and EVALUATION_ROOMS[target[len(prefix):].split('.')[0]] > here:
+                offenders.append(f'{importer} imports {target}')
+    assert not offenders, offenders

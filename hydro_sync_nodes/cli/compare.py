@@ -43,7 +43,7 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
 def executor_from_args(args: argparse.Namespace):
     """The executor the arguments of :func:`add_executor_arguments` ask for (a context manager)."""
     from ..core.errors import ConfigError
-    from ..evaluation.executors import make_executor
+    from ..evaluation.campaigns.executors import make_executor
 
     if args.jobs < 1:
         raise ConfigError(f'--jobs must be >= 1, got {args.jobs}')
@@ -129,7 +129,7 @@ def _split(text: str | None) -> list[str] | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluation.compare import load_comparison, run_comparison
+    from ..evaluation.campaigns.compare import load_comparison, run_comparison
 
     config = load_comparison(args.configs, controllers=args.controllers, seeds=args.seeds,
                              duration=args.duration, gains=_split(args.gains))
@@ -153,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         print(note)
     bad = [r for r in runs if r.status != 'completed']
     if args.report is not None:
-        from ..evaluation.report import generate_report
+        from ..evaluation.paper.report import generate_report
 
         # from the results file just written, as `hydrosync report` reads it: the same figures either way
         paths = generate_report([args.out / 'results.json'], args.report, figures_dir=args.figures,
@@ -174,7 +174,7 @@ def _where(d: dict) -> str:
 
 
 def run_tune(args: argparse.Namespace) -> int:
-    from ..evaluation.compare import display_path, load_comparison, parse_controllers, tune_gains
+    from ..evaluation.campaigns.compare import display_path, load_comparison, parse_controllers, tune_gains
 
     config = load_comparison([args.config], gains=['spec'], duration=args.duration)
     chosen = parse_controllers(args.controllers, '--controllers')

@@ -26,7 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluation.report import generate_report
+    from ..evaluation.paper.report import generate_report
 
     def log(message: str) -> None:
         print(message, file=sys.stderr, flush=True)

@@ -42,7 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluation.score_tables import definitions, groups_csv_path, score_bags, write_text
+    from ..evaluation.scoring.score_tables import definitions, groups_csv_path, score_bags, write_text
 
     if args.explain:
         for name, text in definitions().items():

@@ -1,4 +1,4 @@
-"""``hydrosync study CONFIG --out DIR``: a Monte Carlo or factorial study (:mod:`..evaluation.study`)."""
+"""``hydrosync study CONFIG --out DIR``: a Monte Carlo or factorial study (:mod:`..evaluation.campaigns.study`)."""
 from __future__ import annotations
 
 import argparse
@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluation.study import load_study, run_study
+    from ..evaluation.campaigns.study import load_study, run_study
 
     config = load_study(args.config, samples=args.samples, duration=args.duration)
     bar = RunsProgress('study', quiet=args.quiet)

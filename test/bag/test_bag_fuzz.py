@@ -22,7 +22,7 @@ from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.engine.scenario import scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate
 from hydro_sync_nodes.engine.yamlio import load_yaml_file
-from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
+from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
 from hydro_sync_nodes.nodes.player import load_playlist
 
 REPO = Path(__file__).resolve().parents[2]

@@ -409,8 +409,8 @@ def test_recover_of_cuts_at_40_offsets_saves_exactly_the_complete_chunks(small_b
 
 
 def test_a_recovered_sim_bag_reads_and_scores(s0_small_chunks, tmp_path):
-    from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
-    from hydro_sync_nodes.evaluation.score import score_trace
+    from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
+    from hydro_sync_nodes.evaluation.scoring.score import score_trace
 
     data = mcap_of(s0_small_chunks).read_bytes()
     bag = copy_mcap(s0_small_chunks, tmp_path / 'killed', data[:int(len(data) * 0.6)])

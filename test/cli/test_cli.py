@@ -94,7 +94,7 @@ def test_score_agrees_with_scoring_the_run_in_memory(s0_bag):
     from hydro_sync_nodes.engine.scenario import load_scenario
     from hydro_sync_nodes.engine.simulate import simulate
     from hydro_sync_nodes.evaluation import score_trace, trace_from_runlog
-    from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
+    from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
 
     sc = load_scenario(S0).replace(duration=4.5)
     mem = score_trace(trace_from_runlog(simulate(sc)))

@@ -13,9 +13,9 @@ from hydro_sync_nodes.core.types import AgentState, LeaderSample, LocalGraph
 from hydro_sync_nodes.engine.batch import simulate_batch
 from hydro_sync_nodes.engine.scenario import scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate
-from hydro_sync_nodes.evaluation.leader_estimation import estimator_convergence
-from hydro_sync_nodes.evaluation.topology_study import StudyCase, case_scenario
-from hydro_sync_nodes.evaluation.trace import trace_from_runlog
+from hydro_sync_nodes.evaluation.scoring.leader_estimation import estimator_convergence
+from hydro_sync_nodes.evaluation.campaigns.topology_study import StudyCase, case_scenario
+from hydro_sync_nodes.evaluation.scoring.trace import trace_from_runlog
 
 ARRAYS = ('measured_position', 'measured_velocity', 'command', 'diagnostics', 'true_position', 'true_velocity',
           'applied_input', 'internals')

@@ -13,7 +13,7 @@ from hydro_sync_nodes.core.controllers import make_params
 from hydro_sync_nodes.core.errors import ConfigError, did_you_mean, reject_unknown_keys
 from hydro_sync_nodes.core.plants import make_plant
 from hydro_sync_nodes.engine.scenario import _PLANT_KEYS, _TOP_KEYS, load_scenario, scenario_from_dict
-from hydro_sync_nodes.evaluation.study import load_study
+from hydro_sync_nodes.evaluation.campaigns.study import load_study
 from hydro_sync_nodes.nodes.params import unknown_parameters
 
 REPO = Path(__file__).resolve().parents[2]

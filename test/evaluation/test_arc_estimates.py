@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hydro_sync_nodes.evaluation.arc_estimates import ArcTruth, arc_estimates, arc_truth, intervals
-from hydro_sync_nodes.evaluation.trace import FollowerTrace, RunTrace
+from hydro_sync_nodes.evaluation.scoring.arc_estimates import ArcTruth, arc_estimates, arc_truth, intervals
+from hydro_sync_nodes.evaluation.scoring.trace import FollowerTrace, RunTrace
 
 JOINTS = ('swing', 'boom', 'stick')
 TRUTH = ArcTruth(payload=20.0, beta_e=2.7e8, lumped_torque=0.0, beta_bounds=(1e8, 5e8), p_r=0.0, p_s=6.9e6)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hydro_sync_nodes.core.errors import ConfigError
-from hydro_sync_nodes.evaluation.compare import (
+from hydro_sync_nodes.evaluation.campaigns.compare import (
     CSV_FIELDS,
     batches,
     load_comparison,
@@ -58,8 +58,8 @@ def test_two_controllers_on_one_scenario_write_bags_and_csv_md_json(tmp_path):
 
 
 def test_row_equals_the_score_of_its_bag(tmp_path):
-    from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
-    from hydro_sync_nodes.evaluation.score import ScoreSettings, score_trace
+    from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
+    from hydro_sync_nodes.evaluation.scoring.score import ScoreSettings, score_trace
 
     config = load_comparison([S0], controllers='etasmc', duration=1.0)
     row = run_comparison(config, tmp_path).runs()[0]
@@ -251,7 +251,7 @@ def test_missing_config_is_a_config_error(tmp_path):
 
 
 def test_shipped_comparison_config_plans_every_run():
-    from hydro_sync_nodes.evaluation.compare import plan_runs
+    from hydro_sync_nodes.evaluation.campaigns.compare import plan_runs
 
     config = load_comparison([REPO / 'config' / 'comparison.yaml'])
     names = [s.name for s in config.scenarios]
@@ -267,7 +267,7 @@ def test_shipped_comparison_config_plans_every_run():
 def test_a_run_ending_in_non_finite_samples_scores_as_nan():
     from hydro_sync_nodes.engine.scenario import scenario_from_dict
     from hydro_sync_nodes.engine.simulate import simulate
-    from hydro_sync_nodes.evaluation.compare import score_run
+    from hydro_sync_nodes.evaluation.campaigns.compare import score_run
 
     entry = load_comparison([S0], controllers='pid', duration=0.05).scenarios[0]
     data = {**entry.data, 'controller': {'name': 'pid'}}
@@ -280,7 +280,7 @@ def test_a_run_ending_in_non_finite_samples_scores_as_nan():
 
 
 def test_link_drop_sweep_config_plans_its_runs():
-    from hydro_sync_nodes.evaluation.compare import plan_runs
+    from hydro_sync_nodes.evaluation.campaigns.compare import plan_runs
 
     config = load_comparison([REPO / 'config' / 'link_drop_sweep.yaml'])
     tasks, skipped = plan_runs(config, bags=False)

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from hydro_sync_nodes.core.errors import ConfigError
-from hydro_sync_nodes.evaluation.compare import load_comparison, run_comparison
-from hydro_sync_nodes.evaluation.executors import DaskExecutor, ProcessExecutor, make_executor
+from hydro_sync_nodes.evaluation.campaigns.compare import load_comparison, run_comparison
+from hydro_sync_nodes.evaluation.campaigns.executors import DaskExecutor, ProcessExecutor, make_executor
 
 pytest.importorskip('distributed')
 

@@ -10,9 +10,9 @@ import pytest
 
 from hydro_sync_nodes.engine.scenario import _load_with_bases, scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate
-from hydro_sync_nodes.evaluation.finite_time import entry_index, reaching_bound, reaching_checks
-from hydro_sync_nodes.evaluation.score import scenario_config, score_trace, ScoreSettings
-from hydro_sync_nodes.evaluation.trace import trace_from_runlog
+from hydro_sync_nodes.evaluation.scoring.finite_time import entry_index, reaching_bound, reaching_checks
+from hydro_sync_nodes.evaluation.scoring.score import scenario_config, score_trace, ScoreSettings
+from hydro_sync_nodes.evaluation.scoring.trace import trace_from_runlog
 
 S0 = Path(__file__).resolve().parents[2] / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
 K1_TANH = 1.2 * math.tanh(1.0)  # FTSMC's K1_0 with the tanh switch, outside the layer

@@ -10,9 +10,9 @@ import optuna
 import pytest
 
 from hydro_sync_nodes.core.errors import ConfigError
-from hydro_sync_nodes.evaluation.compare import load_comparison, read_gain_file
-from hydro_sync_nodes.evaluation.rows import Row
-from hydro_sync_nodes.evaluation.tuning import tune_gains, trial_values, training_entry
+from hydro_sync_nodes.evaluation.campaigns.compare import load_comparison, read_gain_file
+from hydro_sync_nodes.evaluation.tables.rows import Row
+from hydro_sync_nodes.evaluation.campaigns.tuning import tune_gains, trial_values, training_entry
 
 REPO = Path(__file__).resolve().parents[2]
 S0 = REPO / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
@@ -127,7 +127,7 @@ def test_an_existing_study_needs_resume_which_continues_it_to_the_budget(tmp_pat
 
 def test_a_tuning_interrupted_in_its_first_round_resumes_to_gain_files(tmp_path):
     """The spec default (trial 0) was running when the tuning stopped: --resume runs it again."""
-    from hydro_sync_nodes.evaluation.tuning import _ask, open_studies
+    from hydro_sync_nodes.evaluation.campaigns.tuning import _ask, open_studies
 
     config = load_comparison([_config(tmp_path, '    budget: 3\n    train_draws: 1\n')])
     spec = config.tuning

@@ -6,10 +6,10 @@ import math
 import pytest
 
 from hydro_sync_nodes.core.errors import ConfigError
-from hydro_sync_nodes.evaluation.explanations import explanations, sine
-from hydro_sync_nodes.evaluation.paper import PAPER, PAPER_CONTROLLERS, load_paper
-from hydro_sync_nodes.evaluation.report_view import ResultsView
-from hydro_sync_nodes.evaluation.summary import ComparisonResult, summarize
+from hydro_sync_nodes.evaluation.paper.explanations import explanations, sine
+from hydro_sync_nodes.evaluation.paper.numbers import PAPER, PAPER_CONTROLLERS, load_paper
+from hydro_sync_nodes.evaluation.paper.report_view import ResultsView
+from hydro_sync_nodes.evaluation.tables.summary import ComparisonResult, summarize
 
 
 def test_every_paper_number_is_quoted_in_its_source_passage():

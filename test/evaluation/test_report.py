@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from hydro_sync_nodes.core.errors import ConfigError
-from hydro_sync_nodes.evaluation.compare import ComparisonResult, summarize, write_results
-from hydro_sync_nodes.evaluation.report import PAPER, PAPER_CONTROLLERS, arc_summary, generate_report
-from hydro_sync_nodes.evaluation.trace import FollowerTrace, RunTrace
+from hydro_sync_nodes.evaluation.campaigns.compare import ComparisonResult, summarize, write_results
+from hydro_sync_nodes.evaluation.paper.report import PAPER, PAPER_CONTROLLERS, arc_summary, generate_report
+from hydro_sync_nodes.evaluation.scoring.trace import FollowerTrace, RunTrace
 
 SCENARIOS = ('S0', 'S0-L', 'S1', 'S2-P1', 'S2-P2', 'S2-P3')
 
@@ -93,7 +93,7 @@ def test_arc_summary_reports_peak_and_late_errors_and_payload_estimates():
 
 
 def test_arc_plot_is_a_png(tmp_path):
-    from hydro_sync_nodes.evaluation.plots import plot_arc
+    from hydro_sync_nodes.evaluation.scoring.plots import plot_arc
 
     s = arc_summary(_arc_trace(), true_payload=20.0)
     path = plot_arc(tmp_path / 'arc.png', s['t'], s['errors'], s['joints'], s['theta_hat'], s['theta_obs'], 20.0,
@@ -102,7 +102,7 @@ def test_arc_plot_is_a_png(tmp_path):
 
 
 def test_report_with_a_real_b0_bag_has_arc_numbers_and_figure(tmp_path):
-    from hydro_sync_nodes.evaluation.compare import load_comparison, run_comparison
+    from hydro_sync_nodes.evaluation.campaigns.compare import load_comparison, run_comparison
 
     b0 = Path(__file__).resolve().parents[2] / 'config' / 'scenarios' / 'b0_arc_arm.yaml'
     result = run_comparison(load_comparison([b0], controllers='arc', duration=0.05), tmp_path / 'res')
@@ -117,8 +117,8 @@ def test_report_with_a_real_b0_bag_has_arc_numbers_and_figure(tmp_path):
 
 
 def test_tiers_order_methods_only_where_their_intervals_separate():
-    from hydro_sync_nodes.evaluation.report_robust import tiers
-    from hydro_sync_nodes.evaluation.rows import Row
+    from hydro_sync_nodes.evaluation.paper.report_robust import tiers
+    from hydro_sync_nodes.evaluation.tables.rows import Row
 
     def row(mean, lo, hi):
         r = Row('', 'S', 'c', '0-9', values={'rmse': mean}, stat='mean', n=10)
@@ -135,7 +135,7 @@ def test_tiers_order_methods_only_where_their_intervals_separate():
 def test_report_over_draws_gives_intervals_the_split_and_every_follower(tmp_path):
     import yaml
 
-    from hydro_sync_nodes.evaluation.compare import load_comparison, run_comparison
+    from hydro_sync_nodes.evaluation.campaigns.compare import load_comparison, run_comparison
 
     S0 = Path(__file__).resolve().parents[2] / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
     cfg = tmp_path / 'cmp.yaml'

@@ -85,7 +85,7 @@ def scored(bags, tmp_path_factory) -> dict:
 
 
 def test_csv_has_one_row_per_bag_and_follower_in_the_stable_column_order(scored, bags):
-    from hydro_sync_nodes.evaluation.score_tables import FOLLOWER_COLUMNS
+    from hydro_sync_nodes.evaluation.scoring.score_tables import FOLLOWER_COLUMNS
 
     columns, rows = _read_csv(scored['out'] / 's.csv')
     assert tuple(columns) == FOLLOWER_COLUMNS
@@ -111,8 +111,8 @@ def test_csv_has_one_row_per_bag_and_follower_in_the_stable_column_order(scored,
 
 
 def test_cross_bag_groups_mean_std_and_ranks_match_the_run_rows(scored):
-    from hydro_sync_nodes.evaluation.score_tables import GROUP_ID_COLUMNS
-    from hydro_sync_nodes.evaluation.group import GROUP_METRICS
+    from hydro_sync_nodes.evaluation.scoring.score_tables import GROUP_ID_COLUMNS
+    from hydro_sync_nodes.evaluation.scoring.group import GROUP_METRICS
 
     columns, rows = _read_csv(scored['out'] / 's_groups.csv')
     assert tuple(columns) == (*GROUP_ID_COLUMNS, *GROUP_METRICS)
@@ -185,7 +185,7 @@ def test_plot_writes_every_figure_of_every_bag_and_the_overlay(bags, tmp_path):
 
 
 def test_explain_prints_every_definition():
-    from hydro_sync_nodes.evaluation.score_tables import definitions
+    from hydro_sync_nodes.evaluation.scoring.score_tables import definitions
 
     proc = _hydrosync('score', '--explain')
     assert proc.returncode == 0

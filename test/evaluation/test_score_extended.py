@@ -12,9 +12,9 @@ import pytest
 
 from hydro_sync_nodes.core import metrics
 from hydro_sync_nodes.core.errors import ConfigError
-from hydro_sync_nodes.evaluation.group import RANK_DIRECTIONS, RunRow, group_runs, rank_values, run_row
-from hydro_sync_nodes.evaluation.score import PRIMARY_KEYS, ScoreSettings, score_trace
-from hydro_sync_nodes.evaluation.trace import FollowerTrace, RunTrace, trace_from_runlog
+from hydro_sync_nodes.evaluation.scoring.group import RANK_DIRECTIONS, RunRow, group_runs, rank_values, run_row
+from hydro_sync_nodes.evaluation.scoring.score import PRIMARY_KEYS, ScoreSettings, score_trace
+from hydro_sync_nodes.evaluation.scoring.trace import FollowerTrace, RunTrace, trace_from_runlog
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / 'config' / 'scenarios'
@@ -258,7 +258,7 @@ def test_real_b0_run_reports_its_chamber_pressures_against_supply_and_tank():
 
 
 def _row(scenario: str, controller: str, seed: int, base: float) -> RunRow:
-    from hydro_sync_nodes.evaluation.group import GROUP_METRICS
+    from hydro_sync_nodes.evaluation.scoring.group import GROUP_METRICS
 
     values = {k: base + 0.1 * j + 0.01 * seed for j, k in enumerate(GROUP_METRICS)}
     return RunRow(f'{scenario}_{controller}_{seed}', scenario, controller, str(seed), 'completed', 1, values)

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from hydro_sync_nodes.core.errors import ConfigError
-from hydro_sync_nodes.evaluation.executors import DaskExecutor
-from hydro_sync_nodes.evaluation.study import load_study, plan_study, run_study
-from hydro_sync_nodes.evaluation.summary import bootstrap_ci
+from hydro_sync_nodes.evaluation.campaigns.executors import DaskExecutor
+from hydro_sync_nodes.evaluation.campaigns.study import load_study, plan_study, run_study
+from hydro_sync_nodes.evaluation.tables.summary import bootstrap_ci
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / 'config' / 'studies' / 'example.yaml'

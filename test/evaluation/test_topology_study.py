@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from hydro_sync_nodes.engine.simulate import simulate
-from hydro_sync_nodes.evaluation.smoothness import LIMITS, smoothness
-from hydro_sync_nodes.evaluation.topology_study import StudyCase, case_scenario, render, run_study
+from hydro_sync_nodes.evaluation.scoring.smoothness import LIMITS, smoothness
+from hydro_sync_nodes.evaluation.campaigns.topology_study import StudyCase, case_scenario, render, run_study
 
 
 @pytest.fixture(scope='module')
@@ -53,7 +53,7 @@ def test_the_five_chain_no_longer_amplifies_switching_along_the_chain():
 
 
 def test_the_grid_holds_the_random_graph_once_and_the_runs_without_estimators():
-    from hydro_sync_nodes.evaluation.topology_study import RANDOM_SIZE, random_graph, study_cases
+    from hydro_sync_nodes.evaluation.campaigns.topology_study import RANDOM_SIZE, random_graph, study_cases
 
     a = random_graph()
     assert np.array_equal(a, a.T) and not np.diag(a).any()
@@ -70,7 +70,7 @@ def test_the_grid_holds_the_random_graph_once_and_the_runs_without_estimators():
 
 
 def test_the_tracking_rule_compares_each_run_with_its_graph_all_pinned():
-    from hydro_sync_nodes.evaluation.topology_study import apply_tracking_rule
+    from hydro_sync_nodes.evaluation.campaigns.topology_study import apply_tracking_rule
 
     def row(pinning, rmse, estimator='auto'):
         case = StudyCase('chain', 3, pinning, 'pid', 'steps', 'none', estimator)
@@ -88,7 +88,7 @@ def test_the_packaged_base_scenario_is_s0_and_the_nonidealities_of_s3():
 
     from hydro_sync_nodes.engine.scenario import _load_with_bases
     from hydro_sync_nodes.engine.yamlio import load_yaml_file
-    from hydro_sync_nodes.evaluation.topology_study import STUDY_BASE
+    from hydro_sync_nodes.evaluation.campaigns.topology_study import STUDY_BASE
 
     scenarios = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
     packaged = load_yaml_file(STUDY_BASE)

@@ -12,7 +12,7 @@ import pytest
 
 from hydro_sync_nodes.bag import read_run
 from hydro_sync_nodes.engine.step import realtime_shortfalls
-from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
+from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
 
 
 @pytest.mark.parametrize('layout', ['per_node', 'control'])
@@ -87,8 +87,8 @@ def test_a_realtime_run_that_misses_its_periods_ends_degraded_and_says_how_much(
     assert f'late periods {plant["late_periods"]} of {sc.n_steps}' in result.status
     assert 'tolerance 1 %' in result.status
     # the score shows it
-    from hydro_sync_nodes.evaluation.score import format_table, score_trace
-    from hydro_sync_nodes.evaluation.bagtrace import trace_from_bag
+    from hydro_sync_nodes.evaluation.scoring.score import format_table, score_trace
+    from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
 
     score = score_trace(trace_from_bag(result.bag))
     assert score.realtime['late_periods'] == plant['late_periods']

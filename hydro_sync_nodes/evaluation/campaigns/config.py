@@ -25,11 +25,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from ..core.controllers import CONTROLLERS, default_controllers, make_params
-from ..core.controllers.base import gain_file_path
-from ..core.errors import ConfigError, did_you_mean, reject_unknown_keys
-from ..engine.scenario import Scenario, load_scenario, merge_config, scenario_from_dict
-from ..engine.yamlio import load_yaml_file
+from ...core.controllers import CONTROLLERS, default_controllers, make_params
+from ...core.controllers.base import gain_file_path
+from ...core.errors import ConfigError, did_you_mean, reject_unknown_keys
+from ...engine.scenario import Scenario, load_scenario, merge_config, scenario_from_dict
+from ...engine.yamlio import load_yaml_file
 
 __all__ = [
     'DEFAULT_SEEDS',

@@ -13,7 +13,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ..core.errors import ConfigError
+from ...core.errors import ConfigError
 from .cells import is_finite, to_float
 from .rows import WALL_COLUMN, Row, metric_fields
 

@@ -5,7 +5,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from ..core.metrics.table import Metric, names_in
+from ...core.metrics.table import Metric, names_in
 
 __all__ = ['IDENTITY', 'METRIC_FIELDS', 'PER_FOLLOWER_FIELDS', 'WALL_COLUMN', 'Row', 'metric_fields',
            'per_follower_fields']

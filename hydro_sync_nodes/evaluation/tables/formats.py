@@ -14,8 +14,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..core.errors import ConfigError
-from ..core.metrics.table import METRICS, Metric, definitions, metrics_in
+from ...core.errors import ConfigError
+from ...core.metrics.table import METRICS, Metric, definitions, metrics_in
 from .cells import column_number, csv_table, is_finite
 from .rows import METRIC_FIELDS, PER_FOLLOWER_FIELDS, WALL_COLUMN, Row, metric_fields, per_follower_fields
 from .summary import ComparisonResult

@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Sequence
 
-from ..core import metrics
-from .cells import is_finite
-from .config import SPEC_GAINS
-from .paper import PAPER, PAPER_CONTROLLERS, PaperValue
+from ...core import metrics
+from ..tables.cells import is_finite
+from ..campaigns.config import SPEC_GAINS
+from .numbers import PAPER, PAPER_CONTROLLERS, PaperValue
 from .report_view import ResultsView, join_words, label, ordering, spread
 
 __all__ = ['explanations', 'first_step', 'fixed_time_offset', 'leader_energy', 'number_text', 'sine']

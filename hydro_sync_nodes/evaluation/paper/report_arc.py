@@ -7,7 +7,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..core.errors import ConfigError
+from ...core.errors import ConfigError
 from .report_view import ResultsView, rel_path
 
 __all__ = ['ARC_PROTOTYPE', 'arc_data', 'arc_section', 'arc_summary']
@@ -78,12 +78,12 @@ def arc_data(res: ResultsView, mapping: Mapping[str, Any],
     bag = res.bag_path(row)
     if bag is None:
         return None
-    from .bagtrace import trace_from_bag
+    from ..scoring.bagtrace import trace_from_bag
 
     if progress is not None:
         progress(f'reading {bag}')
     trace = trace_from_bag(bag)
-    from .arc_estimates import arc_estimates, arc_truth
+    from ..scoring.arc_estimates import arc_estimates, arc_truth
 
     truth = arc_truth(res.scenarios[b0].get('resolved', {}))
     out = arc_summary(trace, true_payload=truth.payload)
@@ -145,7 +145,7 @@ def arc_section(lines: list[str], mapping: Mapping[str, Any], arc: dict[str, Any
 
 
 def _estimates_lines(lines: list[str], b0: str, est: Any, truth: Any, fig: Path | None, report_dir: Path) -> None:
-    from .arc_estimates import estimates_table
+    from ..scoring.arc_estimates import estimates_table
 
     add = lines.append
     add('### Every estimate against its true value')
@@ -185,6 +185,6 @@ def _estimates_lines(lines: list[str], b0: str, est: Any, truth: Any, fig: Path 
 
 
 def _lag() -> str:
-    from .arc_estimates import CLAMP_LAG
+    from ..scoring.arc_estimates import CLAMP_LAG
 
     return f'{CLAMP_LAG:g}'

@@ -11,11 +11,11 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
-from ..core.metrics.table import computed_in, directions, names_in
-from .cells import to_float
-from .rows import Row
+from ...core.metrics.table import computed_in, directions, names_in
+from ..tables.cells import to_float
+from ..tables.rows import Row
 from .score import RunScore
-from .summary import seed_groups
+from ..tables.summary import seed_groups
 
 __all__ = ['GROUP_DEFINITIONS', 'GROUP_METRICS', 'RANK_DIRECTIONS', 'CrossBagTable', 'GroupSummary', 'RunRow',
            'group_definitions', 'group_metrics', 'group_runs', 'rank_directions', 'rank_values', 'run_row']

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from .cells import is_finite
-from .config import SPEC_GAINS
+from ..tables.cells import is_finite
+from ..campaigns.config import SPEC_GAINS
 from .report_view import ResultsView, join_words, label
-from .rows import Row
+from ..tables.rows import Row
 
 __all__ = ['explain_differences', 'finite_time_lines', 'robust_section', 'tiers']
 
@@ -255,9 +255,9 @@ def explain_differences(res: ResultsView, mapping: Mapping[str, Any], gains: Seq
 
 def finite_time_lines(res: ResultsView, mapping: Mapping[str, Any], gains: Sequence[str]) -> list[str]:
     """The finite-time check of FTSMC on the first draw of each dual-stage scenario (from its bag)."""
-    from .bagtrace import trace_from_bag
-    from .finite_time import reaching_checks
-    from .score import scenario_config
+    from ..scoring.bagtrace import trace_from_bag
+    from ..scoring.finite_time import reaching_checks
+    from ..scoring.score import scenario_config
 
     lines: list[str] = []
     for s in mapping.get('dual_stage') or []:

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import metrics
-from ..engine.runlog import RunLog
+from ...core import metrics
+from ...engine.runlog import RunLog
 
 __all__ = ['LIMITS', 'FollowerSmoothness', 'RunSmoothness', 'smoothness']
 

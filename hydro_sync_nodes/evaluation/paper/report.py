@@ -17,12 +17,12 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..core.errors import ConfigError
-from .cells import is_finite
-from .config import SPEC_GAINS, display_path
+from ...core.errors import ConfigError
+from ..tables.cells import is_finite
+from ..campaigns.config import SPEC_GAINS, display_path
 from .explanations import explanations, leader_energy, number_text
-from .formats import COLUMN_LABELS, format_markdown, read_results
-from .paper import PAPER, PAPER_CONTROLLERS
+from ..tables.formats import COLUMN_LABELS, format_markdown, read_results
+from .numbers import PAPER, PAPER_CONTROLLERS
 from .report_arc import arc_data, arc_section, arc_summary
 from .report_robust import explain_differences, finite_time_lines, partial_graph_section, robust_section
 from .report_view import (
@@ -35,7 +35,7 @@ from .report_view import (
     pairs_sentence,
     rel_path,
 )
-from .summary import ComparisonResult, merge_results
+from ..tables.summary import ComparisonResult, merge_results
 
 __all__ = ['DEFAULT_MAP', 'PAPER', 'PAPER_CONTROLLERS', 'arc_summary', 'generate_report', 'render_report']
 
@@ -125,7 +125,7 @@ def render_report(result: ComparisonResult, report_dir: Path, figures_dir: Path,
     arc = arc_data(res, mapping, progress)
     fig_arc = fig_estimates = None
     if arc is not None:
-        from .plots import plot_arc, plot_arc_estimates
+        from ..scoring.plots import plot_arc, plot_arc_estimates
 
         fig_arc = plot_arc(figures_dir / 'arc_b0.png', arc['t'], arc['errors'], arc['joints'], arc['theta_hat'],
                            arc['theta_obs'], arc['true_payload'], late_after=arc['late_after'])
@@ -330,7 +330,7 @@ def _tuning_meta(info: Mapping[str, Any]) -> tuple[dict[str, dict[str, Any]], fl
         for c in g.get('params', {}):
             path = d / f'{c}.yaml'
             if path.is_file():
-                from ..engine.yamlio import load_yaml_file
+                from ...engine.yamlio import load_yaml_file
 
                 data = load_yaml_file(path)
                 if isinstance(data, Mapping) and isinstance(data.get('tuning'), Mapping):
@@ -463,7 +463,7 @@ def _figure_recovery(result: ComparisonResult, res: ResultsView, mapping: Mappin
             bag = res.bag_path(res.first_run(SPEC_GAINS, s, c))
             if bag is None:
                 continue
-            from .bagtrace import trace_from_bag
+            from ..scoring.bagtrace import trace_from_bag
 
             if progress is not None:
                 progress(f'reading {bag}')
@@ -477,7 +477,7 @@ def _figure_recovery(result: ComparisonResult, res: ResultsView, mapping: Mappin
             panels.append((f'{s} (gains spec): evaluated follower', series))
     if not panels:
         return None
-    from .plots import plot_recovery
+    from ..scoring.plots import plot_recovery
 
     names = {name for _, series in panels for name in series}
     return plot_recovery(figures_dir / 'position_stage_errors.png', panels, eps=eps, injections=injections,

@@ -5,7 +5,7 @@
 controller whose ``stages`` do not include the scenario's plant stage, or without a gain file.
 :func:`run_tasks` simulates them in the offline engine on an executor (:mod:`.executors`: the local
 process pool or Dask), writes each run as a bag and scores it in memory with
-:func:`~hydro_sync_nodes.evaluation.score.score_trace` (the numbers ``hydrosync score`` gives for
+:func:`~hydro_sync_nodes.evaluation.scoring.score.score_trace` (the numbers ``hydrosync score`` gives for
 the bag).
 """
 from __future__ import annotations
@@ -21,15 +21,15 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ..core.controllers import CONTROLLERS
-from ..core.errors import ConfigError
-from ..core.metrics.table import MetricError, computed_in
-from ..core.plants import plant_class
-from ..engine.scenario import Scenario, scenario_from_dict
-from .cells import sig
+from ...core.controllers import CONTROLLERS
+from ...core.errors import ConfigError
+from ...core.metrics.table import MetricError, computed_in
+from ...core.plants import plant_class
+from ...engine.scenario import Scenario, scenario_from_dict
+from ..tables.cells import sig
 from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
 from .executors import Executor, ProcessExecutor
-from .rows import Row, metric_fields, per_follower_fields
+from ..tables.rows import Row, metric_fields, per_follower_fields
 
 __all__ = ['BATCH_MAX_RUNS', 'alone_note', 'runs_alone', 'tasks_alone_note', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'clear_output', 'estimated_cost',
            'execute',
@@ -142,7 +142,7 @@ def tasks_alone_note(tasks: Sequence[RunTask], batch: bool = True) -> str | None
 
 def _batch_of(scenario: Scenario) -> str | None:
     """The scenario's batch key, ``None`` if it cannot run in a batch."""
-    from ..engine.batch import batch_key
+    from ...engine.batch import batch_key
 
     try:
         return batch_key(scenario)
@@ -155,8 +155,8 @@ def score_run(log: Any, scenario: Scenario) -> dict[str, Any]:
     the law has none), its worst follower's RMSE, the share of followers settled before ``t_d``, the
     per-follower lists (:func:`~.rows.per_follower_fields`) and the mean over its followers of every
     metric added to the metric table's ``comparison`` view."""
-    from .score import ScoreSettings, score_trace
-    from .trace import trace_from_runlog
+    from ..scoring.score import ScoreSettings, score_trace
+    from ..scoring.trace import trace_from_runlog
 
     m = scenario.metrics
     settings = ScoreSettings(eps=m.eps, t_w=m.t_w, t_d=m.t_d)
@@ -191,7 +191,7 @@ def score_run(log: Any, scenario: Scenario) -> dict[str, Any]:
 
 def execute(task: RunTask, out_dir: str | None) -> Row:
     """Simulate one task, write its bag (if any) and return its results row."""
-    from ..engine.simulate import simulate
+    from ...engine.simulate import simulate
 
     scenario = scenario_from_dict(task.data, f'{task.scenario}/{task.controller}')
     start = time.perf_counter()
@@ -202,7 +202,7 @@ def execute(task: RunTask, out_dir: str | None) -> Row:
 def execute_batch(tasks: Sequence[RunTask], out_dir: str | None) -> list[Row]:
     """Simulate tasks of one structure as one batch (:mod:`hydro_sync_nodes.engine.batch`); each
     row's ``wall_s`` is its share of the batch's time."""
-    from ..engine.batch import simulate_batch
+    from ...engine.batch import simulate_batch
 
     scenarios = [scenario_from_dict(t.data, f'{t.scenario}/{t.controller}') for t in tasks]
     start = time.perf_counter()
@@ -213,7 +213,7 @@ def execute_batch(tasks: Sequence[RunTask], out_dir: str | None) -> list[Row]:
 
 def _finish(task: RunTask, scenario: Scenario, log: Any, wall: float, out_dir: str | None) -> Row:
     """Write the run's bag (if any) and return its results row."""
-    from ..bag.export import write_run
+    from ...bag.export import write_run
 
     status = log.metadata.get('status', 'completed')
     if task.bag is not None and out_dir is not None:

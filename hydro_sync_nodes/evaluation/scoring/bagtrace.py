@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from ..bag.errors import BagFormatError
-from ..bag.reader import read_run
-from ..contract import LEADER_ESTIMATE, ns_to_seconds
+from ...bag.errors import BagFormatError
+from ...bag.reader import read_run
+from ...contract import LEADER_ESTIMATE, ns_to_seconds
 from .trace import FollowerTrace, RunTrace
 
 __all__ = ['trace_from_bag']

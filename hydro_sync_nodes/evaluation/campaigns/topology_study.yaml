@@ -1,4 +1,4 @@
-# The topology study's base scenario (evaluation/topology_study.py), shipped with the package:
+# The topology study's base scenario (evaluation/campaigns/topology_study.py), shipped with the package:
 # S0 (config/scenarios/s0_step_disturbances.yaml) with its bases resolved, without its topology
 # (each case sets its own), and the non-idealities of S3 (s3_nonideal.yaml).
 # test/evaluation/test_topology_study.py keeps it equal to those files.

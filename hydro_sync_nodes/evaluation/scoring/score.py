@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..core import metrics
-from ..core.errors import ConfigError
-from ..core.metrics.table import Metric, MetricError, computed_in, names_in
-from ..core.plants import plant_class
-from ..engine.yamlio import load_yaml_text
-from .cells import number
+from ...core import metrics
+from ...core.errors import ConfigError
+from ...core.metrics.table import Metric, MetricError, computed_in, names_in
+from ...core.plants import plant_class
+from ...engine.yamlio import load_yaml_text
+from ..tables.cells import number
 from .finite_time import reaching_checks
 from .leader_estimation import estimator_convergence
 from .trace import FollowerTrace, RunTrace
@@ -123,7 +123,7 @@ class RunScore:
         realtime: of a realtime run, what it kept of its periods (:func:`realtime_record`); empty
             for other runs.
         estimator: 1-based follower -> its leader estimate's convergence against the bound
-            (:mod:`~hydro_sync_nodes.evaluation.leader_estimation`); empty without leader estimators.
+            (:mod:`~hydro_sync_nodes.evaluation.scoring.leader_estimation`); empty without leader estimators.
         computed: 1-based follower -> the value of each metric added to the metric table (those
             with a ``compute`` function); empty without such metrics. Those of the ``run`` view
             are also in ``mean`` and ``worst``.

@@ -24,7 +24,7 @@ import os
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
-from ..core.errors import ConfigError
+from ...core.errors import ConfigError
 
 __all__ = ['DaskExecutor', 'EXECUTORS', 'Executor', 'ProcessExecutor', 'make_executor']
 

@@ -44,16 +44,16 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..core.controllers import CONTROLLERS
-from ..core.errors import ConfigError, did_you_mean, reject_unknown_keys
-from ..engine.scenario import load_scenario, load_topology, scenario_from_dict
-from ..engine.yamlio import load_yaml_file
-from .cells import csv_table, is_finite
+from ...core.controllers import CONTROLLERS
+from ...core.errors import ConfigError, did_you_mean, reject_unknown_keys
+from ...engine.scenario import load_scenario, load_topology, scenario_from_dict
+from ...engine.yamlio import load_yaml_file
+from ..tables.cells import csv_table, is_finite
 from .config import SPEC_GAINS, display_path, gain_set_from_dir, parse_controllers
 from .executors import Executor, ProcessExecutor
-from .rows import Row, metric_fields
+from ..tables.rows import Row, metric_fields
 from .runs import ProgressFn, RunTask, clear_output, run_tasks, task_from_data, tasks_alone_note
-from .summary import bootstrap_ci
+from ..tables.summary import bootstrap_ci
 
 __all__ = ['DESIGNS', 'FACTORS', 'SUMMARY_METRICS', 'StudyConfig', 'StudyPoint', 'load_study', 'plan_study',
            'run_study', 'summarize_study']

@@ -60,8 +60,8 @@ class ArcEstimates:
 
 def arc_truth(resolved: Mapping[str, Any]) -> ArcTruth:
     """The truth of a resolved ARC scenario (``plant.kind: excavator_arm``, ``controller.name: arc``)."""
-    from ..core.controllers import make_params
-    from ..core.plants.excavator_arm import ExcavatorArmParams
+    from ...core.controllers import make_params
+    from ...core.plants.excavator_arm import ExcavatorArmParams
 
     plant = dict((resolved.get('plant') or {}).get('params') or {})
     defaults = ExcavatorArmParams()

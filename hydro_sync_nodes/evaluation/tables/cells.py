@@ -18,7 +18,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..core.metrics.table import METRICS, metrics_in
+from ...core.metrics.table import METRICS, metrics_in
 from .rows import WALL_COLUMN
 
 __all__ = ['COLUMN_FORMATS', 'column_format', 'column_number', 'csv_cell', 'csv_table', 'is_finite', 'md_cell',

@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from ..core.neighbours import NeighbourAcceleration
-from ..core.plants import plant_class
+from ...core.neighbours import NeighbourAcceleration
+from ...core.plants import plant_class
 from .trace import RunTrace
 
 __all__ = ['ReachingCheck', 'entry_index', 'reaching_bound', 'reaching_checks']
@@ -91,7 +91,7 @@ def _bound(s0: float, kappa1: float, kappa2: float) -> float:
 
 def reaching_checks(trace: RunTrace, cfg: dict[str, Any] | None, t_d: float) -> dict[int, ReachingCheck]:
     """The check of every follower of a position-stage FTSMC run (empty for other laws or without the data)."""
-    from ..engine.scenario import scenario_from_dict
+    from ...engine.scenario import scenario_from_dict
 
     record = trace.metadata.get('finite_time')
     if not cfg or not record or (cfg.get('controller') or {}).get('name') != 'ftsmc':

@@ -517,7 +517,7 @@ def plot_run(out_dir: str | Path, stem: str, trace: RunTrace, score: RunScore,
              plant_kind: str | None = None) -> list[Path]:
     """Every figure of one scored run: ``<stem>_positions``, ``_errors``, ``_inputs``, ``_diagnostics``
     (if the controller has diagnostics) and ``_pressures`` (if the plant records chamber pressures)."""
-    from ..core.metrics import chamber_pressure_columns
+    from ...core.metrics import chamber_pressure_columns
     from .score import plant_pressures, plant_units
 
     out = Path(out_dir)

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Any, Mapping
 
-from ..core.errors import ConfigError, reject_unknown_keys
-from ..engine.yamlio import load_yaml_text
+from ...core.errors import ConfigError, reject_unknown_keys
+from ...engine.yamlio import load_yaml_text
 
 __all__ = ['PAPER', 'PAPER_CONTROLLERS', 'PaperValue', 'load_paper']
 

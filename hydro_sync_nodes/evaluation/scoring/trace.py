@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..engine.runlog import RunLog
+from ...engine.runlog import RunLog
 
 __all__ = ['FollowerTrace', 'RunTrace', 'trace_from_runlog']
 
