@@ -44,6 +44,8 @@ EXTRAS_REQUIRE = {
         'colcon-common-extensions>=0.3,<0.4',
         'colcon-core>=0.17,<0.22',
         'colcon-ros>=0.5,<0.6',
+        'osrf-pycommon>=2.0,<3',
+        'lark>=1.1,<2',
     ],
 }
 

@@ -1,8 +1,13 @@
-"""Shared fixtures: repository paths and a small scenario factory."""
+"""Shared fixtures: repository paths, a small scenario factory, the colcon install and the example plugin."""
 from __future__ import annotations
 
 import copy
+import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -24,3 +29,45 @@ def s0_dict() -> dict:
     data['topology'] = {'preset': 'all_to_all', 'n': 3}
     data['controller'] = {'name': 'nominal'}
     return data
+
+
+PKG = 'hydro_sync_nodes'
+
+
+@pytest.fixture(scope='session')
+def colcon_install(tmp_path_factory) -> SimpleNamespace:
+    """The package built by ``colcon build`` in a fresh workspace (the files a release holds, no tests):
+    ``prefix``, ``share``, ``site`` (its Python path) and ``env`` (PATH with this Python's tools)."""
+    bindir = str(Path(sys.executable).parent)
+    colcon = shutil.which('colcon', path=os.pathsep.join([bindir, os.environ['PATH']]))
+    if colcon is None:
+        pytest.skip('colcon is not installed (requirements.txt: colcon-common-extensions)')
+    ws = tmp_path_factory.mktemp('colcon') / 'ws'
+    src = ws / 'src' / PKG
+    ignore = shutil.ignore_patterns('__pycache__', '*.egg-info', 'runs', '.venv', '.git', 'test', 'bench', 'docs')
+    src.mkdir(parents=True)
+    for name in ('setup.py', 'setup.cfg', 'package.xml', 'README.md'):
+        shutil.copy(REPO / name, src / name)
+    for folder in ('resource', PKG, 'config', 'launch', 'interfaces_doc'):
+        shutil.copytree(REPO / folder, src / folder, ignore=ignore)
+    env = {**os.environ, 'PATH': os.pathsep.join([bindir, os.environ['PATH']])}
+    argv = [colcon, 'build', '--event-handlers', 'console_cohesion-', '--packages-select', PKG]
+    proc = subprocess.run(argv, cwd=ws, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    prefix = ws / 'install' / PKG
+    site = next((prefix / 'lib').glob('python3*/site-packages'))
+    return SimpleNamespace(prefix=prefix, share=prefix / 'share' / PKG, site=site, env=env)
+
+
+@pytest.fixture(scope='session')
+def example_law_dir(tmp_path_factory) -> Path:
+    """``pip install --no-deps --target DIR`` of a copy of examples/example_law (the copy keeps build files out
+    of the tree); a process finds its entry points with ``DIR`` on ``PYTHONPATH``."""
+    root = tmp_path_factory.mktemp('example_law')
+    source = shutil.copytree(REPO / 'examples' / 'example_law', root / 'source',
+                             ignore=shutil.ignore_patterns('build', '*.egg-info'))
+    target = root / 'site'
+    proc = subprocess.run([sys.executable, '-m', 'pip', 'install', '-q', '--no-deps', '--target', str(target),
+                           str(source)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return target

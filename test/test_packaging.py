@@ -3,13 +3,11 @@ from __future__ import annotations
 
 import ast
 import os
-import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import pytest
 from packaging.requirements import Requirement
 
 REPO = Path(__file__).resolve().parents[1]
@@ -91,23 +89,8 @@ def _tracked(folder: str) -> list[str]:
                   and '__pycache__' not in p.parts)
 
 
-def test_colcon_builds_the_package_and_installs_every_file_and_executable(tmp_path):
-    colcon = shutil.which('colcon', path=os.pathsep.join([str(Path(sys.executable).parent), os.environ['PATH']]))
-    if colcon is None:
-        pytest.skip('colcon is not installed (requirements.txt: colcon-common-extensions)')
-    src = tmp_path / 'ws' / 'src' / PKG
-    ignore = shutil.ignore_patterns('__pycache__', '*.egg-info', 'runs', '.venv', '.git', 'test', 'bench', 'docs')
-    src.mkdir(parents=True)
-    for name in ('setup.py', 'setup.cfg', 'package.xml', 'README.md'):
-        shutil.copy(REPO / name, src / name)
-    for folder in ('resource', PKG, 'config', 'launch', 'interfaces_doc'):
-        shutil.copytree(REPO / folder, src / folder, ignore=ignore)
-    env = {**os.environ, 'PATH': os.pathsep.join([str(Path(sys.executable).parent), os.environ['PATH']])}
-    argv = [colcon, 'build', '--event-handlers', 'console_cohesion-', '--packages-select', PKG]
-    proc = subprocess.run(argv, cwd=tmp_path / 'ws', env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    prefix = tmp_path / 'ws' / 'install' / PKG
-    share = prefix / 'share' / PKG
+def test_colcon_builds_the_package_and_installs_every_file_and_executable(colcon_install, tmp_path):
+    prefix, share, site, env = colcon_install.prefix, colcon_install.share, colcon_install.site, colcon_install.env
     assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / PKG).is_file()
     assert (share / 'package.xml').is_file() and (share / 'launch' / 'hydro_sync.launch.py').is_file()
     for rel in _tracked('config') + _tracked('interfaces_doc'):
@@ -117,7 +100,6 @@ def test_colcon_builds_the_package_and_installs_every_file_and_executable(tmp_pa
         assert (share / 'config' / name).is_file(), name
     for exe in EXECUTABLES:
         assert os.access(prefix / 'lib' / PKG / exe, os.X_OK), exe
-    site = next((prefix / 'lib').glob('python3*/site-packages'))
     run_env = {**env, 'PYTHONPATH': str(site), 'AMENT_PREFIX_PATH': str(prefix)}
     helped = subprocess.run([str(prefix / 'lib' / PKG / 'hydrosync_plant'), '--help'], capture_output=True, text=True,
                             env=run_env, cwd=tmp_path, timeout=60)

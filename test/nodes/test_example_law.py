@@ -6,12 +6,9 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 from hydro_sync_nodes.bag import read_run
 
@@ -19,28 +16,15 @@ REPO = Path(__file__).resolve().parents[2]
 S0 = REPO / 'config' / 'scenarios' / 's0_step_disturbances.yaml'
 
 
-@pytest.fixture(scope='module')
-def plugin_dir(tmp_path_factory) -> Path:
-    """``pip install --no-deps --target DIR`` of a copy of the example (the copy keeps build files out of the tree)."""
-    root = tmp_path_factory.mktemp('example_law')
-    source = shutil.copytree(REPO / 'examples' / 'example_law', root / 'source',
-                             ignore=shutil.ignore_patterns('build', '*.egg-info'))
-    target = root / 'site'
-    proc = subprocess.run([sys.executable, '-m', 'pip', 'install', '-q', '--no-deps', '--target', str(target),
-                           str(source)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    return target
-
-
-def _env(plugin_dir: Path) -> dict[str, str]:
+def _env(example_law_dir: Path) -> dict[str, str]:
     env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join([str(plugin_dir), *filter(None, [env.get('PYTHONPATH')])])
+    env['PYTHONPATH'] = os.pathsep.join([str(example_law_dir), *filter(None, [env.get('PYTHONPATH')])])
     return env
 
 
-def hydrosync(plugin_dir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+def hydrosync(example_law_dir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', *args], capture_output=True, text=True,
-                          env=_env(plugin_dir), timeout=timeout, cwd=REPO)
+                          env=_env(example_law_dir), timeout=timeout, cwd=REPO)
 
 
 def test_the_project_alone_does_not_know_the_example():
@@ -49,32 +33,32 @@ def test_the_project_alone_does_not_know_the_example():
     assert 'example_pd' not in CONTROLLERS
 
 
-def test_sim_runs_the_example_law_and_the_bag_scores(plugin_dir, tmp_path):
-    proc = hydrosync(plugin_dir, 'sim', str(S0), '--controller', 'example_pd', '--duration', '4', '--out',
+def test_sim_runs_the_example_law_and_the_bag_scores(example_law_dir, tmp_path):
+    proc = hydrosync(example_law_dir, 'sim', str(S0), '--controller', 'example_pd', '--duration', '4', '--out',
                      str(tmp_path / 'pd'))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     run = read_run(tmp_path / 'pd')
     assert run.metadata['controller'] == 'example_pd' and run.metadata['status'] == 'completed'
-    proc = hydrosync(plugin_dir, 'score', str(tmp_path / 'pd'), '--json', str(tmp_path / 'score.json'))
+    proc = hydrosync(example_law_dir, 'score', str(tmp_path / 'pd'), '--json', str(tmp_path / 'score.json'))
     assert proc.returncode == 0, proc.stderr
     score = json.loads((tmp_path / 'score.json').read_text())
     rmse = [f['rmse'] for f in score['runs'][0]['followers'].values()]
     assert len(rmse) == 3 and all(0.0 < r < 0.1 for r in rmse)  # PD with feed-forward tracks (no integral action)
 
 
-def test_a_distributed_lockstep_run_of_the_example_equals_sim(plugin_dir, tmp_path, kit):
+def test_a_distributed_lockstep_run_of_the_example_equals_sim(example_law_dir, tmp_path, kit):
     common = [str(S0), '--controller', 'example_pd', '--duration', '0.25']
-    sim = hydrosync(plugin_dir, 'sim', *common, '--out', str(tmp_path / 'sim'))
+    sim = hydrosync(example_law_dir, 'sim', *common, '--out', str(tmp_path / 'sim'))
     assert sim.returncode == 0, sim.stderr
-    run = hydrosync(plugin_dir, 'run', *common, '--mode', 'lockstep', '--out', str(tmp_path / 'run'),
+    run = hydrosync(example_law_dir, 'run', *common, '--mode', 'lockstep', '--out', str(tmp_path / 'run'),
                     '--stall-timeout', '5', '--timeout', '120', timeout=180)
     assert run.returncode == 0, run.stdout + run.stderr
     assert read_run(tmp_path / 'run').metadata['controller'] == 'example_pd'
     assert kit.assert_same_messages(tmp_path / 'sim', tmp_path / 'run') > 250 * 19
 
 
-def test_compare_runs_the_example_beside_ftsmc_in_batches(plugin_dir, tmp_path):
-    proc = hydrosync(plugin_dir, 'compare', str(S0), '--controllers', 'ftsmc,example_pd', '--seeds', '2',
+def test_compare_runs_the_example_beside_ftsmc_in_batches(example_law_dir, tmp_path):
+    proc = hydrosync(example_law_dir, 'compare', str(S0), '--controllers', 'ftsmc,example_pd', '--seeds', '2',
                      '--duration', '4', '--out', str(tmp_path / 'cmp'), '--quiet', '--no-bags')
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert 'no lane form' not in proc.stdout  # the example has one
@@ -86,21 +70,21 @@ def test_compare_runs_the_example_beside_ftsmc_in_batches(plugin_dir, tmp_path):
     assert 'example_pd' in table
 
 
-def test_tune_tunes_the_gains_the_example_declares(plugin_dir, tmp_path):
-    proc = hydrosync(plugin_dir, 'tune', str(S0), '--controllers', 'example_pd', '--budget', '2', '--train-draws', '1',
+def test_tune_tunes_the_gains_the_example_declares(example_law_dir, tmp_path):
+    proc = hydrosync(example_law_dir, 'tune', str(S0), '--controllers', 'example_pd', '--budget', '2', '--train-draws', '1',
                      '--duration', '2', '--out', str(tmp_path / 'tuned'), '--quiet')
     assert proc.returncode == 0, proc.stdout + proc.stderr
     gains = (tmp_path / 'tuned' / 'example_pd.yaml').read_text()
     assert 'controller: example_pd' in gains and 'kp:' in gains and 'kd:' in gains
 
 
-def test_a_broken_plugin_is_one_warning_and_the_other_laws_run(plugin_dir, tmp_path):
+def test_a_broken_plugin_is_one_warning_and_the_other_laws_run(example_law_dir, tmp_path):
     broken = tmp_path / 'broken'
     info = broken / 'broken_law-0.1.dist-info'
     info.mkdir(parents=True)
     (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: broken-law\nVersion: 0.1\n')
     (info / 'entry_points.txt').write_text('[hydro_sync_nodes.controllers]\nbroken = no_such_module:Law\n')
-    env = _env(plugin_dir)
+    env = _env(example_law_dir)
     env['PYTHONPATH'] = os.pathsep.join([str(broken), env['PYTHONPATH']])
     proc = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'sim', str(S0), '--controller',
                            'example_pd', '--duration', '0.1', '--out', str(tmp_path / 'pd')], capture_output=True,

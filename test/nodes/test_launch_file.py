@@ -3,20 +3,23 @@
 launch and launch_ros are not installable from PyPI. Here the file is (1) compiled and checked
 against the names and keywords Jazzy's launch 3.4 / launch_ros 0.26 provide, (2) executed with
 stand-ins of those modules that record what it creates, and compared with
-:func:`~hydro_sync_nodes.nodes.node_set.node_set`; (3) where launch_ros imports and the package is
-installed in an ament prefix, it is run for real.
+:func:`~hydro_sync_nodes.nodes.node_set.node_set`; (3) run for real, as ``ros2 launch`` runs it, from a
+colcon install with Jazzy's launch sources (``../shared/vendor/ros2_launch_jazzy``; skipped where they are absent).
 """
 from __future__ import annotations
 
 import ast
-import importlib.util
 import json
+import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
+import yaml
 
+from hydro_sync_nodes.bag import read_run
 from hydro_sync_nodes.nodes.node_set import RunFiles, node_set, prepare_run, record_socket
 
 LAUNCH = 'launch/hydro_sync.launch.py'
@@ -178,38 +181,43 @@ def test_the_launch_file_default_bag_is_under_runs(kit, tmp_path, repo):
     assert out.startswith(f'out:={tmp_path}/runs/short_')
 
 
-def _launch_ros_reason():
-    if importlib.util.find_spec('launch_ros') is None:
-        return 'launch_ros is not installable from PyPI; it comes with a ROS 2 Jazzy install'
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+VENDOR = Path(__file__).resolve().parents[3] / 'shared' / 'vendor' / 'ros2_launch_jazzy'
+"""Jazzy's launch, launch_ros and ros2launch as Python sources (not on PyPI); absent outside this workspace."""
 
-    try:
-        get_package_prefix('hydro_sync_nodes')
-    except PackageNotFoundError:
-        return 'hydro_sync_nodes is not in an ament prefix (colcon build, then source install/setup.bash)'
-    return ''
+_ROS2_LAUNCH = textwrap.dedent("""
+    import sys
+    from ros2launch.api import get_share_file_path_from_package, launch_a_launch_file
+    path = get_share_file_path_from_package(package_name='hydro_sync_nodes', file_name='hydro_sync.launch.py')
+    sys.exit(launch_a_launch_file(launch_file_path=path, launch_file_arguments=sys.argv[1:], noninteractive=True))
+""")
 
 
-@pytest.mark.skipif(bool(_launch_ros_reason()), reason=_launch_ros_reason() or 'launch_ros is available')
-def test_ros2_launch_runs_the_system_and_records_the_bag(kit, tmp_path, monkeypatch, repo):
-    from launch import LaunchDescription, LaunchService
-    from launch.actions import IncludeLaunchDescription
-    from launch.launch_description_sources import PythonLaunchDescriptionSource
-
-    from hydro_sync_nodes.bag import read_run
+@pytest.mark.skipif(not (VENDOR / 'site').is_dir(), reason=f'the launch sources are not at {VENDOR}')
+@pytest.mark.parametrize('controller', ['ftsmc', 'example_pd'])
+def test_ros2_launch_from_a_colcon_install_records_the_bag_sim_writes(colcon_install, example_law_dir, tmp_path,
+                                                                       kit, controller):
+    """What ``ros2 launch hydro_sync_nodes hydro_sync.launch.py scenario:=... namespace:=/launched`` does, from the
+    colcon install, with a built-in law and with the example plugin law (found by every node process through
+    ``PYTHONPATH``, as ``hydrosync sim`` finds it)."""
     from hydro_sync_nodes.nodes.system import free_domain_id
 
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(free_domain_id()))
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     sc = kit.scenario('s0_step_disturbances.yaml', duration=0.1)
+    data = yaml.safe_load(sc.resolved_yaml())
+    data['controller'] = {'name': controller}
     config = tmp_path / 'sc.yaml'
-    config.write_text(sc.resolved_yaml())
+    config.write_text(yaml.safe_dump(data))
+    paths = [str(example_law_dir), str(colcon_install.site), str(VENDOR / 'site'), str(VENDOR / 'stubs')]
+    env = {**colcon_install.env, 'PYTHONPATH': os.pathsep.join(paths), 'AMENT_PREFIX_PATH': str(colcon_install.prefix),
+           'ROS_DOMAIN_ID': str(free_domain_id()), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    sim = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'sim', str(config), '--out',
+                          str(tmp_path / 'sim')], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert sim.returncode == 0, sim.stderr
     out = tmp_path / 'bag'
-    service = LaunchService()
-    service.include_launch_description(LaunchDescription([IncludeLaunchDescription(
-        PythonLaunchDescriptionSource(str(repo / LAUNCH)),
-        launch_arguments={'scenario': str(config), 'out': str(out), 'namespace': '/launched'}.items())]))
-    assert service.run() == 0
+    proc = subprocess.run([sys.executable, '-c', _ROS2_LAUNCH, f'scenario:={config}', f'out:={out}',
+                           'namespace:=/launched'], capture_output=True, text=True, env=env, cwd=tmp_path,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     run = read_run(out)
     assert run.namespace == '/launched' and run.metadata['status'] == 'completed'
-    kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), out)
+    assert run.metadata['controller'] == controller
+    assert kit.assert_same_messages(tmp_path / 'sim', out) > 100 * 19
