@@ -9,10 +9,10 @@ filtered by a view, in table order: :func:`names_in`.
 
 The table is a registry (:data:`METRICS`, kind ``'metric'``): the built-in entries below, then
 those other packages declare in the entry-point group ``hydro_sync_nodes.metrics`` (the entry
-point's object is a :class:`Metric`) and those :func:`register` adds in-process. The built-in
-metrics are computed by the scorer's own code; an added metric carries a ``compute`` function of
-one follower's recorded series (:class:`FollowerSeries`), which the scorer calls for every
-follower. For example::
+point's object is a :class:`Metric`) and those :func:`register` adds in-process. The metrics of
+this table so far are computed by the scorer's own code; a new one, here or in another package,
+carries a ``compute`` function of one follower's recorded series (:class:`FollowerSeries`), which
+the scorer calls for every follower: adding a metric is one entry and its function. For example::
 
     def mean_abs_error(s: FollowerSeries) -> float:
         return float(np.mean(np.linalg.norm(s.e, axis=1)))
@@ -522,6 +522,7 @@ _VIEW_ORDERS = {'cross_bag': _CROSS_BAG_ORDER, 'cross_bag_text': _CROSS_BAG_ORDE
 
 for _metric in BUILTIN_METRICS:
     METRICS.register(_metric)
+_SCORER_OWN = tuple(m for m in BUILTIN_METRICS if m.compute is None)
 
 
 def _ordered(entries: Iterable[Metric], order: tuple[str, ...]) -> tuple[Metric, ...]:
@@ -535,11 +536,12 @@ def metrics_in(view: str | None = None, *, builtin: bool = False) -> tuple[Metri
 
     Args:
         view: a name of :data:`VIEWS`.
-        builtin: only the built-in entries (the entry points are not read).
+        builtin: only the entries the scorer computes itself: the built-in ones without a ``compute``
+            function (the entry points are not read).
     """
     if view is not None and view not in VIEWS:
         raise ValueError(f'unknown view {view!r}; expected one of {list(VIEWS)}')
-    entries = BUILTIN_METRICS if builtin else tuple(METRICS.values())
+    entries = _SCORER_OWN if builtin else tuple(METRICS.values())
     return _ordered((m for m in entries if view is None or view in m.views), _VIEW_ORDERS.get(view, ()))
 
 
@@ -549,7 +551,8 @@ def names_in(view: str | None = None, *, builtin: bool = False) -> tuple[str, ..
 
 
 def computed_in(view: str | None = None) -> tuple[Metric, ...]:
-    """The added entries of ``view`` (those with a ``compute`` function), in table order."""
+    """The entries of ``view`` with a ``compute`` function (added by other packages, or built in that way), in
+    table order."""
     return tuple(m for m in metrics_in(view) if m.compute is not None)
 
 
