@@ -31,7 +31,7 @@ def mean_abs_error(s: FollowerSeries) -> float:
 MEAN_ABS_ERROR = Metric({name!r}, label='MAE', unit='[e]', format='.5f', direction='lower',
                         help='mean of |e| over the run, mean over followers',
                         definition='Mean absolute tracking error (1/K) * sum_k |e_k|. Unit: that of e.',
-                        compute={function})
+                        compute={function}{views})
 '''
 
 
@@ -46,8 +46,8 @@ def _plugin(site: Path, dist: str, module: str, source: str, entry: str) -> Path
     return site
 
 
-def _mae_site(root: Path, name: str = 'mean_abs_error', function: str = 'mean_abs_error') -> Path:
-    return _plugin(root, 'mae-metric', 'mae_metric', MAE_PLUGIN.format(name=name, function=function),
+def _mae_site(root: Path, name: str = 'mean_abs_error', function: str = 'mean_abs_error', views: str = '') -> Path:
+    return _plugin(root, 'mae-metric', 'mae_metric', MAE_PLUGIN.format(name=name, function=function, views=views),
                    f'{name} = mae_metric:MEAN_ABS_ERROR')
 
 
@@ -137,6 +137,20 @@ def test_compare_report_and_the_cross_bag_table_carry_an_added_metric(tmp_path):
     ranks = {line.split()[1]: table[i + 2].split()[-1] for i, line in enumerate(table) if line.startswith('S0 ')
              and line.split()[2] == '0'}
     assert ranks[best] == '#1' and sorted(ranks.values()) == ['#1', '#2']
+
+
+def test_a_metric_with_the_study_view_is_summarized_by_a_study(tmp_path):
+    site = _mae_site(tmp_path / 'site', views=", views=('run', 'comparison', 'study')")
+    config = tmp_path / 'study.yaml'
+    config.write_text(f'study:\n  name: t\n  scenario: {S0}\n  duration: 0.6\n  samples: 2\n  controllers: [pid]\n'
+                      '  factors: {initial_offset: [-0.1, 0.1]}\n', encoding='utf-8')
+    proc = _hydrosync(site, 'study', str(config), '--out', str(tmp_path / 'out'), '--no-bags')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    rows = list(csv.DictReader(open(tmp_path / 'out' / 'results.csv', newline='')))
+    summary = {s['metric']: s for s in csv.DictReader(open(tmp_path / 'out' / 'summary.csv', newline=''))}
+    assert list(summary) == ['rmse', 'rmse_recovery', 'st2', 'energy_u2', 'peak_error', 'rmse_worst', 'mean_abs_error']
+    values = [float(r['mean_abs_error']) for r in rows]
+    assert len(values) == 2 and float(summary['mean_abs_error']['mean']) == pytest.approx(np.mean(values), rel=1e-12)
 
 
 def test_a_metric_named_like_a_builtin_is_one_line_naming_both_packages(run, tmp_path):

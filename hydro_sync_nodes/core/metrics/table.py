@@ -47,13 +47,14 @@ VIEWS: dict[str, str] = {
     'cross_bag': 'a column of the cross-bag table (one row per run: the mean over its followers); ranked '
                  'within each scenario when the metric has a direction',
     'cross_bag_text': 'also a column of the cross-bag table in the text output',
+    'study': 'summarized per arm of a study (study_summary.csv: mean and bootstrap interval) and plotted',
 }
 """Where a metric appears: the view names of :attr:`Metric.views`."""
 
 DEFAULT_VIEWS = ('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text')
 """The views of an entry that names none: every table a per-follower scalar fits."""
 
-_COMPUTED_VIEWS = frozenset(DEFAULT_VIEWS)
+_COMPUTED_VIEWS = frozenset((*DEFAULT_VIEWS, 'study'))
 
 
 class MetricError(ConfigError):
@@ -188,7 +189,7 @@ def register(metric: Metric, package: str = BUILTIN_PACKAGE) -> Metric:
 BUILTIN_METRICS: tuple[Metric, ...] = (
     Metric(
         'rmse', label='RMSE', unit='[e]', format='.5f', direction='lower',
-        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text'),
+        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text', 'study'),
         help=('RMSE of the original tracking error e = x_i - x_0 - Delta_i over the whole run, mean over '
               'followers'),
         definition=(
@@ -210,7 +211,7 @@ BUILTIN_METRICS: tuple[Metric, ...] = (
     ),
     Metric(
         'rmse_recovery', label='RMSE [t_d, T]', unit='[e]', format='.5f', direction='lower',
-        views=('run', 'comparison', 'follower', 'cross_bag'),
+        views=('run', 'comparison', 'follower', 'cross_bag', 'study'),
         help='RMS of e from t_d on (the tracking under the disturbances), mean over followers',
         definition=(
             'RMS of |e| over the samples at or after t_d: sqrt((1/K_r) * sum_{t_k >= t_d} |e_k|^2), the '
@@ -244,7 +245,7 @@ BUILTIN_METRICS: tuple[Metric, ...] = (
     ),
     Metric(
         'st2', label='ST2 [s]', unit='s', format='.3f', direction='lower',
-        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text'),
+        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text', 'study'),
         help=('recovery time after t_d (first time after t_d the error stays in the band for T_w, minus t_d), '
               'mean over followers; NaN: a follower never settles, or had not settled before t_d'),
         definition=(
@@ -281,7 +282,7 @@ BUILTIN_METRICS: tuple[Metric, ...] = (
     ),
     Metric(
         'energy_u2', label='E = ∫u²dt', unit='[u]^2 s', format='.3f', direction='lower',
-        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text'),
+        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text', 'study'),
         help='control energy ∫u²dt of the input that reached the plant (after saturation/rate limit)',
         definition=(
             'Control energy E = integral of u^2 dt, approximated by the rectangle rule '
@@ -301,7 +302,7 @@ BUILTIN_METRICS: tuple[Metric, ...] = (
     ),
     Metric(
         'peak_error', label='peak \\|e\\|', unit='[e]', format='.5f', direction='lower',
-        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text'),
+        views=('run', 'comparison', 'follower', 'cross_bag', 'cross_bag_text', 'study'),
         help='peak |e| at or after t_d, mean over followers',
         definition=(
             'Peak absolute error max |e_k| over the samples with t_k >= t_d (t_d inclusive; over the '
@@ -382,7 +383,7 @@ BUILTIN_METRICS: tuple[Metric, ...] = (
             'diagnostics column named "events". Null when the controller has no such column.'),
     ),
     Metric(
-        'rmse_worst', label='RMSE worst', unit='[e]', format='.5f', views=('comparison',),
+        'rmse_worst', label='RMSE worst', unit='[e]', format='.5f', views=('comparison', 'study'),
         help="the largest RMSE of the run's followers",
     ),
     Metric(

@@ -19,15 +19,15 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ...core.controllers import make_params
-from .config import (DEFAULT_SEEDS, SPEC_GAINS, ComparisonConfig, GainSet, ScenarioEntry,
-                     TuningSpec, display_path, gain_set_from_dir, load_comparison, parse_controllers, read_gain_file)
-from .executors import Executor, ProcessExecutor
 from ..tables.formats import (COLUMN_HELP, COLUMN_LABELS, CSV_FIELDS, RESULTS_FORMAT, csv_fields, format_csv, format_json,
                       format_markdown, read_results, write_results)
 from ..tables.rows import METRIC_FIELDS, Row, metric_fields
+from ..tables.summary import ComparisonResult, merge_results, summarize
+from .config import (DEFAULT_SEEDS, SPEC_GAINS, ComparisonConfig, GainSet, ScenarioEntry,
+                     TuningSpec, display_path, gain_set_from_dir, load_comparison, parse_controllers, read_gain_file)
+from .executors import Executor, ProcessExecutor
 from .runs import (BATCH_MAX_RUNS, tasks_alone_note, ProgressFn, RunTask, bag_name, batches, estimated_cost, execute, execute_batch,
                    clear_output, plan_runs, run_tasks, score_run)
-from ..tables.summary import ComparisonResult, merge_results, summarize
 from .tuning import tune_gains
 
 __all__ = [

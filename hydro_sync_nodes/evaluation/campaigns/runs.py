@@ -27,9 +27,9 @@ from ...core.metrics.table import MetricError, computed_in
 from ...core.plants import plant_class
 from ...engine.scenario import Scenario, scenario_from_dict
 from ..tables.cells import sig
+from ..tables.rows import Row, metric_fields, per_follower_fields
 from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
 from .executors import Executor, ProcessExecutor
-from ..tables.rows import Row, metric_fields, per_follower_fields
 
 __all__ = ['BATCH_MAX_RUNS', 'alone_note', 'runs_alone', 'tasks_alone_note', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'clear_output', 'estimated_cost',
            'execute',

@@ -46,14 +46,15 @@ import numpy as np
 
 from ...core.controllers import CONTROLLERS
 from ...core.errors import ConfigError, did_you_mean, reject_unknown_keys
+from ...core.metrics.table import names_in
 from ...engine.scenario import load_scenario, load_topology, scenario_from_dict
 from ...engine.yamlio import load_yaml_file
 from ..tables.cells import csv_table, is_finite
+from ..tables.rows import Row, metric_fields
+from ..tables.summary import bootstrap_ci
 from .config import SPEC_GAINS, display_path, gain_set_from_dir, parse_controllers
 from .executors import Executor, ProcessExecutor
-from ..tables.rows import Row, metric_fields
 from .runs import ProgressFn, RunTask, clear_output, run_tasks, task_from_data, tasks_alone_note
-from ..tables.summary import bootstrap_ci
 
 __all__ = ['DESIGNS', 'FACTORS', 'SUMMARY_METRICS', 'StudyConfig', 'StudyPoint', 'load_study', 'plan_study',
            'run_study', 'summarize_study']
@@ -61,8 +62,9 @@ __all__ = ['DESIGNS', 'FACTORS', 'SUMMARY_METRICS', 'StudyConfig', 'StudyPoint',
 DESIGNS = ('monte_carlo', 'factorial')
 #: Numeric factors a study may sweep.
 FACTORS = ('initial_offset', 'disturbance_scale', 'mass', 'damping', 'seed')
-#: Metrics of ``summary.csv`` and the figures.
-SUMMARY_METRICS = ('rmse', 'rmse_recovery', 'st2', 'energy_u2', 'peak_error', 'rmse_worst')
+#: The built-in metrics of ``summary.csv`` and the figures (the metric table's ``study`` view; a metric of
+#: another package joins with that view).
+SUMMARY_METRICS = names_in('study', builtin=True)
 
 
 @dataclass(frozen=True)
@@ -287,7 +289,7 @@ def summarize_study(rows: Sequence[Row]) -> list[dict[str, Any]]:
         arms.setdefault((r.controller, r['topology']), []).append(r)
     out = []
     for (c, t), members in arms.items():
-        for m in SUMMARY_METRICS:
+        for m in names_in('study'):
             vals = [float(r[m]) for r in members if is_finite(r.get(m))]
             lo, hi = bootstrap_ci(vals)
             out.append({'controller': c, 'topology': t, 'metric': m, 'runs': len(members),
@@ -355,8 +357,9 @@ def _figures(out: Path, table: Sequence[Row], summary: Sequence[Mapping[str, Any
     arms = list(dict.fromkeys((r.controller, r['topology']) for r in table))
     labels = [c if len({t for _, t in arms}) == 1 else f'{c}\n{t}' for c, t in arms]
     paths = []
-    fig, axes = plt.subplots(1, len(SUMMARY_METRICS), figsize=(2.6 * len(SUMMARY_METRICS), 3.2), squeeze=False)
-    for ax, m in zip(axes[0], SUMMARY_METRICS):
+    shown = names_in('study')
+    fig, axes = plt.subplots(1, len(shown), figsize=(2.6 * len(shown), 3.2), squeeze=False)
+    for ax, m in zip(axes[0], shown):
         for k, arm in enumerate(arms):
             vals = [float(r[m]) for r in table if (r.controller, r['topology']) == arm and is_finite(r.get(m))]
             ax.scatter(np.full(len(vals), k) + np.linspace(-0.15, 0.15, len(vals)) if vals else [], vals, s=6,

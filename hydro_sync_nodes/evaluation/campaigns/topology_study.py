@@ -34,8 +34,8 @@ from ...core.controllers import CONTROLLERS, default_controllers
 from ...engine.batch import batch_key, simulate_batch
 from ...engine.scenario import Scenario, scenario_from_dict
 from ...engine.yamlio import load_yaml_file
-from ..tables.cells import md_table
 from ..scoring.smoothness import LIMITS, smoothness
+from ..tables.cells import md_table
 
 __all__ = ['study_controllers', 'StudyCase', 'apply_tracking_rule', 'before_after', 'case_scenario', 'pass_shares',
            'random_graph', 'render', 'run_study', 'study_cases', 'study_scenarios', 'write']

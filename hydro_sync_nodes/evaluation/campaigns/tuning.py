@@ -44,11 +44,11 @@ from ...core.controllers import CONTROLLERS, make_params
 from ...core.errors import ConfigError
 from ...engine.yamlio import dump_yaml
 from ..tables.cells import csv_table, is_finite
+from ..tables.formats import json_value
+from ..tables.rows import Row
 from .config import (TUNING_OBJECTIVES, TUNING_SAMPLERS, ComparisonConfig, DrawSpec,
                      ScenarioEntry, TuningSpec, default_tuned_gains, display_path)
 from .executors import Executor, ProcessExecutor
-from ..tables.formats import json_value
-from ..tables.rows import Row
 from .runs import ProgressFn, RunTask, alone_note, make_task, run_tasks, runs_alone
 
 __all__ = ['STORAGE_NAME', 'TUNING_GAINS', 'default_tuning', 'describe_executor', 'open_studies', 'plot_pareto', 'training_entry',

@@ -9,8 +9,8 @@ import math
 from typing import Any, Mapping, Sequence
 
 from ...core import metrics
-from ..tables.cells import is_finite
 from ..campaigns.config import SPEC_GAINS
+from ..tables.cells import is_finite
 from .numbers import PAPER, PAPER_CONTROLLERS, PaperValue
 from .report_view import ResultsView, join_words, label, ordering, spread
 

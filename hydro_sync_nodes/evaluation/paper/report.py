@@ -18,10 +18,11 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ...core.errors import ConfigError
-from ..tables.cells import is_finite
 from ..campaigns.config import SPEC_GAINS, display_path
-from .explanations import explanations, leader_energy, number_text
+from ..tables.cells import is_finite
 from ..tables.formats import COLUMN_LABELS, format_markdown, read_results
+from ..tables.summary import ComparisonResult, merge_results
+from .explanations import explanations, leader_energy, number_text
 from .numbers import PAPER, PAPER_CONTROLLERS
 from .report_arc import arc_data, arc_section, arc_summary
 from .report_robust import explain_differences, finite_time_lines, partial_graph_section, robust_section
@@ -35,7 +36,6 @@ from .report_view import (
     pairs_sentence,
     rel_path,
 )
-from ..tables.summary import ComparisonResult, merge_results
 
 __all__ = ['DEFAULT_MAP', 'PAPER', 'PAPER_CONTROLLERS', 'arc_summary', 'generate_report', 'render_report']
 

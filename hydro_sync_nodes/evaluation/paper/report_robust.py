@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from ..tables.cells import is_finite
 from ..campaigns.config import SPEC_GAINS
-from .report_view import ResultsView, join_words, label
+from ..tables.cells import is_finite
 from ..tables.rows import Row
+from .report_view import ResultsView, join_words, label
 
 __all__ = ['explain_differences', 'finite_time_lines', 'robust_section', 'tiers']
 

@@ -12,12 +12,12 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ...core.controllers import CONTROLLERS, label_of, make_params
-from ..tables.cells import column_format, is_finite
 from ..campaigns.config import SPEC_GAINS
+from ..tables.cells import column_format, is_finite
 from ..tables.formats import summary_cell
-from .numbers import PAPER_CONTROLLERS
 from ..tables.rows import Row
 from ..tables.summary import ComparisonResult
+from .numbers import PAPER_CONTROLLERS
 
 __all__ = ['ResultsView', 'compare_pairs', 'fmt', 'join_words', 'label', 'num_list', 'ordering',
            'pairs_sentence', 'rel_path', 'spread']

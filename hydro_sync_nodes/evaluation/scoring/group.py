@@ -14,8 +14,8 @@ from typing import Any, Iterable, Sequence
 from ...core.metrics.table import computed_in, directions, names_in
 from ..tables.cells import to_float
 from ..tables.rows import Row
-from .score import RunScore
 from ..tables.summary import seed_groups
+from .score import RunScore
 
 __all__ = ['GROUP_DEFINITIONS', 'GROUP_METRICS', 'RANK_DIRECTIONS', 'CrossBagTable', 'GroupSummary', 'RunRow',
            'group_definitions', 'group_metrics', 'group_runs', 'rank_directions', 'rank_values', 'run_row']

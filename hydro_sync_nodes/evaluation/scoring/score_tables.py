@@ -19,8 +19,8 @@ from ...core import metrics
 from ...core.errors import ConfigError
 from ...core.metrics.table import names_in
 from ..tables.cells import csv_table, md_table, mean_std_text, sig
-from .group import CrossBagTable, group_definitions, group_metrics, group_runs, rank_directions, run_row
 from ..tables.rows import Row
+from .group import CrossBagTable, group_definitions, group_metrics, group_runs, rank_directions, run_row
 from .score import RunScore, ScoreSettings, format_details, format_table, score_trace
 from .trace import RunTrace
 
