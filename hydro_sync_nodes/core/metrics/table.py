@@ -47,7 +47,7 @@ VIEWS: dict[str, str] = {
     'cross_bag': 'a column of the cross-bag table (one row per run: the mean over its followers); ranked '
                  'within each scenario when the metric has a direction',
     'cross_bag_text': 'also a column of the cross-bag table in the text output',
-    'study': 'summarized per arm of a study (study_summary.csv: mean and bootstrap interval) and plotted',
+    'study': 'summarized per arm of a study (summary.csv: mean and bootstrap interval) and plotted',
 }
 """Where a metric appears: the view names of :attr:`Metric.views`."""
 
