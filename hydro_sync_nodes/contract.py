@@ -33,6 +33,7 @@ __all__ = [
     'namespaced',
     'normalize_namespace',
     'parse_arm_topic',
+    'parse_remap',
     'relative',
     'run_topics',
     'split_topic',
@@ -127,6 +128,31 @@ def normalize_namespace(namespace: str | None) -> str:
         raise ValueError(f'namespace {namespace!r} is not a valid ROS namespace (tokens of letters, digits and '
                          "'_' separated by '/', none starting with a digit), e.g. /cell_a")
     return '/' + '/'.join(tokens)
+
+
+_TOPIC_NAME = re.compile(r'(/|~/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*')
+
+
+def parse_remap(text: str) -> tuple[str, str]:
+    """``(from, to)`` of a topic remapping ``FROM:=TO`` (ROS names, relative or absolute), as every node of a run
+    gets it (``-r FROM:=TO``). A relative name resolves in the run's namespace; the bag records the contract names
+    whatever the wire names are.
+
+    Raises:
+        ValueError: not ``FROM:=TO`` of two valid topic names, or a special one (``__ns``, ``__node``: the
+            namespace is ``--namespace``, the node names are the run's).
+    """
+    source, sep, target = text.partition(':=')
+    if not sep:
+        raise ValueError(f'remap {text!r} is not FROM:=TO, e.g. leader/reference:=/cell/reference')
+    for name in (source, target):
+        if name.startswith('__'):
+            raise ValueError(f'remap {text!r}: {name.split(":")[0]} is not a topic (the namespace is set by '
+                             '--namespace, the node names are those of the run)')
+        if not _TOPIC_NAME.fullmatch(name):
+            raise ValueError(f'remap {text!r}: {name!r} is not a valid ROS topic name (tokens of letters, digits and '
+                             "'_' separated by '/', none starting with a digit)")
+    return source, target
 
 
 def relative(topic: str) -> str:

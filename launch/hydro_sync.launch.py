@@ -2,7 +2,7 @@
 
     ros2 launch hydro_sync_nodes hydro_sync.launch.py scenario:=CONFIG.yaml [mode:=lockstep|realtime]
         [namespace:=/cell_a] [layout:=per_node|followers|control] [out:=runs/NAME]
-        [recording:=direct|topics] [live_streams:=true|false]
+        [recording:=direct|topics] [live_streams:=true|false] [remap:='FROM:=TO FROM2:=TO2']
 
 The node set (which nodes, in which processes, with which parameters) is
 ``hydro_sync_nodes.nodes.node_set.node_set``, the one `hydrosync run` starts too. The resolved
@@ -31,6 +31,7 @@ ARGUMENTS = (  # name, default (None: required), choices, description
      'direct: every node hands the recorder its messages over a local socket; topics: the recorder subscribes'),
     ('live_streams', 'false', ['true', 'false'],
      'also publish the topics only the recorder reads (plant_state, plant_internals, controller_state) on DDS'),
+    ('remap', '', None, 'topic remappings FROM:=TO of every node, separated by spaces (the bag keeps the contract names)'),
 )
 
 
@@ -45,7 +46,7 @@ def _nodes(context, *args, **kwargs):
     files = prepare_run(scenario, out)
     specs = node_set(scenario.n_followers, files, mode=value['mode'], namespace=value['namespace'],
                      layout=value['layout'], recording=value['recording'],
-                     live_streams=value['live_streams'].lower() == 'true')
+                     live_streams=value['live_streams'].lower() == 'true', remaps=value['remap'].split())
     env = node_environment(files, os.environ)
     actions = [LogInfo(msg=f'hydro_sync_nodes: {scenario.name}, {len(specs)} processes, bag {files.out}')]
     for spec in specs:

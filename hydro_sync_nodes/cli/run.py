@@ -5,6 +5,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ..contract import parse_remap
 from ..core.errors import ConfigError
 from ..engine.overrides import apply_overrides
 from ..engine.scenario import load_scenario
@@ -57,6 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
     add_namespace_argument(p, 'ROS namespace of every node and topic (e.g. /cell_a: /cell_a/arm_1/joint_states); '
                               'runs under different namespaces can share one ROS domain (--domain-id)')
+    p.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
+                   help='remap a topic on every node (repeatable), e.g. arm_1/command:=/arm1/valve; relative names '
+                        'resolve in the namespace; the bag keeps the contract names')
     add_compression_argument(p)
     add_override_arguments(p)
     p.add_argument('--quiet', action='store_true', help='print only the bag path (no progress bar)')
@@ -97,6 +101,11 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not value > 0:
             raise ConfigError(f'--{name.replace("_", "-")} must be > 0 s, got {value:g}')
+    for text in args.remap:
+        try:
+            parse_remap(text)
+        except ValueError as exc:
+            raise ConfigError(f'--remap: {exc}') from None
     scenario = apply_overrides(load_scenario(args.config), **overrides(args))
     namespace = namespace_of(args)
     prepare_out(args.out, args.overwrite)
@@ -107,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
                                 startup_timeout=args.startup_timeout, stall_timeout=args.stall_timeout,
                                 progress=show, layout=args.layout, followers_per_process=args.followers_per_process,
                                 namespace=namespace, compression=args.compression, recording=args.recording,
-                                live_streams=args.live_streams)
+                                live_streams=args.live_streams, remaps=args.remap)
     finally:
         show.end()
     st = result.stats

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..contract import normalize_namespace
+from ..contract import normalize_namespace, parse_remap
 
 if TYPE_CHECKING:
     from ..engine.scenario import Scenario
@@ -86,6 +86,7 @@ class ProcessSpec:
         kind: ``leader``, ``plant``, ``recorder``, ``follower`` or ``composed`` (several nodes).
         parameters: the ``-p`` parameters, in command-line order (every node of the process gets them).
         namespace: ``''`` or the ROS namespace of every node (``-r __ns:=...``).
+        remaps: topic remappings ``(from, to)`` of every node (``-r from:=to``).
     """
 
     name: str
@@ -93,6 +94,7 @@ class ProcessSpec:
     kind: str
     parameters: Mapping[str, Any] = field(default_factory=dict)
     namespace: str = ''
+    remaps: tuple[tuple[str, str], ...] = ()
 
     @property
     def module(self) -> str:
@@ -111,8 +113,11 @@ class ProcessSpec:
 
     @property
     def ros_arguments(self) -> list[str]:
-        """Arguments after ``--ros-args``: the namespace remapping, then ``-p name:=value`` of each parameter."""
+        """Arguments after ``--ros-args``: the namespace remapping, the topic remappings, then ``-p name:=value`` of
+        each parameter."""
         out = ['-r', f'__ns:={self.namespace}'] if self.namespace else []
+        for source, target in self.remaps:
+            out += ['-r', f'{source}:={target}']
         for key, value in self.parameters.items():
             out += ['-p', f'{key}:={_text(value)}']
         return out
@@ -211,6 +216,7 @@ def node_set(
     recording: str = 'direct',
     live_streams: bool = False,
     node_params: Mapping[str, Mapping[str, Any]] | None = None,
+    remaps: Sequence[str] = (),
 ) -> list[ProcessSpec]:
     """The processes of a run, in start order (recorder first).
 
@@ -219,13 +225,15 @@ def node_set(
     for nodes on several hosts; ``live_streams``: the plant and followers publish the topics only the
     recorder reads on DDS too); the recorder
     ``out`` and ``compression``, the plant ``status_file``, a follower alone in its process its
-    number; ``node_params`` adds parameters per node kind (``{'plant': {'max_catchup': 3}}``).
+    number; ``node_params`` adds parameters per node kind (``{'plant': {'max_catchup': 3}}``);
+    ``remaps`` (``FROM:=TO`` each, :func:`~hydro_sync_nodes.contract.parse_remap`) reach every node.
 
     Raises:
-        ValueError: an unknown layout, a bad namespace, or parameters of one process's node kinds
-            that disagree (``-p`` reaches every node of a process).
+        ValueError: an unknown layout, a bad namespace or remap, or parameters of one process's node
+            kinds that disagree (``-p`` reaches every node of a process).
     """
     ns = normalize_namespace(namespace)
+    pairs = tuple(parse_remap(text) for text in remaps)
     if recording not in RECORDINGS:
         raise ValueError(f'unknown recording {recording!r}; expected one of {", ".join(RECORDINGS)}')
     common: dict[str, Any] = {'scenario': str(files.config), 'mode': mode,
@@ -250,5 +258,5 @@ def node_set(
                     raise ValueError(f'parameter {key} differs between the nodes of process {process_name(names)}')
                 merged[key] = value
         kind = kinds[0] if len(names) == 1 else 'composed'
-        out.append(ProcessSpec(process_name(names), tuple(names), kind, merged, ns))
+        out.append(ProcessSpec(process_name(names), tuple(names), kind, merged, ns, pairs))
     return out

@@ -389,6 +389,7 @@ def run_system(
     compression: str = 'zstd',
     recording: str | None = None,
     live_streams: bool = False,
+    remaps: Sequence[str] = (),
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -418,6 +419,7 @@ def run_system(
             or ``'topics'`` (the recorder subscribes); ``None``: ``'topics'`` when a launch prefix
             or ``udp_only`` puts nodes on other (emulated) hosts, else ``'direct'``.
         live_streams: with direct recording, publish the topics only the recorder reads on DDS too.
+        remaps: topic remappings ``FROM:=TO`` passed to every node (``-r``); the bag keeps the contract names.
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -439,9 +441,11 @@ def run_system(
     unknown = sorted(set(prefixes) - {process_name(g) for g in groups})
     if unknown:
         raise ValueError(f'launch_prefix names no process of this run: {", ".join(unknown)}')
-    from ..contract import normalize_namespace
+    from ..contract import normalize_namespace, parse_remap
 
-    normalize_namespace(namespace)  # a bad namespace is refused before anything is written
+    normalize_namespace(namespace)  # a bad namespace or remap is refused before anything is written
+    for text in remaps:
+        parse_remap(text)
     files = prepare_run(scenario, out)
     run_dir, status_file = files.run_dir, files.status_file
     if recording is None:
@@ -449,7 +453,7 @@ def run_system(
     specs = node_set(scenario.n_followers, files, mode=mode, namespace=namespace, layout=layout,
                      followers_per_process=followers_per_process, startup_timeout=startup_timeout,
                      stall_timeout=stall_timeout, compression=compression, recording=recording,
-                     live_streams=live_streams, node_params=node_params)
+                     live_streams=live_streams, node_params=node_params, remaps=remaps)
     domain = free_domain_id() if domain_id is None else int(domain_id)
     env = ros_env(domain, profiles=files.profiles, discovery_range=discovery_range, udp_only=udp_only)
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)

@@ -2,6 +2,8 @@
 iff pinned, the reference: checked on the live ROS graph for a chain and an all-to-all topology."""
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import pytest
@@ -96,3 +98,49 @@ def test_followers_subscribe_to_their_neighbours_only(kit, tmp_path, probe, topo
     assert not any(p.running for p in group.procs)
     if topology['preset'] == 'chain':
         assert sc.topology.neighbours(0) == (1,) and sc.topology.neighbours(2) == (1,)
+
+
+REMAPS = ['leader/reference:=leader/setpoint', 'arm_1/command:=/valves/arm_1', 'arm_2/shared_state:=/mesh/arm_2']
+
+
+def test_remapped_topics_are_the_ones_a_node_uses_on_the_wire(kit, tmp_path, probe):
+    node, domain = probe
+    sc = kit.scenario('s0_step_disturbances.yaml', controller={'name': 'ftsmc'})
+    config = tmp_path / 'config.yaml'
+    config.write_text(sc.resolved_yaml())
+    argv = node_command('follower', config, 'lockstep', follower=1, params={'startup_timeout': 60.0})
+    at = argv.index('--ros-args') + 1
+    argv[at:at] = [arg for remap in REMAPS for arg in ('-r', remap)]
+    expected = {'/arm_1/joint_states': ('sensor_msgs/msg/JointState',),
+                '/leader/setpoint': ('trajectory_msgs/msg/JointTrajectory',)}
+    expected.update({('/mesh/arm_2' if j == 1 else f'/arm_{j + 1}/shared_state'): ('trajectory_msgs/msg/JointTrajectory',)
+                     for j in sc.topology.neighbours(0)})
+    assert sc.topology.local(0).pinned and 1 in sc.topology.neighbours(0)
+    with ProcessGroup() as group:
+        group.start('follower_1', argv, ros_env(domain), tmp_path / 'follower_1.log')
+        subs, pubs = _settled_graph(node, 'follower_1', expected, time.monotonic() + 30.0)
+        assert subs == expected
+        assert '/valves/arm_1' in pubs and '/arm_1/command' not in pubs
+
+
+def test_a_remapped_run_records_the_contract_names_and_equals_sim(kit, tmp_path):
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=0.2, controller={'name': 'ftsmc'})
+    config = tmp_path / 'config.yaml'
+    config.write_text(sc.resolved_yaml())
+    argv = [sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'run', str(config), '--out', str(tmp_path / 'bag'),
+            '--recording', 'topics', '--stall-timeout', '5', '--timeout', '120', '--quiet']
+    proc = subprocess.run(argv + [arg for remap in REMAPS for arg in ('--remap', remap)], capture_output=True,
+                          text=True, timeout=180)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), tmp_path / 'bag')
+
+
+def test_a_bad_remap_is_one_line_and_starts_nothing(tmp_path, repo):
+    proc = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'run',
+                           str(repo / 'config' / 'scenarios' / 's0_step_disturbances.yaml'), '--out',
+                           str(tmp_path / 'bag'), '--remap', 'arm_1/command=valve'], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2 and proc.stderr.strip() == (
+        "hydrosync: error: --remap: remap 'arm_1/command=valve' is not FROM:=TO, e.g. "
+        'leader/reference:=/cell/reference')
+    assert not (tmp_path / 'bag').exists()

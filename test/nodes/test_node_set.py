@@ -71,6 +71,29 @@ def test_each_process_gets_its_own_parameters_and_the_namespace(files):
         node_set(2, files, recording='dds')
 
 
+def test_every_node_gets_the_remaps_after_the_namespace(files):
+    remaps = ['leader/reference:=leader/setpoint', 'arm_1/command:=/arm1/valve']
+    specs = node_set(3, files, namespace='/cell_a', remaps=remaps, layout='followers')
+    for s in specs:
+        assert s.ros_arguments[:6] == ['-r', '__ns:=/cell_a', '-r', remaps[0], '-r', remaps[1]], s.name
+        assert s.ros_arguments[6] == '-p'
+    assert node_set(1, files, remaps=remaps[:1])[1].ros_arguments[:3] == ['-r', remaps[0], '-p']
+
+
+@pytest.mark.parametrize(('remap', 'needle'), [
+    ('leader/reference=x', 'is not FROM:=TO'),
+    (':=x', "'' is not a valid ROS topic name"),
+    ('a:=1b', "'1b' is not a valid ROS topic name"),
+    ('a b:=c', "'a b' is not a valid ROS topic name"),
+    ('__node:=x', '__node is not a topic'),
+    ('a:=__ns', '__ns is not a topic'),
+])
+def test_a_bad_remap_is_refused_naming_it(files, remap, needle):
+    with pytest.raises(ValueError, match='remap') as caught:
+        node_set(1, files, remaps=[remap])
+    assert needle in str(caught.value) and '\n' not in str(caught.value)
+
+
 def test_the_record_socket_is_abstract_and_differs_between_runs(kit, tmp_path):
     sc = kit.scenario('s0_step_disturbances.yaml', duration=0.1)
     a, b = (record_socket(prepare_run(sc, tmp_path / name)) for name in ('a', 'b'))
