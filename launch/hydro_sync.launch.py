@@ -2,7 +2,8 @@
 
     ros2 launch hydro_sync_nodes hydro_sync.launch.py scenario:=CONFIG.yaml [mode:=lockstep|realtime]
         [namespace:=/cell_a] [layout:=per_node|followers|control] [out:=runs/NAME]
-        [recording:=direct|topics] [live_streams:=true|false] [remap:='FROM:=TO FROM2:=TO2']
+        [recording:=direct|topics] [live_streams:=true|false] [global_topics:=absolute|namespaced]
+        [remap:='FROM:=TO FROM2:=TO2']
 
 The node set (which nodes, in which processes, with which parameters) is
 ``hydro_sync_nodes.nodes.node_set.node_set``, the one `hydrosync run` starts too. The resolved
@@ -31,6 +32,8 @@ ARGUMENTS = (  # name, default (None: required), choices, description
      'direct: every node hands the recorder its messages over a local socket; topics: the recorder subscribes'),
     ('live_streams', 'false', ['true', 'false'],
      'also publish the topics only the recorder reads (plant_state, plant_internals, controller_state) on DDS'),
+    ('global_topics', 'absolute', ['absolute', 'namespaced'],
+     'absolute: clock and diagnostics on /clock and /diagnostics, also under a namespace; namespaced: under it'),
     ('remap', '', None, 'topic remappings FROM:=TO of every node, separated by spaces (the bag keeps the contract names)'),
 )
 
@@ -46,7 +49,8 @@ def _nodes(context, *args, **kwargs):
     files = prepare_run(scenario, out)
     specs = node_set(scenario.n_followers, files, mode=value['mode'], namespace=value['namespace'],
                      layout=value['layout'], recording=value['recording'],
-                     live_streams=value['live_streams'].lower() == 'true', remaps=value['remap'].split())
+                     live_streams=value['live_streams'].lower() == 'true', remaps=value['remap'].split(),
+                     global_topics=value['global_topics'])
     env = node_environment(files, os.environ)
     actions = [LogInfo(msg=f'hydro_sync_nodes: {scenario.name}, {len(specs)} processes, bag {files.out}')]
     for spec in specs:

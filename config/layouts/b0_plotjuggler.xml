@@ -4,7 +4,7 @@
   <Tab tab_name="arm_1" containers="1">
    <Container>
     <DockSplitter orientation="-" sizes="0.166667;0.166667;0.166667;0.166667;0.166667;0.166667" count="6">
-     <DockArea name="arm_1 swing: position and reference">
+     <DockArea name="arm_1 swing: position and reference (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -12,7 +12,7 @@
        <curve name="/leader/reference/points[0]/positions[0]" color="#ff7f0e"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_1 boom: position and reference">
+     <DockArea name="arm_1 boom: position and reference (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -20,7 +20,7 @@
        <curve name="/leader/reference/points[0]/positions[1]" color="#ff7f0e"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_1 stick: position and reference">
+     <DockArea name="arm_1 stick: position and reference (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -28,7 +28,7 @@
        <curve name="/leader/reference/points[0]/positions[2]" color="#ff7f0e"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_1: tracking error">
+     <DockArea name="arm_1: tracking error (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -37,7 +37,7 @@
        <curve name="arm_1/error/stick" color="#2ca02c"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_1: command and applied input">
+     <DockArea name="arm_1: command and applied input (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -49,7 +49,7 @@
        <curve name="/arm_1/plant_state/arm_1/stick/effort" color="#8c564b"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_1: chamber pressures [Pa]">
+     <DockArea name="arm_1: chamber pressures [Pa] (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>

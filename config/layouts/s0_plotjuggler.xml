@@ -4,7 +4,7 @@
   <Tab tab_name="arm_1" containers="1">
    <Container>
     <DockSplitter orientation="-" sizes="0.333333;0.333333;0.333333" count="3">
-     <DockArea name="arm_1 cylinder: position and reference">
+     <DockArea name="arm_1 cylinder: position and reference (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -12,14 +12,14 @@
        <curve name="/leader/reference/points[0]/positions[0]" color="#ff7f0e"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_1: tracking error">
+     <DockArea name="arm_1: tracking error (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
        <curve name="arm_1/error/cylinder" color="#1f77b4"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_1: command and applied input">
+     <DockArea name="arm_1: command and applied input (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -33,7 +33,7 @@
   <Tab tab_name="arm_2" containers="1">
    <Container>
     <DockSplitter orientation="-" sizes="0.333333;0.333333;0.333333" count="3">
-     <DockArea name="arm_2 cylinder: position and reference">
+     <DockArea name="arm_2 cylinder: position and reference (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -41,14 +41,14 @@
        <curve name="/leader/reference/points[0]/positions[0]" color="#ff7f0e"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_2: tracking error">
+     <DockArea name="arm_2: tracking error (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
        <curve name="arm_2/error/cylinder" color="#1f77b4"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_2: command and applied input">
+     <DockArea name="arm_2: command and applied input (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -62,7 +62,7 @@
   <Tab tab_name="arm_3" containers="1">
    <Container>
     <DockSplitter orientation="-" sizes="0.333333;0.333333;0.333333" count="3">
-     <DockArea name="arm_3 cylinder: position and reference">
+     <DockArea name="arm_3 cylinder: position and reference (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
@@ -70,14 +70,14 @@
        <curve name="/leader/reference/points[0]/positions[0]" color="#ff7f0e"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_3: tracking error">
+     <DockArea name="arm_3: tracking error (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>
        <curve name="arm_3/error/cylinder" color="#1f77b4"/>
       </plot>
      </DockArea>
-     <DockArea name="arm_3: command and applied input">
+     <DockArea name="arm_3: command and applied input (live: hydrosync run --live-streams)">
       <plot mode="TimeSeries" flip_x="false" flip_y="false" style="Lines">
        <range left="0" right="1" top="1" bottom="-1"/>
        <limitY/>

@@ -34,6 +34,9 @@ if TYPE_CHECKING:
 
 __all__ = ['ArmSignals', 'foxglove_layout', 'layout_signals', 'plotjuggler_layout']
 
+LIVE_NOTE = ' (live: hydrosync run --live-streams)'
+"""Title suffix of a panel that reads plant_state or plant_internals: in every bag, but published live only with
+``--live-streams`` (the recorder alone reads them otherwise)."""
 _COLORS = ('#1f77b4', '#ff7f0e', '#2ca02c', '#d62728', '#9467bd', '#8c564b', '#e377c2', '#7f7f7f')
 ERROR_TOPIC = '/studio_script/tracking_error'
 
@@ -151,9 +154,11 @@ export default function script(event: {union}): Output | undefined {{
 '''
 
 
-def foxglove_layout(scenario: Scenario, namespace: str = '') -> dict:
-    """A Foxglove layout (import it with Layouts > Import from file) for bags of ``scenario``."""
+def foxglove_layout(scenario: Scenario, namespace: str = '', global_topics: str = 'absolute') -> dict:
+    """A Foxglove layout (import it with Layouts > Import from file) for bags of ``scenario``; ``global_topics``:
+    where the run put ``diagnostics`` (``hydrosync run --global-topics``)."""
     ns = normalize_namespace(namespace)
+    diagnostics = TOPIC_DIAGNOSTICS if global_topics == 'absolute' else ns + TOPIC_DIAGNOSTICS
     arms = layout_signals(scenario)
     unit = plant_class(scenario.plant.kind).position_unit.split(',')[0]  # 'm, normalized' is plotted in m
     config: dict[str, dict] = {}
@@ -163,22 +168,22 @@ def foxglove_layout(scenario: Scenario, namespace: str = '') -> dict:
         ids = []
         for j, joint in enumerate(a.joints):
             pid = f'Plot!{a.name}_{joint}_position'
-            config[pid] = _plot(f'{a.name} {joint}: position and reference',
+            config[pid] = _plot(f'{a.name} {joint}: position and reference{LIVE_NOTE}',
                                 [(f'{ps}.position[{j}]', f'{a.name}/{joint}'),
                                  (f'{ns}{TOPIC_REFERENCE}.points[0].positions[{j}]', f'leader/{joint}')], unit)
             ids.append(pid)
         eid = f'Plot!{a.name}_error'
-        config[eid] = _plot(f'{a.name}: tracking error e = x - x0 - delta',
+        config[eid] = _plot(f'{a.name}: tracking error e = x - x0 - delta{LIVE_NOTE}',
                             [(f'{ERROR_TOPIC}.{a.name}[{j}]', joint) for j, joint in enumerate(a.joints)], unit)
         ids.append(eid)
         uid = f'Plot!{a.name}_command'
-        config[uid] = _plot(f'{a.name}: command and applied input',
+        config[uid] = _plot(f'{a.name}: command and applied input{LIVE_NOTE}',
                             [(f'{cmd}.effort[{k}]', f'command {u}') for k, u in enumerate(a.inputs)]
                             + [(f'{ps}.effort[{k}]', f'applied {u}') for k, u in enumerate(a.inputs)])
         ids.append(uid)
         if a.pressures:
             qid = f'Plot!{a.name}_pressures'
-            config[qid] = _plot(f'{a.name}: chamber pressures', [(f'{pi}.position[{col}]', name)
+            config[qid] = _plot(f'{a.name}: chamber pressures{LIVE_NOTE}', [(f'{pi}.position[{col}]', name)
                                                                  for name, col in a.pressures], 'Pa')
             ids.append(qid)
         tabs.append({'title': a.name, 'layout': _stack(ids)})
@@ -202,7 +207,7 @@ def foxglove_layout(scenario: Scenario, namespace: str = '') -> dict:
         'foxglovePanelTitle': f'arms ({ns + TOPIC_VIZ})',
     }
     config['DiagnosticSummary!nodes'] = {'minLevel': 0, 'pinnedIds': [], 'hardwareIdFilter': '',
-                                         'topicToRender': ns + TOPIC_DIAGNOSTICS, 'sortByLevel': True,
+                                         'topicToRender': diagnostics, 'sortByLevel': True,
                                          'foxglovePanelTitle': 'node diagnostics (distributed runs)'}
     left = {'first': '3D!arms', 'second': 'DiagnosticSummary!nodes', 'direction': 'column', 'splitPercentage': 65.0}
     return {
@@ -241,14 +246,15 @@ def plotjuggler_layout(scenario: Scenario, namespace: str = '') -> str:
         areas = []
         for j, joint in enumerate(a.joints):
             series = f'{ps}/{joint_name(a.index, joint)}/position'
-            areas.append(_area(f'{a.name} {joint}: position and reference', [series, f'{ref}[{j}]']))
+            areas.append(_area(f'{a.name} {joint}: position and reference{LIVE_NOTE}', [series, f'{ref}[{j}]']))
             snippets.append((f'{a.name}/error/{joint}', series, f'{ref}[{j}]', a.offsets[j]))
-        areas.append(_area(f'{a.name}: tracking error', [f'{a.name}/error/{joint}' for joint in a.joints]))
-        areas.append(_area(f'{a.name}: command and applied input',
+        areas.append(_area(f'{a.name}: tracking error{LIVE_NOTE}', [f'{a.name}/error/{joint}' for joint in a.joints]))
+        areas.append(_area(f'{a.name}: command and applied input{LIVE_NOTE}',
                            [f'{cmd}/{joint_name(a.index, u)}/effort' for u in a.inputs]
                            + [f'{ps}/{joint_name(a.index, j)}/effort' for j in a.joints][:len(a.inputs)]))
         if a.pressures:
-            areas.append(_area(f'{a.name}: chamber pressures [Pa]', [f'{pi}/{name}/position' for name, _ in a.pressures]))
+            areas.append(_area(f'{a.name}: chamber pressures [Pa]{LIVE_NOTE}',
+                               [f'{pi}/{name}/position' for name, _ in a.pressures]))
         sizes = ';'.join(f'{1.0 / len(areas):.6f}' for _ in areas)
         lines += [f'  <Tab tab_name="{a.name}" containers="1">', '   <Container>',
                   f'    <DockSplitter orientation="-" sizes="{sizes}" count="{len(areas)}">']

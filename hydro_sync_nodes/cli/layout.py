@@ -26,6 +26,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--foxglove', type=Path, metavar='FILE', help='Foxglove layout to write (.json)')
     p.add_argument('--plotjuggler', type=Path, metavar='FILE', help='PlotJuggler layout to write (.xml)')
     add_namespace_argument(p, 'namespace the bags were recorded under (hydrosync run --namespace)')
+    p.add_argument('--global-topics', choices=('absolute', 'namespaced'), default='absolute',
+                   help='where the runs put /diagnostics (hydrosync run --global-topics)')
     p.set_defaults(func=run)
 
 
@@ -36,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError('give --foxglove FILE and/or --plotjuggler FILE')
     namespace = namespace_of(args)
     scenario = load_scenario(args.config)
-    for path, text in ((args.foxglove, lambda: json.dumps(foxglove_layout(scenario, namespace), indent=2) + '\n'),
+    for path, text in ((args.foxglove, lambda: json.dumps(foxglove_layout(scenario, namespace, args.global_topics), indent=2) + '\n'),
                        (args.plotjuggler, lambda: plotjuggler_layout(scenario, namespace))):
         if path is not None:
             if path.parent and not path.parent.exists():

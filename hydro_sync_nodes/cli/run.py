@@ -58,6 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--overwrite', action='store_true', help='replace DIR if it exists')
     add_namespace_argument(p, 'ROS namespace of every node and topic (e.g. /cell_a: /cell_a/arm_1/joint_states); '
                               'runs under different namespaces can share one ROS domain (--domain-id)')
+    p.add_argument('--global-topics', choices=('absolute', 'namespaced'), default='absolute',
+                   help='absolute (default): clock and diagnostics on /clock and /diagnostics, where use_sim_time '
+                        'nodes and diagnostic aggregators listen, also under --namespace; namespaced: under it')
     p.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
                    help='remap a topic on every node (repeatable), e.g. arm_1/command:=/arm1/valve; relative names '
                         'resolve in the namespace; the bag keeps the contract names')
@@ -116,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
                                 startup_timeout=args.startup_timeout, stall_timeout=args.stall_timeout,
                                 progress=show, layout=args.layout, followers_per_process=args.followers_per_process,
                                 namespace=namespace, compression=args.compression, recording=args.recording,
-                                live_streams=args.live_streams, remaps=args.remap)
+                                live_streams=args.live_streams, remaps=args.remap,
+                                global_topics=args.global_topics)
     finally:
         show.end()
     st = result.stats

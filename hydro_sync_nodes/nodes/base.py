@@ -192,6 +192,10 @@ class RunNode(Node):
         for key in ('startup_timeout', 'stall_timeout'):
             if not self.param[key] > 0.0:
                 raise ConfigError(f'{self.get_name()}: parameter {key} must be > 0 s, got {self.param[key]!r}')
+        self.global_topics: str = self.param['global_topics']
+        if self.global_topics not in graph_spec.GLOBAL_TOPICS:
+            raise ConfigError(f'{self.get_name()}: parameter global_topics must be one of '
+                              f'{", ".join(graph_spec.GLOBAL_TOPICS)}, got {self.global_topics!r}')
         self.scenario: Scenario = load_scenario(self.param['scenario'])
         gains = set(self.gain_names()) & set(given)
         if gains:
@@ -266,12 +270,17 @@ class RunNode(Node):
         ns = self.get_namespace()
         return '' if ns == '/' else ns
 
+    def wire_name(self, topic: str) -> str:
+        """The ROS name an endpoint of ``topic`` (relative) uses: ``/diagnostics`` for ``diagnostics`` with
+        ``global_topics`` absolute, else the relative name (resolved in the namespace)."""
+        return '/' + topic if topic == graph_spec.DIAGNOSTICS and self.global_topics == 'absolute' else topic
+
     def publisher(self, topic: str) -> Any:
         """Create the declared publisher of ``topic`` (a contract name such as ``/arm_1/command``, used
         relative to the node's namespace)."""
         topic = relative(topic)
         e = self._declared('pub', topic)
-        pub = self.create_publisher(msg_class(e.msgtype), topic, self.qos(e.qos))
+        pub = self.create_publisher(msg_class(e.msgtype), self.wire_name(topic), self.qos(e.qos))
         self._pubs[topic] = pub
         if topic in self._local_topics:
             pub = LocalPublisher(pub, self._bus, topic, topic in self._remote_subscribers)
@@ -292,7 +301,7 @@ class RunNode(Node):
         wrap = self._bus.wrap
         events = SubscriptionEventCallbacks(deadline=deadline and wrap(deadline),
                                             liveliness=liveliness and wrap(liveliness))
-        sub = self.create_subscription(msg_class(e.msgtype), topic, wrap(callback), self.qos(e.qos),
+        sub = self.create_subscription(msg_class(e.msgtype), self.wire_name(topic), wrap(callback), self.qos(e.qos),
                                        event_callbacks=events, raw=True)
         self._subs[topic] = sub
         return sub

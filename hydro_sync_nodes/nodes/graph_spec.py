@@ -50,6 +50,7 @@ __all__ = [
     'CLOCK',
     'DECLARATIONS',
     'DIAGNOSTICS',
+    'GLOBAL_TOPICS',
     'KINDS',
     'MSG_STRING',
     'RECORDER_ONLY',
@@ -73,6 +74,9 @@ TOPIC_NODE_STATUS = 'hydro_sync/node_status'
 """JSON start-up and shutdown states (relative name, like every topic here)."""
 MSG_STRING = 'std_msgs/msg/String'
 REFERENCE, CLOCK, VIZ, DIAGNOSTICS = (relative(t) for t in (TOPIC_REFERENCE, TOPIC_CLOCK, TOPIC_VIZ, TOPIC_DIAGNOSTICS))
+GLOBAL_TOPICS = ('absolute', 'namespaced')
+"""Where ``clock`` and ``diagnostics`` go in a namespaced run (node parameter ``global_topics``): on the absolute
+``/clock`` and ``/diagnostics`` (the default, where ROS tools listen), or under the namespace."""
 RECORDING_MODES = ('direct', 'topics')
 """How the recorder gets the recorded topics: over a local socket from each node, or by subscribing."""
 RECORDER_ONLY = ('plant_state', 'plant_internals', 'controller_state')

@@ -217,6 +217,7 @@ def node_set(
     live_streams: bool = False,
     node_params: Mapping[str, Mapping[str, Any]] | None = None,
     remaps: Sequence[str] = (),
+    global_topics: str = 'absolute',
 ) -> list[ProcessSpec]:
     """The processes of a run, in start order (recorder first).
 
@@ -226,7 +227,9 @@ def node_set(
     recorder reads on DDS too); the recorder
     ``out`` and ``compression``, the plant ``status_file``, a follower alone in its process its
     number; ``node_params`` adds parameters per node kind (``{'plant': {'max_catchup': 3}}``);
-    ``remaps`` (``FROM:=TO`` each, :func:`~hydro_sync_nodes.contract.parse_remap`) reach every node.
+    ``remaps`` (``FROM:=TO`` each, :func:`~hydro_sync_nodes.contract.parse_remap`) reach every node;
+    ``global_topics='namespaced'`` keeps ``clock`` and ``diagnostics`` under the namespace (default: on
+    ``/clock`` and ``/diagnostics``, :data:`~hydro_sync_nodes.nodes.graph_spec.GLOBAL_TOPICS`).
 
     Raises:
         ValueError: an unknown layout, a bad namespace or remap, or parameters of one process's node
@@ -238,6 +241,10 @@ def node_set(
         raise ValueError(f'unknown recording {recording!r}; expected one of {", ".join(RECORDINGS)}')
     common: dict[str, Any] = {'scenario': str(files.config), 'mode': mode,
                               'startup_timeout': float(startup_timeout), 'stall_timeout': float(stall_timeout)}
+    if global_topics not in ('absolute', 'namespaced'):
+        raise ValueError(f'unknown global_topics {global_topics!r}; expected absolute or namespaced')
+    if global_topics != 'absolute':
+        common['global_topics'] = global_topics
     if recording == 'direct':
         common['record_socket'] = record_socket(files)
     own: dict[str, dict[str, Any]] = {'recorder': {'out': str(files.out), 'compression': compression},

@@ -59,6 +59,10 @@ PARAMETERS: tuple[ParamDecl, ...] = (
               'direct recording: the local socket (unix-abstract:NAME, or a file path) over which every node '
               'hands the recorder the messages it records; empty: the recorder subscribes to the topics (nodes '
               'on other hosts)'),
+    ParamDecl(_ALL, 'global_topics', 'string', 'absolute', False,
+              'absolute: clock and diagnostics on /clock and /diagnostics, outside any namespace (where '
+              'use_sim_time nodes and diagnostic aggregators listen; the plant publishes its clock under the '
+              'namespace too, for its own leader); namespaced: both under the namespace only'),
     ParamDecl(('follower', 'plant'), 'live_streams', 'bool', False, False,
               'direct recording: publish the topics only the recorder reads (plant_state, plant_internals, '
               'controller_state) on DDS as well, for live tools'),

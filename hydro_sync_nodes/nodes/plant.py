@@ -44,12 +44,12 @@ from typing import Any
 import numpy as np
 
 from ..bag.markers import encode_marker_array
-from ..contract import TOPIC_CLOCK, TOPIC_VIZ, arm_topic, joint_name
+from ..contract import MSG_CLOCK, TOPIC_CLOCK, TOPIC_VIZ, arm_topic, joint_name
 from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
 from ..engine.step import diverged_status, final_status, realtime_shortfalls, step_time
 from ..engine.viz import arms_view, viz_every
-from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for
+from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for, msg_class
 from .qos import LIVELINESS_LEASE
 from .wire import clock_bytes, joint_state_wire, stamp_ns
 
@@ -108,7 +108,10 @@ class PlantNode(RunNode):
         self.pub_js = [self.publisher(arm_topic(i, 'joint_states')) for i in range(n)]
         self.pub_ps = [self.publisher(arm_topic(i, 'plant_state')) for i in range(n)]
         self.pub_pi = [self.publisher(arm_topic(i, 'plant_internals')) for i in range(n)]
-        self.pub_clock = self.publisher(TOPIC_CLOCK)
+        self.pub_clock = self.publisher(TOPIC_CLOCK)  # the run's clock: paces its leader
+        # where ROS tools listen (use_sim_time nodes): /clock itself, also in a namespaced run
+        self.pub_global_clock = (self.create_publisher(msg_class(MSG_CLOCK), TOPIC_CLOCK, self.qos('clock'))
+                                 if self.namespace and self.global_topics == 'absolute' else None)
         self.pub_viz = self.publisher(TOPIC_VIZ)
         self.viz = arms_view(sc.resolved_yaml(), n, self.sim.plants[0].joint_names)
         self.viz_every = viz_every(self.dt_ns)
@@ -187,7 +190,10 @@ class PlantNode(RunNode):
         """Measure step k (the sensor chain) and publish ``joint_states`` k and ``/clock`` t_k."""
         stamp = k * self.dt_ns
         self.n_measured = k + 1
-        self.pub_clock.publish(clock_bytes(stamp))
+        clock = clock_bytes(stamp)
+        self.pub_clock.publish(clock)
+        if self.pub_global_clock is not None:
+            self.pub_global_clock.publish(clock)
         row = k if k < self.rows else -1
         for i, m in enumerate(self.sim.measure()):
             w = self.js_out[i]

@@ -9,8 +9,9 @@ topic, as a recorder of nodes on other hosts must. Either way it writes each mes
 header stamp (sim time, parsed from the CDR bytes) as MCAP log time and publish time, so bags of the
 offline engine and of the distributed system compare directly (``read_run`` of both). Topics
 are registered in the contract order with the QoS their publishers offer, under their resolved
-names (``/cell_a/arm_1/command`` in namespace ``/cell_a``). It also records ``diagnostics``
-(every node's ``DiagnosticArray``, stamped with that node's sim time; the log time is the stamp,
+names (``/cell_a/arm_1/command`` in namespace ``/cell_a``). It also records ``/diagnostics``
+(under the namespace with ``global_topics`` namespaced; only the statuses of this run's nodes:
+every node's ``DiagnosticArray``, stamped with that node's sim time; the log time is the stamp,
 held back from going backwards, so it stays in the run's timeline); that topic is status data
 of the distributed system and not part of the offline bag.
 
@@ -114,7 +115,9 @@ class RecorderNode(RunNode):
         if sc.estimates_leader:  # the finite-time record's leader_estimate entry, from what is recorded
             self._watch = ConvergenceWatch(sc.n_followers, sc.leader_estimator.tolerance)
             self._watch_wires = self._estimate_wires()
-        self._diag_cid = self.bag.add_topic(ns + TOPIC_DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY,
+        diagnostics = TOPIC_DIAGNOSTICS if self.wire_name(graph_spec.DIAGNOSTICS).startswith('/') \
+            else ns + TOPIC_DIAGNOSTICS  # recorded under the name it travels on
+        self._diag_cid = self.bag.add_topic(diagnostics, MSG_DIAGNOSTIC_ARRAY,
                                             to_rosbags(profile('diagnostics', self.mode, sc.dt)))
         self._diag_log = 0
         self.n_diagnostics = 0

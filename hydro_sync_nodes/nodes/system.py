@@ -390,6 +390,7 @@ def run_system(
     recording: str | None = None,
     live_streams: bool = False,
     remaps: Sequence[str] = (),
+    global_topics: str = 'absolute',
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -420,6 +421,7 @@ def run_system(
             or ``udp_only`` puts nodes on other (emulated) hosts, else ``'direct'``.
         live_streams: with direct recording, publish the topics only the recorder reads on DDS too.
         remaps: topic remappings ``FROM:=TO`` passed to every node (``-r``); the bag keeps the contract names.
+        global_topics: ``'absolute'`` (``/clock`` and ``/diagnostics`` outside the namespace) or ``'namespaced'``.
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -453,7 +455,8 @@ def run_system(
     specs = node_set(scenario.n_followers, files, mode=mode, namespace=namespace, layout=layout,
                      followers_per_process=followers_per_process, startup_timeout=startup_timeout,
                      stall_timeout=stall_timeout, compression=compression, recording=recording,
-                     live_streams=live_streams, node_params=node_params, remaps=remaps)
+                     live_streams=live_streams, node_params=node_params, remaps=remaps,
+                     global_topics=global_topics)
     domain = free_domain_id() if domain_id is None else int(domain_id)
     env = ros_env(domain, profiles=files.profiles, discovery_range=discovery_range, udp_only=udp_only)
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hydro_sync_nodes.bag import read_run, write_run
-from hydro_sync_nodes.bag.layouts import ERROR_TOPIC, foxglove_layout, plotjuggler_layout
+from hydro_sync_nodes.bag.layouts import ERROR_TOPIC, LIVE_NOTE, foxglove_layout, plotjuggler_layout
 from hydro_sync_nodes.contract import TOPIC_DIAGNOSTICS, TOPIC_VIZ
 from hydro_sync_nodes.engine.scenario import load_scenario, scenario_from_dict
 from hydro_sync_nodes.engine.simulate import simulate
@@ -56,9 +56,15 @@ def test_every_foxglove_panel_plots_a_field_the_bag_has(tmp_path, name, namespac
         panels += _leaves(tab['layout'])
     assert set(panels) == set(config)  # every panel is placed, none is missing a config
     assert config['3D!arms']['topics'] == {namespace + TOPIC_VIZ: {'visible': True}}
-    assert config['DiagnosticSummary!nodes']['topicToRender'] == namespace + TOPIC_DIAGNOSTICS
+    assert config['DiagnosticSummary!nodes']['topicToRender'] == TOPIC_DIAGNOSTICS  # outside the namespace
+    namespaced = foxglove_layout(sc, namespace, 'namespaced')['configById']['DiagnosticSummary!nodes']
+    assert namespaced['topicToRender'] == namespace + TOPIC_DIAGNOSTICS
     series = {f.index: f for f in run.followers}
     for pid, panel in config.items():
+        # a panel that needs a stream only the recorder reads by default says so in its title
+        recorder_only = any(ERROR_TOPIC in q['value'] or re.search(r'/(plant_state|plant_internals|controller_state)\.',
+                                                                   q['value']) for q in panel.get('paths', []))
+        assert (LIVE_NOTE in panel.get('foxglovePanelTitle', '')) == recorder_only, pid
         for path in panel.get('paths', []):
             topic, field, index = re.fullmatch(r'(/[^.]+)\.([a-z_.\[\]0-9]+?)\[(\d+)\]', path['value']).groups()
             if topic == ERROR_TOPIC:

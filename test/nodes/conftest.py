@@ -99,11 +99,12 @@ def raw_messages(bag: Path, *, allow_truncated: bool = False) -> dict[str, list[
 
 def _other_contract_topics(expected: Path, actual: Path, allow_truncated: bool, prefix_only: bool) -> int:
     """The contract topics outside the step topics (``/viz/arms``) are the same bytes at the same log times;
-    beyond the offline topics ``actual`` may hold ``/diagnostics`` (under its namespace) and ``/clock`` only."""
+    beyond the offline topics ``actual`` may hold ``/diagnostics`` (or under its namespace) and ``/clock`` only."""
     a, b = raw_messages(expected), raw_messages(actual, allow_truncated=allow_truncated)
     space = read_run(actual, allow_truncated=allow_truncated).namespace
     mine = {space + t for t in a}
-    assert mine <= set(b) and set(b) - mine <= {space + TOPIC_DIAGNOSTICS, '/clock'}, sorted(set(b) ^ mine)
+    assert mine <= set(b) and set(b) - mine <= {TOPIC_DIAGNOSTICS, space + TOPIC_DIAGNOSTICS, '/clock'}, \
+        sorted(set(b) ^ mine)
     compared = 0
     for topic, rows in a.items():
         if contract_type(topic) is not None:

@@ -124,15 +124,19 @@ def test_remapped_topics_are_the_ones_a_node_uses_on_the_wire(kit, tmp_path, pro
 
 
 def test_a_remapped_run_records_the_contract_names_and_equals_sim(kit, tmp_path):
+    """Remapped, namespaced, with clock and diagnostics kept under the namespace (``--global-topics namespaced``)."""
     sc = kit.scenario('s0_step_disturbances.yaml', duration=0.2, controller={'name': 'ftsmc'})
     config = tmp_path / 'config.yaml'
     config.write_text(sc.resolved_yaml())
     argv = [sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'run', str(config), '--out', str(tmp_path / 'bag'),
-            '--recording', 'topics', '--stall-timeout', '5', '--timeout', '120', '--quiet']
+            '--recording', 'topics', '--namespace', '/cell_r', '--global-topics', 'namespaced', '--stall-timeout', '5',
+            '--timeout', '120', '--quiet']
     proc = subprocess.run(argv + [arg for remap in REMAPS for arg in ('--remap', remap)], capture_output=True,
                           text=True, timeout=180)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     kit.assert_same_messages(kit.offline_bag(sc, tmp_path / 'offline'), tmp_path / 'bag')
+    topics = set(kit.raw_messages(tmp_path / 'bag'))
+    assert '/cell_r/diagnostics' in topics and all(t.startswith('/cell_r/') for t in topics)
 
 
 def test_a_bad_remap_is_one_line_and_starts_nothing(tmp_path, repo):
@@ -144,3 +148,34 @@ def test_a_bad_remap_is_one_line_and_starts_nothing(tmp_path, repo):
         "hydrosync: error: --remap: remap 'arm_1/command=valve' is not FROM:=TO, e.g. "
         'leader/reference:=/cell/reference')
     assert not (tmp_path / 'bag').exists()
+
+
+@pytest.mark.parametrize(('global_topics', 'expected'), [
+    ('absolute', {'/clock', '/cell_c/clock', '/diagnostics'}),
+    ('namespaced', {'/cell_c/clock', '/cell_c/diagnostics'}),
+])
+def test_clock_and_diagnostics_of_a_namespaced_plant(kit, tmp_path, probe, global_topics, expected):
+    """By default a namespaced run's clock goes to /clock (where use_sim_time nodes listen; the run's own
+    leader paces on the namespaced one) and its diagnostics to /diagnostics; the old places stay an option."""
+    node, domain = probe
+    config = tmp_path / 'config.yaml'
+    config.write_text(kit.scenario('s0_step_disturbances.yaml').resolved_yaml())
+    argv = node_command('plant', config, 'lockstep', params={'startup_timeout': 60.0, 'global_topics': global_topics})
+    at = argv.index('--ros-args') + 1
+    argv[at:at] = ['-r', '__ns:=/cell_c']
+    wanted = {'/clock', '/cell_c/clock', '/diagnostics', '/cell_c/diagnostics'}
+    with ProcessGroup() as group:  # the plant alone waits for the other nodes, so it stays up
+        group.start('plant', argv, ros_env(domain), tmp_path / 'plant.log')
+        deadline = time.monotonic() + 30.0
+        got: set[str] = set()
+        while time.monotonic() < deadline and got != expected:
+            try:
+                pubs = node.get_publisher_names_and_types_by_node('plant', '/cell_c')
+            except Exception:  # noqa: BLE001 - not in the graph yet
+                pubs = []
+            got = {name for name, _ in pubs} & wanted
+            time.sleep(0.1)
+        time.sleep(0.5)  # a second look: nothing more appears
+        pubs = node.get_publisher_names_and_types_by_node('plant', '/cell_c')
+        assert {name for name, _ in pubs} & wanted == expected
+        assert group.procs[0].running, 'the plant exited early'

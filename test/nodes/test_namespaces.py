@@ -3,8 +3,9 @@
 One run through the library (``run_system(namespace='/cell_a')``), the other at the same moment
 through the command line (``hydrosync run --namespace /cell_b --compression lz4``), with different
 controllers and seeds: a single message of one system reaching the other would break the
-bit-for-bit equality with each one's offline bag. The bags also hold every node's
-``/diagnostics`` and the ``/viz/arms`` markers under their namespace.
+bit-for-bit equality with each one's offline bag. The bags also hold the ``/viz/arms`` markers
+under their namespace, and the ``/diagnostics`` of their own nodes only: both runs publish them on
+the absolute ``/diagnostics`` (``global_topics`` absolute), told apart by the status names.
 """
 from __future__ import annotations
 
@@ -70,7 +71,8 @@ def test_two_namespaced_systems_share_a_domain_without_cross_talk(kit, pair):
     for bag, sc, ns in ((a.bag, pair['sc_a'], '/cell_a'), (pair['b'], pair['sc_b'], '/cell_b')):
         run = read_run(bag)
         assert run.namespace == ns and run.followers[0].command.topic == f'{ns}/arm_1/command'
-        assert all(t.startswith(ns + '/') for t in kit.raw_messages(bag)), 'a topic outside the namespace'
+        outside = [t for t in kit.raw_messages(bag) if not t.startswith(ns + '/')]
+        assert outside == [TOPIC_DIAGNOSTICS], outside  # the one topic outside the namespace
         offline = kit.offline_bag(sc, pair['tmp'] / f'{ns[1:]}_offline')
         kit.assert_same_messages(offline, bag)  # bit for bit, the markers byte for byte
         check = verify_bag(bag)
@@ -91,7 +93,7 @@ def test_two_namespaced_systems_share_a_domain_without_cross_talk(kit, pair):
 def test_every_node_reports_its_diagnostics_into_its_own_bag(kit, pair):
     typestore = __import__('hydro_sync_nodes.bag.typestore', fromlist=['jazzy_typestore']).jazzy_typestore()
     for bag, sc, ns in ((pair['a'].bag, pair['sc_a'], '/cell_a'), (pair['b'], pair['sc_b'], '/cell_b')):
-        rows = kit.raw_messages(bag)[ns + TOPIC_DIAGNOSTICS]
+        rows = kit.raw_messages(bag)[TOPIC_DIAGNOSTICS]  # both runs publish there: the names tell them apart
         statuses = [typestore.deserialize_cdr(data, 'diagnostic_msgs/msg/DiagnosticArray').status[0]
                     for _, data in rows]
         names = {s.name for s in statuses}
@@ -115,9 +117,10 @@ def test_foxglove_reads_the_namespaced_bags(pair):
     if reason:
         pytest.skip(reason)
     for bag, ns, compression in ((pair['a'].bag, '/cell_a', 'zstd'), (pair['b'], '/cell_b', 'lz4')):
-        got = foxglove.decode(bag, [ns + TOPIC_DIAGNOSTICS, ns + TOPIC_VIZ], limit=3)
-        assert got['compression'] == [compression] and all(t.startswith(ns) for t in got['topics'])
-        status = got['messages'][ns + TOPIC_DIAGNOSTICS][0]['message']['status'][0]
+        got = foxglove.decode(bag, [TOPIC_DIAGNOSTICS, ns + TOPIC_VIZ], limit=3)
+        assert got['compression'] == [compression]
+        assert all(t.startswith(ns) or t == TOPIC_DIAGNOSTICS for t in got['topics'])
+        status = got['messages'][TOPIC_DIAGNOSTICS][0]['message']['status'][0]
         assert status['name'].startswith(ns[1:] + '/') and status['level'] in (0, 3)
         markers = got['messages'][ns + TOPIC_VIZ][0]['message']['markers']
         assert [m['ns'] for m in markers[::4]] == ['arm_1', 'arm_2', 'arm_3']
