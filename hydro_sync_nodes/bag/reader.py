@@ -342,17 +342,22 @@ def _required_topics(channels: dict[str, str], path: Path, namespace: str) -> tu
     for i in range(n):
         for leaf, (msgtype, _) in FOLLOWER_LEAVES.items():
             required[namespace + arm_topic(i, leaf)] = msgtype
-    missing = [t for t in required if t not in channels]
+    missing = [t for t in required if t not in channels and t.rsplit('/', 1)[-1] not in OPTIONAL_LEAVES]
     if not arms:
         missing.append(f'{namespace}/arm_1/...')
     if missing:
         msg = f'{path} lacks required topics: {", ".join(missing)}.'
         raise BagFormatError(msg)
     for topic, msgtype in required.items():
-        if channels[topic] != msgtype:
+        if topic in channels and channels[topic] != msgtype:
             msg = f'{path} records {topic} as {channels[topic]}, expected {msgtype}.'
             raise BagFormatError(msg)
     return n, required
+
+
+OPTIONAL_LEAVES = ('plant_state', 'plant_internals', 'controller_state')
+"""Follower topics a bag may lack: a recording of real arms has no plant (its states are the measured
+``joint_states``), and a live recording without ``--live-streams`` no ``controller_state``; read as empty."""
 
 
 class _ContractTopics:

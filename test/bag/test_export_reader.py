@@ -283,7 +283,7 @@ def test_reader_errors_are_one_line_and_name_the_problem(tmp_path, bag, typestor
         partial.add_topic('/arm_1/joint_states', JS)
         partial.add_topic('/arm_1/command', JT)
     text = error(tmp_path / 'partial')
-    assert 'lacks required topics: /arm_1/shared_state, /arm_1/controller_state' in text
+    assert text.endswith('lacks required topics: /arm_1/shared_state.')  # the plant's and controller_state may lack
 
     with BagWriter(tmp_path / 'wrongtype', typestore=typestore) as wrong:
         for topic, msgtype in step_topics(1).items():

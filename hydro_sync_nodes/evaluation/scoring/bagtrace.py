@@ -41,7 +41,9 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
 
     Samples are the stamps present on ``/leader/reference`` and on every follower's
     ``plant_state`` (a live recording may miss a few messages at the very end of a killed run);
-    stamps are sim time, never wall clock. A step without its own ``command`` or
+    stamps are sim time, never wall clock. A bag without any ``plant_state`` (a run of real arms)
+    is scored from the measured ``joint_states`` (their joints, in the reference's width) with the
+    command as the input: :attr:`RunTrace.measured`. A step without its own ``command`` or
     ``controller_state`` (a realtime follower that skipped it) holds the previous one, as the
     plant did; how many were held is in ``metadata['held_commands']`` (JSON list per follower).
 
@@ -53,23 +55,33 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
         raise BagFormatError(f'{path}: bag has no /arm_<i>/ follower topics')
     ref = data.reference
     common = ref.stamps_ns
+    with_plant = [f.plant_state.stamps_ns.size > 0 for f in data.followers]
+    measured = not any(with_plant)
+    if not all(with_plant) and not measured:
+        lacking = ', '.join(f'/arm_{f.index + 1}/plant_state' for f, has in zip(data.followers, with_plant) if not has)
+        raise BagFormatError(f'{path}: {lacking} has no messages while other followers\' plant_state has; '
+                             'nothing to score')
+    leaf = 'joint_states' if measured else 'plant_state'
+    nj = ref.positions.shape[1]
     for f in data.followers:
         if f.command.stamps_ns.size == 0:
             raise BagFormatError(f'{path}: /arm_{f.index + 1}/command has no messages; nothing to score')
-        common = np.intersect1d(common, f.plant_state.stamps_ns, assume_unique=True)
+        common = np.intersect1d(common, getattr(f, leaf).stamps_ns, assume_unique=True)
     if common.size < 2:
         raise BagFormatError(
             f'{path}: fewer than 2 samples are common to /leader/reference and every follower\'s '
-            f'plant_state; nothing to score'
+            f'{leaf}; nothing to score'
         )
     t = np.array([ns_to_seconds(int(ns)) for ns in common])
     followers = []
     held_commands = []
     for f in data.followers:
-        ps = f.plant_state
+        ps = f.joint_states if measured else f.plant_state
         idx = _select(ps.stamps_ns, common)
         command, held = _held(f.command.stamps_ns, f.command.effort, common)
         held_commands.append(held)
+        # measured: the joints only (the sensors' extras, e.g. chamber pressures, follow them) and the command
+        width = nj if measured else ps.position.shape[1]
         cs = f.controller_state
         if cs.stamps_ns.size:
             diagnostics, _ = _held(cs.stamps_ns, cs.position, common)
@@ -81,31 +93,31 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
         prefix = f'arm_{f.index + 1}/'
         followers.append(
             FollowerTrace(
-                joint_names=tuple(n[len(prefix):] if n.startswith(prefix) else n for n in ps.names),
-                position=ps.position[idx],
-                velocity=ps.velocity[idx],
+                joint_names=tuple(n[len(prefix):] if n.startswith(prefix) else n for n in ps.names[:width]),
+                position=ps.position[idx, :width],
+                velocity=ps.velocity[idx, :width],
                 command=command,
-                applied_input=ps.effort[idx],
+                applied_input=command if measured else ps.effort[idx],
                 diagnostic_names=cs.names if diagnostics.size else (),
                 diagnostics=diagnostics,
                 internal_names=pi_.names if internals.size else (),
                 internals=internals,
-                measured_velocity=_measured_velocity(f.joint_states, common, len(ps.names)),
-                leader_estimate=_leader_estimate(f.shared_state, common, len(ps.names), prefix),
+                measured_velocity=_measured_velocity(f.joint_states, common, width),
+                leader_estimate=_leader_estimate(f.shared_state, common, width, prefix),
             )
         )
     reference = ref.positions[_select(ref.stamps_ns, common)]
     for i, f in enumerate(followers):
         if f.position.shape[1] != reference.shape[1]:
             raise BagFormatError(
-                f'{path}: /arm_{i + 1}/plant_state has {f.position.shape[1]} joints but '
+                f'{path}: /arm_{i + 1}/{leaf} has {f.position.shape[1]} joints but '
                 f'/leader/reference has {reference.shape[1]}'
             )
     metadata = dict(data.metadata)
     metadata['held_commands'] = json.dumps(held_commands)
     ref_acc = ref.accelerations[_select(ref.stamps_ns, common)] if ref.accelerations.shape[1] else np.zeros((0, 0))
     return RunTrace(t=t, reference=reference, followers=followers, metadata=metadata, source=str(path),
-                    reference_acceleration=ref_acc)
+                    reference_acceleration=ref_acc, measured=measured)
 
 
 def _leader_estimate(shared: Any, common: np.ndarray, nj: int, prefix: str) -> np.ndarray | None:

@@ -127,6 +127,8 @@ class RunScore:
         computed: 1-based follower -> the value of each metric added to the metric table (those
             with a ``compute`` function); empty without such metrics. Those of the ``run`` view
             are also in ``mean`` and ``worst``.
+        measured: scored from the measured ``joint_states`` with the command as the input (a bag
+            without ``plant_state``: a run of real arms), not from the true plant state.
     """
 
     source: str
@@ -146,6 +148,7 @@ class RunScore:
     realtime: dict[str, Any] = field(default_factory=dict)
     estimator: dict[int, Any] = field(default_factory=dict)
     computed: dict[int, dict[str, float]] = field(default_factory=dict)
+    measured: bool = False
 
     def sync_pairs(self) -> list[tuple[int, int, float, float]]:
         """``(i, j, max, rms)`` for every follower pair i < j (1-based), empty with one follower."""
@@ -174,6 +177,7 @@ class RunScore:
             'sync_pairs': [{'followers': [i, j], 'max_error': _json_float(mx), 'rms_error': _json_float(rms)}
                            for i, j, mx, rms in self.sync_pairs()],
             **({'realtime': self.realtime} if self.realtime else {}),
+            **({'state_source': 'measured'} if self.measured else {}),
         }
 
 
@@ -375,6 +379,7 @@ def score_trace(
         realtime=realtime_record(trace.metadata),
         estimator=({i: c for i, c in estimator_convergence(trace).items() if i in scores} if details else {}),
         computed=computed,
+        measured=trace.measured,
     )
 
 
@@ -414,6 +419,11 @@ def _offsets(cfg: dict[str, Any] | None, n: int, nj: int) -> np.ndarray:
     return out if out.shape == (n, nj) else np.zeros((n, nj))
 
 
+MEASURED_NOTE = ('measured: the bag has no plant_state (a run of real arms), so the states are the measured '
+                 'joint_states and the input is the command')
+"""The line ``hydrosync score`` prints above the table of a bag scored from its measured states."""
+
+
 def format_table(score: RunScore) -> str:
     """Plain-text table: one row per follower, then the mean and the worst follower; the reaching
     check below for laws with a finite-time bound. The added metrics of the ``run`` view follow the
@@ -421,7 +431,10 @@ def format_table(score: RunScore) -> str:
     added = [m for m in computed_in('run') if any(m.name in c for c in score.computed.values())]
     head = (f'{"follower":>8}  {"RMSE":>9}  {"[0,t_d)":>9}  {"[t_d,T]":>9}  {"ST1 [s]":>8}  {"ST2 [s]":>8}  '
             f'{"E=∫u²dt":>10}  {"‖u‖L2":>8}  {"peak|e|":>9}' + ''.join(f'  {m.label:>{_width(m)}}' for m in added))
-    lines = [f'{score.scenario} / {score.controller}  ({score.source})', head, '-' * len(head)]
+    lines = [f'{score.scenario} / {score.controller}  ({score.source})']
+    if score.measured:
+        lines.append(MEASURED_NOTE)
+    lines += [head, '-' * len(head)]
 
     def fmt(v: float, width: int, prec: int) -> str:
         return f'{"NaN" if v is None else number(v, f".{prec}f"):>{width}}'

@@ -131,6 +131,9 @@ class ScoreTables:
                 parts.append('\n')
         if self.cross is not None:
             parts.append(format_cross(self.cross) + '\n')
+            measured = measured_bags(self.scores)
+            if measured:
+                parts.append(measured + '\n')
         return ''.join(parts)
 
     def json(self) -> str:
@@ -240,6 +243,13 @@ def cross_rows(cross: CrossBagTable) -> list[Row]:
 # --------------------------------------------------------------------------------------------
 
 
+def measured_bags(scores: Sequence[RunScore]) -> str:
+    """The line naming the bags scored from their measured states (empty if none)."""
+    bags = [s.source for s in scores if s.measured]
+    return (f'measured (no plant_state: states from joint_states, input = command): {", ".join(bags)}'
+            if bags else '')
+
+
 def to_markdown(scores: Sequence[RunScore], cross: CrossBagTable | None) -> str:
     """The per-follower table, per-pair synchronization, and the cross-bag tables when present."""
     lines = ['# hydrosync score', '', '## Scores per bag and follower', '',
@@ -265,6 +275,9 @@ def to_markdown(scores: Sequence[RunScore], cross: CrossBagTable | None) -> str:
         lines += md_table(('scenario', 'controller', 'seed', 'bag', *keys),
                           [(r.scenario, r.controller, r.seed, r.bag, *(r.values[k] for k in keys))
                            for r in cross.rows])
+        measured = measured_bags(scores)
+        if measured:
+            lines += ['', measured + '.']
         lines += ['', '## Groups: mean ± std over seeds', '']
         lines += md_table(('scenario', 'controller', 'n', *keys),
                           [(g.scenario, g.controller, g.n,

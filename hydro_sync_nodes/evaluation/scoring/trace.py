@@ -60,6 +60,9 @@ class RunTrace:
     source: str = '<memory>'
     reference_acceleration: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     """(K, n) leader accelerations at ``t``; empty if unknown."""
+    measured: bool = False
+    """The followers' states are the measured ``joint_states`` and their input the command: the bag has no
+    ``plant_state`` (a run of real arms); else the true plant state and the applied input."""
 
     @property
     def dt(self) -> float:
