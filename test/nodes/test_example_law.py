@@ -102,7 +102,7 @@ def test_a_broken_plugin_is_one_warning_and_the_other_laws_run(example_law_dir, 
     assert last.startswith('hydrosync: error: ') and 'controller.name: entry point broken = no_such_module:Law' in last
 
 
-def test_a_plugin_plant_runs_in_sim_and_draws_as_it_declares(tmp_path, kit):
+def test_a_plugin_plant_runs_in_sim_and_in_distributed_runs_and_draws_as_it_declares(tmp_path, kit):
     site = tmp_path / 'site'
     info = site / 'stiff_cylinder-0.1.dist-info'
     info.mkdir(parents=True)
@@ -128,6 +128,12 @@ def test_a_plugin_plant_runs_in_sim_and_draws_as_it_declares(tmp_path, kit):
     stamp, first = kit.raw_messages(tmp_path / 'bag')[TOPIC_VIZ][0]
     positions = [[float(f.plant_state.position[0, 0])] for f in run.followers]
     assert first == encode_marker_array(stamp, ArmsView('stroke', 3, stroke=(-0.5, 0.5)).markers(positions))
+    # the plant node and the followers (which model it) load it in their own processes too
+    for layout in ('per_node', 'control'):
+        proc = hydrosync(site, 'run', str(scenario), '--mode', 'lockstep', '--layout', layout, '--out',
+                         str(tmp_path / f'run_{layout}'), '--stall-timeout', '5', '--timeout', '120', timeout=180)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert kit.assert_same_messages(tmp_path / 'bag', tmp_path / f'run_{layout}') > 500 * 19
 
 
 def test_a_law_without_a_lane_form_runs_alone_with_the_same_rows(tmp_path):
