@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -71,3 +72,24 @@ def example_law_dir(tmp_path_factory) -> Path:
                            str(source)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return target
+
+
+def write_plugin(site: Path, dist: str, group: str, entries: dict[str, str], modules: dict[str, str] | None = None) -> Path:
+    """What ``pip install --target site`` of a plugin leaves: the metadata of distribution ``dist`` declaring
+    ``entries`` (name -> ``module:object``) in the entry-point group ``hydro_sync_nodes.<group>``, and its
+    ``modules`` (name -> source) beside it. Returns ``site``, for ``PYTHONPATH``."""
+    site.mkdir(parents=True, exist_ok=True)
+    for module, source in (modules or {}).items():
+        (site / f'{module}.py').write_text(textwrap.dedent(source))
+    info = site / f'{dist.replace("-", "_")}-0.1.dist-info'
+    info.mkdir()
+    (info / 'METADATA').write_text(f'Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n')
+    lines = ''.join(f'{name} = {value}\n' for name, value in entries.items())
+    (info / 'entry_points.txt').write_text(f'[hydro_sync_nodes.{group}]\n{lines}')
+    return site
+
+
+@pytest.fixture
+def plugin_site():
+    """:func:`write_plugin`: a fabricated installed plugin, for the registries' entry points."""
+    return write_plugin

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import re
-import textwrap
 
 import pytest
 
@@ -10,16 +9,6 @@ from hydro_sync_nodes.core.controllers import CONTROLLERS, register
 from hydro_sync_nodes.core.controllers.registry import _check_controller
 from hydro_sync_nodes.core.errors import ConfigError
 from hydro_sync_nodes.core.plugins import FAILURE_HOOKS, Registry
-
-
-def _plugin(root, dist: str, module: str, source: str, entries: dict[str, str]) -> None:
-    """A package ``module`` and the installed metadata of distribution ``dist`` declaring ``entries``."""
-    (root / f'{module}.py').write_text(textwrap.dedent(source))
-    info = root / f'{dist.replace("-", "_")}-0.1.dist-info'
-    info.mkdir()
-    (info / 'METADATA').write_text(f'Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n')
-    lines = ''.join(f'{name} = {value}\n' for name, value in entries.items())
-    (info / 'entry_points.txt').write_text(f'[hydro_sync_nodes.controllers]\n{lines}')
 
 
 LAW = '''
@@ -37,8 +26,8 @@ def _registry() -> Registry:
     return reg
 
 
-def test_a_plugin_law_is_found_through_its_entry_point(tmp_path, monkeypatch):
-    _plugin(tmp_path, 'my-laws', 'my_laws', LAW.format(cls='MyPid', name='my_pid'), {'my_pid': 'my_laws:MyPid'})
+def test_a_plugin_law_is_found_through_its_entry_point(tmp_path, monkeypatch, plugin_site):
+    plugin_site(tmp_path, 'my-laws', 'controllers', {'my_pid': 'my_laws:MyPid'}, {'my_laws': LAW.format(cls='MyPid', name='my_pid')})
     monkeypatch.syspath_prepend(str(tmp_path))
     reg = _registry()
     assert reg.lookup('my_pid').__name__ == 'MyPid'
@@ -46,8 +35,8 @@ def test_a_plugin_law_is_found_through_its_entry_point(tmp_path, monkeypatch):
     assert 'my_pid' not in reg.builtin() and reg.failures == {}
 
 
-def test_a_name_taken_twice_names_both_packages_on_every_use(tmp_path, monkeypatch):
-    _plugin(tmp_path, 'shadow-laws', 'shadow_laws', LAW.format(cls='OtherPid', name='pid'), {'pid': 'shadow_laws:OtherPid'})
+def test_a_name_taken_twice_names_both_packages_on_every_use(tmp_path, monkeypatch, plugin_site):
+    plugin_site(tmp_path, 'shadow-laws', 'controllers', {'pid': 'shadow_laws:OtherPid'}, {'shadow_laws': LAW.format(cls='OtherPid', name='pid')})
     monkeypatch.syspath_prepend(str(tmp_path))
     reg = _registry()
     message = re.escape("controller name 'pid' of package shadow-laws clashes with the one of package hydro_sync_nodes")
@@ -56,17 +45,17 @@ def test_a_name_taken_twice_names_both_packages_on_every_use(tmp_path, monkeypat
             reg.lookup('ftsmc')
 
 
-def test_two_plugins_with_one_name_name_both(tmp_path, monkeypatch):
-    _plugin(tmp_path, 'laws-a', 'laws_a', LAW.format(cls='A', name='twin'), {'twin': 'laws_a:A'})
-    _plugin(tmp_path, 'laws-b', 'laws_b', LAW.format(cls='B', name='twin'), {'twin': 'laws_b:B'})
+def test_two_plugins_with_one_name_name_both(tmp_path, monkeypatch, plugin_site):
+    plugin_site(tmp_path, 'laws-a', 'controllers', {'twin': 'laws_a:A'}, {'laws_a': LAW.format(cls='A', name='twin')})
+    plugin_site(tmp_path, 'laws-b', 'controllers', {'twin': 'laws_b:B'}, {'laws_b': LAW.format(cls='B', name='twin')})
     monkeypatch.syspath_prepend(str(tmp_path))
     with pytest.raises(ConfigError, match="controller name 'twin' of package laws-b clashes with the one of package laws-a"):
         len(_registry())
 
 
-def test_a_plugin_that_fails_to_import_is_named_and_the_others_work(tmp_path, monkeypatch):
-    _plugin(tmp_path, 'broken-laws', 'broken_laws', 'import no_such_module_here\n', {'broken': 'broken_laws:Law'})
-    _plugin(tmp_path, 'fine-laws', 'fine_laws', LAW.format(cls='Fine', name='fine'), {'fine': 'fine_laws:Fine'})
+def test_a_plugin_that_fails_to_import_is_named_and_the_others_work(tmp_path, monkeypatch, plugin_site):
+    plugin_site(tmp_path, 'broken-laws', 'controllers', {'broken': 'broken_laws:Law'}, {'broken_laws': 'import no_such_module_here\n'})
+    plugin_site(tmp_path, 'fine-laws', 'controllers', {'fine': 'fine_laws:Fine'}, {'fine_laws': LAW.format(cls='Fine', name='fine')})
     monkeypatch.syspath_prepend(str(tmp_path))
     seen: list[str] = []
     FAILURE_HOOKS.append(seen.append)
@@ -82,8 +71,8 @@ def test_a_plugin_that_fails_to_import_is_named_and_the_others_work(tmp_path, mo
         reg.lookup('broken')
 
 
-def test_an_entry_point_that_is_not_a_law_is_left_out(tmp_path, monkeypatch):
-    _plugin(tmp_path, 'odd-laws', 'odd_laws', 'class Law:\n    name = "odd"\n', {'odd': 'odd_laws:Law'})
+def test_an_entry_point_that_is_not_a_law_is_left_out(tmp_path, monkeypatch, plugin_site):
+    plugin_site(tmp_path, 'odd-laws', 'controllers', {'odd': 'odd_laws:Law'}, {'odd_laws': 'class Law:\n    name = "odd"\n'})
     monkeypatch.syspath_prepend(str(tmp_path))
     reg = _registry()
     assert 'odd' not in reg and 'is not a subclass of hydro_sync_nodes.core.controllers.Controller' in reg.failures['odd']

@@ -6,7 +6,6 @@ import json
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -35,20 +34,13 @@ MEAN_ABS_ERROR = Metric({name!r}, label='MAE', unit='[e]', format='.5f', directi
 '''
 
 
-def _plugin(site: Path, dist: str, module: str, source: str, entry: str) -> Path:
-    """Module ``module`` and the installed metadata of distribution ``dist`` with one metric entry point."""
-    site.mkdir(parents=True, exist_ok=True)
-    (site / f'{module}.py').write_text(textwrap.dedent(source))
-    info = site / f'{dist.replace("-", "_")}-0.1.dist-info'
-    info.mkdir()
-    (info / 'METADATA').write_text(f'Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n')
-    (info / 'entry_points.txt').write_text(f'[hydro_sync_nodes.metrics]\n{entry}\n')
-    return site
-
-
-def _mae_site(root: Path, name: str = 'mean_abs_error', function: str = 'mean_abs_error', views: str = '') -> Path:
-    return _plugin(root, 'mae-metric', 'mae_metric', MAE_PLUGIN.format(name=name, function=function, views=views),
-                   f'{name} = mae_metric:MEAN_ABS_ERROR')
+@pytest.fixture
+def mae_site(plugin_site):
+    """``make(root, name=, function=, views=)``: the MAE plugin installed at ``root`` (returned)."""
+    def make(root: Path, name: str = 'mean_abs_error', function: str = 'mean_abs_error', views: str = '') -> Path:
+        return plugin_site(root, 'mae-metric', 'metrics', {name: 'mae_metric:MEAN_ABS_ERROR'},
+                           {'mae_metric': MAE_PLUGIN.format(name=name, function=function, views=views)})
+    return make
 
 
 def _hydrosync(site: Path, *args: str) -> subprocess.CompletedProcess:
@@ -82,10 +74,12 @@ def _expected_mae(log) -> list[float]:
     return [float(np.mean(np.abs(f.true_position[:, 0] - log.reference_position[:, 0]))) for f in log.followers]
 
 
-def test_an_added_metric_is_in_the_score_tables_and_explain_and_a_broken_one_is_one_warning(run, tmp_path):
+def test_an_added_metric_is_in_the_score_tables_and_explain_and_a_broken_one_is_one_warning(run, tmp_path, mae_site,
+                                                                                           plugin_site):
     log, bag = run
-    site = _mae_site(tmp_path / 'site')
-    _plugin(site, 'broken-metric', 'broken_metric', 'import no_such_module_here\n', 'broken = broken_metric:M')
+    site = mae_site(tmp_path / 'site')
+    plugin_site(site, 'broken-metric', 'metrics', {'broken': 'broken_metric:M'},
+                {'broken_metric': 'import no_such_module_here\n'})
     out = tmp_path / 'score'
     proc = _hydrosync(site, 'score', str(bag), '--json', f'{out}.json', '--csv', f'{out}.csv', '--md', f'{out}.md')
     assert proc.returncode == 0, proc.stderr
@@ -113,8 +107,8 @@ def test_an_added_metric_is_in_the_score_tables_and_explain_and_a_broken_one_is_
     assert 'chattering and mean_abs_error (the ranked metrics)' in proc.stdout
 
 
-def test_compare_report_and_the_cross_bag_table_carry_an_added_metric(tmp_path):
-    site = _mae_site(tmp_path / 'site')
+def test_compare_report_and_the_cross_bag_table_carry_an_added_metric(tmp_path, mae_site):
+    site = mae_site(tmp_path / 'site')
     out = tmp_path / 'cmp'
     proc = _hydrosync(site, 'compare', str(S0), '--controllers', 'pid,ftsmc', '--duration', '1', '--out', str(out),
                       '--report', str(tmp_path / 'report.md'), '--quiet', '--jobs', '1')
@@ -139,8 +133,8 @@ def test_compare_report_and_the_cross_bag_table_carry_an_added_metric(tmp_path):
     assert ranks[best] == '#1' and sorted(ranks.values()) == ['#1', '#2']
 
 
-def test_a_metric_with_the_study_view_is_summarized_by_a_study(tmp_path):
-    site = _mae_site(tmp_path / 'site', views=", views=('run', 'comparison', 'study')")
+def test_a_metric_with_the_study_view_is_summarized_by_a_study(tmp_path, mae_site):
+    site = mae_site(tmp_path / 'site', views=", views=('run', 'comparison', 'study')")
     config = tmp_path / 'study.yaml'
     config.write_text(f'study:\n  name: t\n  scenario: {S0}\n  duration: 0.6\n  samples: 2\n  controllers: [pid]\n'
                       '  factors: {initial_offset: [-0.1, 0.1]}\n', encoding='utf-8')
@@ -153,15 +147,15 @@ def test_a_metric_with_the_study_view_is_summarized_by_a_study(tmp_path):
     assert len(values) == 2 and float(summary['mean_abs_error']['mean']) == pytest.approx(np.mean(values), rel=1e-12)
 
 
-def test_a_metric_named_like_a_builtin_is_one_line_naming_both_packages(run, tmp_path):
-    site = _mae_site(tmp_path / 'site', name='rmse')
+def test_a_metric_named_like_a_builtin_is_one_line_naming_both_packages(run, tmp_path, mae_site):
+    site = mae_site(tmp_path / 'site', name='rmse')
     line = _one_error_line(_hydrosync(site, 'score', str(run[1])))
     assert line == ("hydrosync: error: metric name 'rmse' of package mae-metric clashes with the one of package "
                     'hydro_sync_nodes; uninstall or rename one of them')
 
 
-def test_a_metric_whose_function_fails_stops_compare_naming_it_and_the_run(tmp_path):
-    site = _mae_site(tmp_path / 'site', function='lambda s: 1 / 0')
+def test_a_metric_whose_function_fails_stops_compare_naming_it_and_the_run(tmp_path, mae_site):
+    site = mae_site(tmp_path / 'site', function='lambda s: 1 / 0')
     line = _one_error_line(_hydrosync(site, 'compare', str(S0), '--controllers', 'pid', '--duration', '0.3',
                                       '--out', str(tmp_path / 'cmp'), '--quiet', '--jobs', '1'))
     assert line == ("hydrosync: error: metric 'mean_abs_error' (package mae-metric) on follower 1 of the run "

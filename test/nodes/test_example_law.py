@@ -78,12 +78,8 @@ def test_tune_tunes_the_gains_the_example_declares(example_law_dir, tmp_path):
     assert 'controller: example_pd' in gains and 'kp:' in gains and 'kd:' in gains
 
 
-def test_a_broken_plugin_is_one_warning_and_the_other_laws_run(example_law_dir, tmp_path):
-    broken = tmp_path / 'broken'
-    info = broken / 'broken_law-0.1.dist-info'
-    info.mkdir(parents=True)
-    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: broken-law\nVersion: 0.1\n')
-    (info / 'entry_points.txt').write_text('[hydro_sync_nodes.controllers]\nbroken = no_such_module:Law\n')
+def test_a_broken_plugin_is_one_warning_and_the_other_laws_run(example_law_dir, tmp_path, plugin_site):
+    broken = plugin_site(tmp_path / 'broken', 'broken-law', 'controllers', {'broken': 'no_such_module:Law'})
     env = _env(example_law_dir)
     env['PYTHONPATH'] = os.pathsep.join([str(broken), env['PYTHONPATH']])
     proc = subprocess.run([sys.executable, '-m', 'hydro_sync_nodes.cli.main', 'sim', str(S0), '--controller',
@@ -102,18 +98,13 @@ def test_a_broken_plugin_is_one_warning_and_the_other_laws_run(example_law_dir, 
     assert last.startswith('hydrosync: error: ') and 'controller.name: entry point broken = no_such_module:Law' in last
 
 
-def test_a_plugin_plant_runs_in_sim_and_in_distributed_runs_and_draws_as_it_declares(tmp_path, kit):
-    site = tmp_path / 'site'
-    info = site / 'stiff_cylinder-0.1.dist-info'
-    info.mkdir(parents=True)
-    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: stiff-cylinder\nVersion: 0.1\n')
-    (info / 'entry_points.txt').write_text('[hydro_sync_nodes.plants]\nstiff_cylinder = stiff_cylinder:StiffCylinder\n')
-    (site / 'stiff_cylinder.py').write_text(
-        'from hydro_sync_nodes.core.plants import NormalizedCylinder, PlantDrawing\n\n\n'
-        'class StiffCylinder(NormalizedCylinder):\n'
-        "    kind = 'stiff_cylinder'\n\n"
-        '    def drawing(self):\n'
-        "        return PlantDrawing('stroke', stroke=(-0.5, 0.5))\n")
+def test_a_plugin_plant_runs_in_sim_and_in_distributed_runs_and_draws_as_it_declares(tmp_path, kit, plugin_site):
+    site = plugin_site(tmp_path / 'site', 'stiff-cylinder', 'plants', {'stiff_cylinder': 'stiff_cylinder:StiffCylinder'},
+                       {'stiff_cylinder': 'from hydro_sync_nodes.core.plants import NormalizedCylinder, PlantDrawing\n\n\n'
+                                          'class StiffCylinder(NormalizedCylinder):\n'
+                                          "    kind = 'stiff_cylinder'\n\n"
+                                          '    def drawing(self):\n'
+                                          "        return PlantDrawing('stroke', stroke=(-0.5, 0.5))\n"})
     scenario = tmp_path / 'stiff.yaml'
     scenario.write_text(f'base: {S0}\nname: STIFF\nduration: 0.5\nplant: {{kind: stiff_cylinder, params: {{mass: 2.0}}, '
                         'initial_positions: [0.2, -0.15, 0.1], initial_velocities: [0.0, 0.0, 0.0]}\n')
@@ -136,14 +127,10 @@ def test_a_plugin_plant_runs_in_sim_and_in_distributed_runs_and_draws_as_it_decl
         assert kit.assert_same_messages(tmp_path / 'bag', tmp_path / f'run_{layout}') > 500 * 19
 
 
-def test_a_law_without_a_lane_form_runs_alone_with_the_same_rows(tmp_path):
-    site = tmp_path / 'site'
-    info = site / 'alone_law-0.1.dist-info'
-    info.mkdir(parents=True)
-    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: alone-law\nVersion: 0.1\n')
-    (info / 'entry_points.txt').write_text('[hydro_sync_nodes.controllers]\npid_alone = alone_law:PidAlone\n')
-    (site / 'alone_law.py').write_text('from hydro_sync_nodes.core.controllers.pid import PidController\n\n\n'
-                                       "class PidAlone(PidController):\n    name = 'pid_alone'\n    lane_form = False\n")
+def test_a_law_without_a_lane_form_runs_alone_with_the_same_rows(tmp_path, plugin_site):
+    site = plugin_site(tmp_path / 'site', 'alone-law', 'controllers', {'pid_alone': 'alone_law:PidAlone'},
+                       {'alone_law': 'from hydro_sync_nodes.core.controllers.pid import PidController\n\n\n'
+                                     "class PidAlone(PidController):\n    name = 'pid_alone'\n    lane_form = False\n"})
     s3 = REPO / 'config' / 'scenarios' / 's3_nonideal.yaml'
     proc = hydrosync(site, 'compare', str(s3), '--controllers', 'pid,pid_alone', '--seeds', '3', '--duration', '1',
                      '--out', str(tmp_path / 'cmp'), '--quiet', '--no-bags', '--jobs', '1')
