@@ -14,8 +14,7 @@ import copy
 import math
 import shutil
 import time
-import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -31,9 +30,9 @@ from ..tables.rows import Row, metric_fields, per_follower_fields
 from .config import SPEC_GAINS, ComparisonConfig, ScenarioEntry
 from .executors import Executor, ProcessExecutor
 
-__all__ = ['BATCH_MAX_RUNS', 'alone_note', 'runs_alone', 'tasks_alone_note', 'ProgressFn', 'RunTask', 'bag_name', 'batches', 'clear_output', 'estimated_cost',
-           'execute',
-           'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'score_run', 'task_from_data']
+__all__ = ['BATCH_MAX_RUNS', 'ProgressFn', 'RunTask', 'alone_note', 'bag_name', 'batches', 'clear_output',
+           'estimated_cost', 'execute', 'execute_batch', 'make_task', 'plan_runs', 'run_tasks', 'runs_alone',
+           'score_run', 'task_from_data', 'tasks_alone_note']
 
 ProgressFn = Callable[[str], None]
 
@@ -160,7 +159,7 @@ def score_run(log: Any, scenario: Scenario) -> dict[str, Any]:
 
     m = scenario.metrics
     settings = ScoreSettings(eps=m.eps, t_w=m.t_w, t_d=m.t_d)
-    trace = dataclasses.replace(trace_from_runlog(log), source=f'the run {scenario.source} seed {scenario.seed}')
+    trace = replace(trace_from_runlog(log), source=f'the run {scenario.source} seed {scenario.seed}')
     fields, lists = metric_fields(), per_follower_fields()
     undefined: dict[str, Any] = {**{k: math.nan for k in fields}, **{k: [] for k in lists}}
     if len(trace.t) < 2:

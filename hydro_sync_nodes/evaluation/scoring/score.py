@@ -385,13 +385,16 @@ def score_trace(
 
 def _computed(metric: Metric, series: metrics.FollowerSeries, source: str) -> float:
     """The value of an added metric for one follower; a MetricError naming it when its function fails."""
-    where = f'metric {metric.name!r} (package {metrics.METRICS.package(metric.name)}) on follower {series.follower} of {source}'
+    def where() -> str:
+        return (f'metric {metric.name!r} (package {metrics.METRICS.package(metric.name)}) on follower '
+                f'{series.follower} of {source}')
+
     try:
         value = metric.compute(series)
     except Exception as exc:  # noqa: BLE001 - any failure of another package's function is one line
-        raise MetricError(f'{where} failed: {type(exc).__name__}: {exc}') from exc
+        raise MetricError(f'{where()} failed: {type(exc).__name__}: {exc}') from exc
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise MetricError(f'{where} returned {type(value).__name__} {value!r:.60}, not a number')
+        raise MetricError(f'{where()} returned {type(value).__name__} {value!r:.60}, not a number')
     return float(value)
 
 
