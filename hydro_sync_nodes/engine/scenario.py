@@ -31,6 +31,7 @@ from ..core.plants import PLANTS, make_plant
 from ..core.plants.base import Plant
 from ..core.references import MultiStep, Reference, Sinusoid
 from ..core.types import LocalGraph
+from .hardware import HardwareSpec
 from .step import RealtimeSpec
 from .yamlio import dump_yaml, load_yaml_file
 
@@ -39,7 +40,7 @@ __all__ = ['NEIGHBOUR_DATA_RULES', 'Scenario', 'load_scenario', 'load_topology',
 NEIGHBOUR_DATA_RULES = ('previous_step', 'same_step')
 _TOP_KEYS = ('name', 'description', 'duration', 'dt', 'seed', 'neighbour_data', 'neighbour_acceleration', 'integrator',
              'topology', 'plant', 'offsets', 'perturbation', 'reference', 'disturbance', 'nonideal', 'controller',
-             'metrics', 'links', 'realtime', 'leader_estimator')
+             'metrics', 'links', 'realtime', 'leader_estimator', 'hardware')
 _PLANT_KEYS = ('kind', 'params', 'initial_positions', 'initial_velocities', 'heterogeneity')
 MAX_STEPS = 50_000_000
 _REQUIRED = object()
@@ -278,6 +279,20 @@ class Scenario:
     """What a realtime distributed run may miss and still be ``completed`` (no effect on other runs)."""
     leader_estimator: LeaderEstimatorSpec = LeaderEstimatorSpec()
     """Each follower's estimate of the leader (:mod:`hydro_sync_nodes.core.leader_estimator`)."""
+    hardware: HardwareSpec | None = None
+    """Section ``hardware`` (:mod:`hydro_sync_nodes.engine.hardware`), for runs against real arms; ``None``: not given."""
+
+    def hardware_spec(self) -> HardwareSpec:
+        """The ``hardware`` section, or its defaults when the scenario has none."""
+        return self.hardware if self.hardware is not None else HardwareSpec()
+
+    def command_range(self) -> float:
+        """The valve's command range of an external-plant run: ``hardware.command_range``, else the smaller of the
+        plant's input range and the actuator saturation (``inf``: unbounded)."""
+        given = self.hardware_spec().command_range
+        if given is not None:
+            return given
+        return min(self.nominal_plant(0).input_range, self.actuator.saturation)
 
     @property
     def estimates_leader(self) -> bool:
@@ -380,6 +395,7 @@ class Scenario:
             'metrics': dataclasses.asdict(self.metrics),
             'realtime': dataclasses.asdict(self.realtime),
             'leader_estimator': dataclasses.asdict(self.leader_estimator),
+            **({'hardware': self.hardware.to_dict()} if self.hardware is not None else {}),
             **({'links': [{'from': f.source + 1, 'to': f.target + 1, 'drop': f.drop, 'delay_steps': f.delay_steps,
                            'outages': [list(w) for w in f.outages]} for f in self.links]} if self.links else {}),
         }
@@ -667,6 +683,7 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         stale_after=le.number('stale_after', d.stale_after, low=0.0, strict_low=True, high=1e6),
     )
     le.done()
+    hardware = _load_hardware(top, n, file)
     top.done()
 
     scenario = Scenario(
@@ -675,10 +692,29 @@ def scenario_from_dict(data: Mapping[str, Any], file: str = '<config>', base_dir
         perturbation=perturbation, reference_config=reference_config, disturbance_config=disturbance_config,
         sensor=sensor, actuator=actuator, controller=ControllerSpec(cname, cparams), metrics=metrics, raw=dict(data),
         links=links, neighbour_acceleration=neighbour_acceleration, offsets=offsets, realtime=realtime,
-        leader_estimator=leader_estimator,
+        leader_estimator=leader_estimator, hardware=hardware,
     )
     _check_buildable(scenario, file)
+    if hardware is not None:
+        joints = {f'arm_{i + 1}/{j}' for i in range(n) for j in (scenario.nominal_plant(i).joint_names
+                                                                   + scenario.nominal_plant(i).extra_names)}
+        try:
+            hardware.validate(joints)
+        except ConfigError as exc:
+            raise ConfigError(f'{file}: hardware.{exc}') from None
     return scenario
+
+
+def _load_hardware(top: _Section, n: int, file: str) -> HardwareSpec | None:
+    if not top.has('hardware'):
+        return None
+    hw = top.section('hardware', {})
+    joints = hw.mapping('joints', {})
+    state_timeout = hw.number('state_timeout', HardwareSpec.state_timeout, low=0.0, strict_low=True)
+    command_range = hw.number('command_range', None, low=0.0, strict_low=True, allow_inf=True) \
+        if hw.has('command_range') else None
+    hw.done()
+    return HardwareSpec(joints=joints, state_timeout=state_timeout, command_range=command_range)
 
 
 def _load_offsets(raw: Any, n: int, nj: int, file: str) -> np.ndarray | None:

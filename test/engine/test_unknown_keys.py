@@ -118,7 +118,7 @@ def test_a_missing_required_key_with_nothing_close_stays_missing(s0_dict, path):
 
 def test_the_key_lists_cover_every_key_the_scenario_writes(s0_dict):
     resolved = scenario_from_dict(s0_dict, 's0').resolved()
-    assert set(_TOP_KEYS) == set(resolved) | {'links'}
+    assert set(_TOP_KEYS) == set(resolved) | {'links', 'hardware'}  # written only when given
     assert set(_PLANT_KEYS) == set(resolved['plant'])
 
 
