@@ -19,6 +19,7 @@ from hydro_sync_nodes.contract import (
     FOLLOWER_LEAVES,
     METADATA_NAME,
     MSG_JOINT_STATE,
+    SIMULATED_LEAVES,
     TOPIC_REFERENCE,
     TOPIC_VIZ,
     arm_topic,
@@ -135,7 +136,7 @@ class _MessageChecks:
         self.early: set[tuple[str, int]] = set()
         # a contract topic's header stamp or publish time other than its log time: a problem in a run
         # bag, expected where another recorder stamped arrival times (decided once the record is known)
-        self.timeline: list[tuple[str, int | None, str]] = []
+        self.timeline: list[tuple[str, int | None, str, str]] = []  # (file, chunk, problem, topic)
 
     def __call__(self, walk: FileWalk, chunk: int | None, messages: list[Message]) -> None:
         where = walk.f.name
@@ -199,11 +200,12 @@ class _MessageChecks:
             k = int(bad[0])
             self.timeline.append((where, chunk, f'{bad.size} messages of {topic} {place} have a header stamp '
                                                 f'other than their log time (first: {int(stamps[k])} != '
-                                                f'{group[k].log_ns} ns)'))
+                                                f'{group[k].log_ns} ns)', topic))
         late = next((m for m in group if m.publish_ns != m.log_ns), None)
         if late is not None:
             self.timeline.append((where, chunk, f'messages of {topic} {place} have a publish time other than '
-                                                f'their log time (first: {late.publish_ns} != {late.log_ns} ns)'))
+                                                f'their log time (first: {late.publish_ns} != {late.log_ns} ns)',
+                                  topic))
 
     @staticmethod
     def _decode_failure(topic: str, place: str, group: list[Message], joint_state: bool, exc: Exception) -> str:
@@ -392,8 +394,13 @@ FOREIGN_NOTE = ('a foreign recording: the bag has no hydro_sync record (not writ
                 'log times per topic and counts; not the run contract')
 
 
+EXTERNAL_NOTE = ('a run against an external plant (real arms): its joint_states are the hardware\'s messages, '
+                 'logged at their arrival (their header stamps are the hardware\'s clock), and it has no '
+                 'plant_state, plant_internals or /viz/arms')
+
+
 def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems,
-               timeline: list[tuple[str, int | None, str]]) -> tuple[str, tuple[str, ...]]:
+               timeline: list[tuple[str, int | None, str, str]]) -> tuple[str, tuple[str, ...]]:
     """The ``hydro_sync`` record and, for a run, the full set of contract topics and its sim-time stamps.
 
     Returns the bag's kind (see :class:`VerifyResult`) and the notes on what was not checked.
@@ -409,12 +416,16 @@ def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems,
     source = record.get('rerecorded_from')
     kind = 'run' if source is None else 're-recorded run'
     notes: list[str] = []
+    external = record.get('plant') == 'external'
+    if external:
+        notes.append(EXTERNAL_NOTE)
+        timeline = [item for item in timeline if not item[3].endswith('/joint_states')]
     if source is not None and record.get('rerecorded_stamp') != 'header':
         notes.append(f're-recorded from {source} with arrival times as log times (--stamp '
                      f'{record.get("rerecorded_stamp", "?")}): header stamps are not compared with log times')
     else:
         for item in timeline:
-            problems.add(*item)
+            problems.add(*item[:3])
     topics = {c.topic for w in walks for c in {**w.summary_channels, **w.channels}.values()}
     by_space: dict[str, set[str]] = {}
     for t in topics:
@@ -424,7 +435,8 @@ def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems,
     for space, bases in sorted(by_space.items()):
         arms = sorted({parsed[0] for t in bases if (parsed := parse_arm_topic(t))})
         followers = arms[-1] + 1 if arms else 1
-        required = [TOPIC_REFERENCE] + [arm_topic(i, leaf) for i in range(followers) for leaf in FOLLOWER_LEAVES]
+        leaves = [leaf for leaf in FOLLOWER_LEAVES if not (external and leaf in SIMULATED_LEAVES)]
+        required = [TOPIC_REFERENCE] + [arm_topic(i, leaf) for i in range(followers) for leaf in leaves]
         missing = [space + t for t in required if t not in bases]
         if missing and source is None:
             problems.add(where, None, f'the run lacks contract topic(s) {", ".join(missing)}')

@@ -55,6 +55,8 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
         raise BagFormatError(f'{path}: bag has no /arm_<i>/ follower topics')
     ref = data.reference
     common = ref.stamps_ns
+    if data.metadata.get('plant') == 'external':
+        data = _on_run_steps(data, path)
     with_plant = [f.plant_state.stamps_ns.size > 0 for f in data.followers]
     measured = not any(with_plant)
     if not all(with_plant) and not measured:
@@ -118,6 +120,44 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
     ref_acc = ref.accelerations[_select(ref.stamps_ns, common)] if ref.accelerations.shape[1] else np.zeros((0, 0))
     return RunTrace(t=t, reference=reference, followers=followers, metadata=metadata, source=str(path),
                     reference_acceleration=ref_acc, measured=measured)
+
+
+def _on_run_steps(data: Any, path: str | Path) -> Any:
+    """A bag of a run against an external plant with its ``joint_states`` on the run's steps.
+
+    The hardware stamps its states with its own clock and sends them at its own rate; the recorder logs
+    each at its arrival in the run's time. Step k's state is the newest one that had arrived by
+    ``t_k`` (the first one for steps before it), its joints found by the names of the scenario's
+    ``hardware.joints`` map and put in the contract's order and names.
+    """
+    from dataclasses import replace
+
+    from ...bag.reader import JointStateSeries
+    from ...engine.yamlio import load_yaml_text
+
+    config = load_yaml_text(data.metadata.get('config_yaml', '')) or {}
+    names_map = dict((config.get('hardware') or {}).get('joints') or {})
+    common = data.reference.stamps_ns
+    nj = data.reference.positions.shape[1]
+    followers = []
+    for f in data.followers:
+        js = f.joint_states
+        prefix = f'arm_{f.index + 1}/'
+        joints = [n for n in f.shared_state.joint_names if n.startswith(prefix) and LEADER_ESTIMATE not in n][:nj]
+        where = {n: k for k, n in enumerate(js.names)}
+        missing = [j for j in joints if names_map.get(j, j) not in where]
+        if js.stamps_ns.size == 0 or missing:
+            what = 'has no messages' if js.stamps_ns.size == 0 else f'lacks the joint(s) {", ".join(missing)}'
+            raise BagFormatError(f'{path}: {js.topic} {what}; nothing to score')
+        cols = [where[names_map.get(j, j)] for j in joints]
+        order = np.argsort(js.log_times_ns, kind='stable')
+        logs = js.log_times_ns[order]
+        rows = np.maximum(np.searchsorted(logs, common, side='right') - 1, 0)
+        take = order[rows]
+        states = JointStateSeries(js.topic, common.copy(), common.copy(), tuple(joints),
+                                  js.position[take][:, cols], js.velocity[take][:, cols], np.zeros((common.size, 0)))
+        followers.append(replace(f, joint_states=states))
+    return replace(data, followers=tuple(followers))
 
 
 def _leader_estimate(shared: Any, common: np.ndarray, nj: int, prefix: str) -> np.ndarray | None:

@@ -194,6 +194,15 @@ def realtime_record(metadata: dict[str, Any]) -> dict[str, Any]:
     steps = int(plant.get('steps') or 0)
     if not steps:
         return {}
+    if metadata.get('plant') == 'external':  # the conductor's periods; what each follower did with them
+        try:
+            followers = json.loads(metadata.get('run_stats') or '{}').get('followers') or {}
+        except (ValueError, AttributeError):
+            followers = {}
+        counts = [followers.get(f'follower_{i + 1}') or {} for i in range(len(followers))]
+        return {'plant': 'external', 'steps': steps,
+                'skipped': [int(c.get('steps_skipped') or 0) for c in counts],
+                'watchdog_zero': [int(c.get('stale_state_steps') or 0) for c in counts]}
     late = int(plant.get('late_periods') or 0)
     return {'steps': steps, 'late_periods': late, 'late_share': late / steps,
             'centred': [int(n) for n in plant.get('centred') or ()],
@@ -477,7 +486,10 @@ def format_table(score: RunScore) -> str:
                      f'bound {number(c.bound, ".3f")} s ({within}); largest error after '
                      f'{number(c.error_after, ".3g")}')
     rt = score.realtime
-    if rt:
+    if rt.get('plant') == 'external':
+        lines.append(f'external plant: {rt["steps"]} periods; per follower, periods without a state of their own '
+                     f'{rt["skipped"]}, zero commands of the state watchdog {rt["watchdog_zero"]}')
+    elif rt:
         lines.append(f'realtime: late periods {rt["late_periods"]} of {rt["steps"]} ({100.0 * rt["late_share"]:.2f} %), '
                      f'valves centred on {", ".join(str(n) for n in rt["centred"])} steps (followers 1-'
                      f'{len(rt["centred"])}), sim time slipped {rt["slipped_steps"]} steps')
