@@ -89,6 +89,8 @@ setup(
             'hydrosync_composed = hydro_sync_nodes.nodes.composed:main',
             'hydrosync_plant = hydro_sync_nodes.nodes.plant:main',
             'hydrosync_recorder = hydro_sync_nodes.nodes.recorder:main',
+            'hydrosync_conductor = hydro_sync_nodes.nodes.conductor:main',
+            'hydrosync_hardware_sim = hydro_sync_nodes.nodes.hardware_sim:main',
         ],
     },
 )

@@ -23,6 +23,7 @@ __all__ = [
     'MSG_JOINT_STATE',
     'MSG_JOINT_TRAJECTORY',
     'MSG_MARKER_ARRAY',
+    'SIMULATED_LEAVES',
     'TOPIC_DIAGNOSTICS',
     'TOPIC_REFERENCE',
     'TOPIC_VIZ',
@@ -105,9 +106,16 @@ def step_topics(n_followers: int) -> dict[str, str]:
     return topics
 
 
-def run_topics(n_followers: int) -> dict[str, str]:
+SIMULATED_LEAVES = ('plant_state', 'plant_internals')
+"""Follower-topic leaves only a simulated plant publishes (with ``/viz/arms``): a run against an external plant
+(real arms) records none of them."""
+
+
+def run_topics(n_followers: int, plant: str = 'sim') -> dict[str, str]:
     """``{topic: message type}`` of every topic a run records (offline and distributed), in a stable order:
-    the step topics, then the markers."""
+    the step topics, then the markers; ``plant='external'``: without :data:`SIMULATED_LEAVES` and the markers."""
+    if plant == 'external':
+        return {t: m for t, m in step_topics(n_followers).items() if t.rsplit('/', 1)[-1] not in SIMULATED_LEAVES}
     return {**step_topics(n_followers), TOPIC_VIZ: MSG_MARKER_ARRAY}
 
 

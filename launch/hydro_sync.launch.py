@@ -3,7 +3,8 @@
     ros2 launch hydro_sync_nodes hydro_sync.launch.py scenario:=CONFIG.yaml [mode:=lockstep|realtime]
         [namespace:=/cell_a] [layout:=per_node|followers|control] [out:=runs/NAME]
         [recording:=direct|topics] [live_streams:=true|false] [global_topics:=absolute|namespaced]
-        [remap:='FROM:=TO FROM2:=TO2']
+        [remap:='FROM:=TO FROM2:=TO2'] [plant:=sim|external]
+        [command_interface:=joint_state|float64_multi_array]
 
 The node set (which nodes, in which processes, with which parameters) is
 ``hydro_sync_nodes.nodes.node_set.node_set``, the one `hydrosync run` starts too. The resolved
@@ -35,6 +36,10 @@ ARGUMENTS = (  # name, default (None: required), choices, description
     ('global_topics', 'absolute', ['absolute', 'namespaced'],
      'absolute: clock and diagnostics on /clock and /diagnostics, also under a namespace; namespaced: under it'),
     ('remap', '', None, 'topic remappings FROM:=TO of every node, separated by spaces (the bag keeps the contract names)'),
+    ('plant', 'sim', ['sim', 'external'],
+     'sim: the plant node simulates the arms; external: real arms speak the topics (realtime only, docs/hardware.md)'),
+    ('command_interface', 'joint_state', ['joint_state', 'float64_multi_array'],
+     'joint_state: JointState on arm_<i>/command; float64_multi_array: arm_<i>/effort_controller/commands'),
 )
 
 
@@ -50,7 +55,8 @@ def _nodes(context, *args, **kwargs):
     specs = node_set(scenario.n_followers, files, mode=value['mode'], namespace=value['namespace'],
                      layout=value['layout'], recording=value['recording'],
                      live_streams=value['live_streams'].lower() == 'true', remaps=value['remap'].split(),
-                     global_topics=value['global_topics'])
+                     global_topics=value['global_topics'], plant=value['plant'],
+                     command_interface=value['command_interface'])
     env = node_environment(files, os.environ)
     actions = [LogInfo(msg=f'hydro_sync_nodes: {scenario.name}, {len(specs)} processes, bag {files.out}')]
     for spec in specs:

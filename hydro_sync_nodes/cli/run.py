@@ -9,6 +9,7 @@ from ..contract import parse_remap
 from ..core.errors import ConfigError
 from ..engine.overrides import apply_overrides
 from ..engine.scenario import load_scenario
+from ..nodes.graph_spec import check_shape
 from ..signals import stop_on_signals
 from .common import error, progress_bar, run_exit_code, warning
 from .sim import add_compression_argument, add_namespace_argument, add_override_arguments, namespace_of, overrides, \
@@ -64,6 +65,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
                    help='remap a topic on every node (repeatable), e.g. arm_1/command:=/arm1/valve; relative names '
                         'resolve in the namespace; the bag keeps the contract names')
+    p.add_argument('--plant', choices=('sim', 'external'), default='sim',
+                   help='sim (default): the plant node simulates the arms; external: real arms, or any process that '
+                        'publishes arm_<i>/joint_states and takes the commands (no plant simulator is started; '
+                        'realtime only; see docs/hardware.md)')
+    p.add_argument('--command-interface', choices=('joint_state', 'float64_multi_array'), default='joint_state',
+                   help='joint_state (default): sensor_msgs/JointState effort on arm_<i>/command; float64_multi_array: '
+                        'std_msgs/Float64MultiArray on arm_<i>/effort_controller/commands (a ros2_control forward '
+                        'command controller; --plant external only)')
     add_compression_argument(p)
     add_override_arguments(p)
     p.add_argument('--quiet', action='store_true', help='print only the bag path (no progress bar)')
@@ -109,6 +118,10 @@ def run(args: argparse.Namespace) -> int:
             parse_remap(text)
         except ValueError as exc:
             raise ConfigError(f'--remap: {exc}') from None
+    try:
+        check_shape(args.plant, args.command_interface, args.mode)
+    except ValueError as exc:
+        raise ConfigError(f'--plant {args.plant}: {exc}') from None
     scenario = apply_overrides(load_scenario(args.config), **overrides(args))
     namespace = namespace_of(args)
     prepare_out(args.out, args.overwrite)
@@ -120,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
                                 progress=show, layout=args.layout, followers_per_process=args.followers_per_process,
                                 namespace=namespace, compression=args.compression, recording=args.recording,
                                 live_streams=args.live_streams, remaps=args.remap,
-                                global_topics=args.global_topics)
+                                global_topics=args.global_topics, plant=args.plant,
+                                command_interface=args.command_interface)
     finally:
         show.end()
     st = result.stats
@@ -132,7 +146,10 @@ def run(args: argparse.Namespace) -> int:
         where = f' under namespace {namespace}' if namespace else ''
         print(f'  scenario {scenario.name}, controller {scenario.controller.name}, {scenario.n_followers} followers, '
               f'{args.mode} on ROS domain {result.domain_id}{where}; status: {result.status}')
-        if st:
+        if st and st.get('plant') == 'external':
+            print(f'  {st.get("steps")} of {st.get("n_steps")} periods ({st.get("sim_time")} s) against the external '
+                  f'plant in {st.get("wall_time")} s; {args.command_interface} commands')
+        elif st:
             line = (f'  {st.get("steps")} of {st.get("n_steps")} steps ({st.get("sim_time")} s simulated) in '
                     f'{st.get("wall_time")} s, real-time factor {st.get("rtf")}')
             lat = st.get('latency_ms') or {}

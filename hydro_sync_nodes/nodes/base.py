@@ -21,7 +21,9 @@ Run :func:`main_for` from each node module's ``main`` (the Jazzy shutdown patter
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections import deque
@@ -39,13 +41,14 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import String
 
 from ..contract import relative, run_topics
 from ..core.errors import ConfigError
 from ..engine.scenario import Scenario, load_scenario
-from ..signals import restore_default_sigint
+from ..signals import STOP_SIGNALS, Interrupted, restore_default_sigint
 from . import graph_spec, params
 from .qos import MODES, profile, to_rclpy
 from .record_link import RecordLink
@@ -196,6 +199,13 @@ class RunNode(Node):
         if self.global_topics not in graph_spec.GLOBAL_TOPICS:
             raise ConfigError(f'{self.get_name()}: parameter global_topics must be one of '
                               f'{", ".join(graph_spec.GLOBAL_TOPICS)}, got {self.global_topics!r}')
+        self.plant: str = self.param['plant']
+        self.command_interface: str = self.param['command_interface']
+        try:
+            graph_spec.check_shape(self.plant, self.command_interface, self.mode)
+        except ValueError as exc:
+            raise ConfigError(f'{self.get_name()}: {exc}') from None
+        self.conductor = graph_spec.conductor_name(self.plant)
         self.scenario: Scenario = load_scenario(self.param['scenario'])
         gains = set(self.gain_names()) & set(given)
         if gains:
@@ -218,19 +228,22 @@ class RunNode(Node):
             self.index = number - 1
         self.record_socket: str = self.param['record_socket']
         self.recording = 'direct' if self.record_socket else 'topics'
-        self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index, self.recording)
+        shape = {'plant': self.plant, 'interface': self.command_interface}
+        self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index, self.recording, **shape)
         me = graph_spec.node_name(self.kind, self.index)
         self._bus = LOCAL_BUS
         process = LOCAL_BUS.nodes if me in LOCAL_BUS.nodes else frozenset()
-        self._local_topics = graph_spec.local_topics(self.scenario.topology, process, self.recording)
+        self._local_topics = graph_spec.local_topics(self.scenario.topology, process, self.recording, **shape)
         self._remote_subscribers = {e.topic for node, eps in graph_spec.system_endpoints(
-            self.scenario.topology, self.recording).items() if node not in process for e in eps if e.direction == 'sub'}
-        self.expected = graph_spec.expected_matches(self.scenario.topology, me, self.recording, process)
+            self.scenario.topology, self.recording, **shape).items()
+            if node not in process for e in eps if e.direction == 'sub'}
+        self.expected = graph_spec.expected_matches(self.scenario.topology, me, self.recording, process, **shape)
         self.record_link: RecordLink | None = None
         if self.recording == 'direct' and self.kind != 'recorder':
             self.record_link = RecordLink(self.record_socket, self.get_fully_qualified_name().lstrip('/'))
             LOCAL_BUS.flushers.append(self.record_link.flush)  # one send per callback, not per message
-        self._recorded_pos = {relative(t): pos for pos, t in enumerate(run_topics(self.scenario.n_followers))}
+        self._recorded_pos = {relative(t): pos for pos, t in enumerate(run_topics(self.scenario.n_followers,
+                                                                                  self.plant))}
         self._live_streams = bool(self.param.get('live_streams', False))
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
@@ -289,9 +302,10 @@ class RunNode(Node):
             return RecordedPublisher(pub, self.record_link, self._recorded_pos[topic], live)
         return pub
 
-    def subscription(self, topic: str, callback: Any, *, deadline: Any = None, liveliness: Any = None) -> Any:
+    def subscription(self, topic: str, callback: Any, *, deadline: Any = None, liveliness: Any = None,
+                     raw: bool = True) -> Any:
         """Create the declared subscription of ``topic`` (relative, as :meth:`publisher`); ``callback`` gets the
-        serialized message (bytes)."""
+        serialized message (bytes), or the message with ``raw=False``."""
         topic = relative(topic)
         e = self._declared('sub', topic)
         if topic in self._local_topics:  # its publisher is in this process: taken in-process, no DDS endpoint
@@ -302,7 +316,7 @@ class RunNode(Node):
         events = SubscriptionEventCallbacks(deadline=deadline and wrap(deadline),
                                             liveliness=liveliness and wrap(liveliness))
         sub = self.create_subscription(msg_class(e.msgtype), self.wire_name(topic), wrap(callback), self.qos(e.qos),
-                                       event_callbacks=events, raw=True)
+                                       event_callbacks=events, raw=raw)
         self._subs[topic] = sub
         return sub
 
@@ -403,7 +417,7 @@ class RunNode(Node):
             return
         name = str(st.get('node', ''))
         self.peers[name] = st
-        if name == 'plant':
+        if name == self.conductor:
             self.plant_state = str(st.get('state', ''))
             if self.plant_state in RUN_TERMINAL and self._terminal_since is None:
                 self._terminal_since = time.monotonic()
@@ -414,7 +428,7 @@ class RunNode(Node):
 
     def all_ready(self) -> list[str]:
         """Names of the nodes of this run that have not reported ready yet."""
-        names = graph_spec.node_names(self.scenario.n_followers)
+        names = graph_spec.node_names(self.scenario.n_followers, self.plant)
         return [n for n in names if n != self.get_name() and self.peers.get(n, {}).get('state', 'starting') == 'starting']
 
     @property
@@ -514,6 +528,10 @@ class RunNode(Node):
         over = self.run_over or self.recorder_closed
         return EXIT_OK if over and self.state != 'failed' else EXIT_INTERRUPTED
 
+    def on_exit(self) -> None:
+        """The process is ending, by any path (the run's end, a signal, an error); the context is still up, so the
+        node may publish a last message (a follower's zero command). Called once, before :meth:`close`."""
+
     def close(self) -> None:
         """Release what the node holds outside ROS (the recorder's bag); called once at exit."""
 
@@ -567,6 +585,32 @@ class RecordedPublisher:
         return self.pub.get_subscription_count()
 
 
+_SPIN_SLICE = 0.05  # [s]
+
+
+class _StopSignal:
+    """SIGINT and SIGTERM while nodes run: the handler only notes the signal (it may run inside a callback);
+    the spin loop raises :class:`~hydro_sync_nodes.signals.Interrupted` between two slices."""
+
+    def __init__(self) -> None:
+        self.signum = 0
+        self._old = {}
+        if threading.current_thread() is threading.main_thread():
+            self._old = {sig: signal.signal(sig, self._note) for sig in STOP_SIGNALS}
+
+    def _note(self, signum: int, _frame: object) -> None:
+        self.signum = self.signum or signum
+
+    def check(self) -> None:
+        if self.signum:
+            raise Interrupted(self.signum)
+
+    def restore(self) -> None:
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+        self._old = {}
+
+
 def main_for(cls: type[RunNode], args: list[str] | None = None) -> int:
     """Run one node until it finishes or is interrupted; returns the process exit code (``--help``: its
     parameters)."""
@@ -592,14 +636,16 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]], names: Ite
     finishes is taken off the executor at once (it handles no message after that); every
     node's endpoints go when the process ends. The exit code is the highest of the nodes' codes.
     """
-    restore_default_sigint()  # before rclpy chains its handlers to it: a parent may have left SIGINT ignored
+    restore_default_sigint()  # a parent may have left SIGINT ignored
     try:
         refuse_secure_mode()
     except ConfigError as exc:
         print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        rclpy.init(args=argv)
+        # SIGINT and SIGTERM are ours, not rclpy's: rclpy's handler shuts the context down at once, and a
+        # follower must still publish its final zero command (on_exit) before that
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - malformed --ros-args: one line, not a traceback
         text = ' '.join(str(exc).split()) or type(exc).__name__
         print(f'hydro_sync_nodes: error: bad ROS arguments: {text}', file=sys.stderr)
@@ -608,6 +654,7 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]], names: Ite
     retired: set[int] = set()
     code = EXIT_FAILURE
     executor = None
+    stop = _StopSignal()
     try:
         LOCAL_BUS.nodes = frozenset(names)
         for node in make():
@@ -619,10 +666,12 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]], names: Ite
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
-        spin_slice = 1.0 if len(nodes) == 1 else 0.05
         # rclpy 7.1.6: EventsExecutor.spin_until_future_complete without a timeout never returns
-        # (it busy-waits and runs no callback); with a timeout it works, so spin in slices.
+        # (it busy-waits and runs no callback); with a timeout it works, so spin in slices (a signal is
+        # acted on between two slices)
+        spin_slice = _SPIN_SLICE
         while rclpy.ok(context=nodes[0].context):
+            stop.check()
             pending = [node for node in nodes if not node.finished.done()]
             for n, node in enumerate(nodes):
                 if node.finished.done() and n not in retired and pending:
@@ -642,6 +691,12 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]], names: Ite
         traceback.print_exc()
         code = EXIT_FAILURE
     finally:
+        stop.restore()
+        for node in nodes:  # while the context is alive: a follower's final zero command
+            try:
+                node.on_exit()
+            except Exception:  # noqa: BLE001
+                traceback.print_exc()
         for flush in LOCAL_BUS.flushers:  # what the last callbacks queued for the recorder
             flush()
         for node in nodes:

@@ -5,7 +5,7 @@ Usage::
     python -m hydro_sync_nodes.nodes.composed follower_1 follower_2 follower_3 --ros-args -p scenario:=CONFIG ...
     python -m hydro_sync_nodes.nodes.composed plant leader follower_1 follower_2 --ros-args ...
 
-Each name (``plant``, ``leader``, ``recorder``, ``follower_<i>``) gets its node, with the same
+Each name (``plant``, ``leader``, ``recorder``, ``conductor``, ``follower_<i>``) gets its node, with the same
 name, topics, parameters and behaviour as when it runs alone (``hydro_sync_nodes.nodes.<kind>``);
 only the process is shared. A topic published by one of them and read by another goes
 in-process (:class:`~hydro_sync_nodes.nodes.base.LocalBus`: no DDS subscription, delivered
@@ -25,7 +25,7 @@ from .base import EXIT_BAD_INPUT, EXIT_OK, RunNode, run_nodes
 from .graph_spec import KINDS as NODE_KINDS
 from .params import help_text, peek_parameter, wants_help
 
-KINDS = ('leader', 'plant', 'recorder')
+KINDS = ('leader', 'plant', 'recorder', 'conductor')
 
 
 def parse_names(words: list[str]) -> list[str] | str:
@@ -36,7 +36,7 @@ def parse_names(words: list[str]) -> list[str] | str:
     for word in words:
         number = word[len('follower_'):] if word.startswith('follower_') else ''
         if word not in KINDS and not (number.isdigit() and int(number) >= 1 and str(int(number)) == number):
-            return f'unknown node name {word!r} (expected leader, plant, recorder or follower_<i>, i >= 1)'
+            return f'unknown node name {word!r} (expected leader, plant, recorder, conductor or follower_<i>, i >= 1)'
         if word in seen:
             return f'node {word} is given twice'
         seen.append(word)
@@ -57,6 +57,10 @@ def make_nodes(names: list[str]) -> Iterator[RunNode]:
             from .recorder import RecorderNode
 
             yield RecorderNode()
+        elif name == 'conductor':
+            from .conductor import ConductorNode
+
+            yield ConductorNode()
         else:
             from .follower import FollowerNode
 

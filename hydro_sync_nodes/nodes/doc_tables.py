@@ -5,7 +5,7 @@ change to the declarations, ``python -m hydro_sync_nodes.nodes.doc_tables`` prin
 """
 from __future__ import annotations
 
-from .graph_spec import DECLARATIONS
+from .graph_spec import DECLARATIONS, KINDS
 from .params import PARAMETERS
 from .qos import DEADLINE_PERIODS, MIN_DEADLINE, PROFILES
 
@@ -21,6 +21,9 @@ _USE = {
     'status_in': 'hydro_sync/node_status subscriptions',
     'diagnostics': 'diagnostics publishers (every node)',
     'diagnostics_in': 'the recorder\'s diagnostics subscription',
+    'hardware_in': 'followers\' joint_states subscriptions with an external plant',
+    'hardware_record': 'the recorder\'s joint_states subscriptions with an external plant',
+    'hardware_out': 'followers\' Float64MultiArray command publishers (what ros2_control requests)',
 }
 
 
@@ -52,7 +55,8 @@ def qos_table() -> str:
 def parameter_table() -> str:
     rows = ['| parameter | nodes | type | default | description |', '|---|---|---|---|---|']
     for p in PARAMETERS:
-        kinds = 'all' if len(p.kinds) == 4 else ', '.join(p.kinds)
+        rest = [k for k in p.kinds if k not in KINDS]
+        kinds = ', '.join(['all', *rest]) if set(KINDS) <= set(p.kinds) else ', '.join(p.kinds)
         if p.required:
             default = 'required'
         elif isinstance(p.default, bool):

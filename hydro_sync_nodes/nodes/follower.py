@@ -37,21 +37,28 @@ from typing import Any
 
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.duration import Duration
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_estimate_name, leader_joint_name
+from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_estimate_name, leader_joint_name, relative
 from ..core.controllers import CONTROLLERS
 from ..core.errors import ConfigError
 from ..core.schema import ParamSpec, schema
 from ..core.types import AgentState, LeaderSample
 from ..engine.agents import FollowerAgent, Measurement
+from ..engine.hardware import StateMap, safe_command
 from ..engine.simulate import reaching_entry
 from ..engine.step import NeighbourInbox, ReferenceInbox, command_row
 from .base import ERROR, OK, WARN, RunNode, main_for
+from .graph_spec import HARDWARE_COMMANDS
 from .wire import joint_state_wire, stamp_ns, trajectory_wire
 
 __all__ = ['FollowerNode', 'gain_descriptor', 'main']
 
 _NOTHING = np.zeros(0)
+_WATCHDOG_MIN_PERIOD = 0.001  # the state watchdog's period: the control period, at least this [s]
 _GAIN_TYPES = {'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
                'bool': ParameterType.PARAMETER_BOOL, 'str': ParameterType.PARAMETER_STRING,
                'floats': ParameterType.PARAMETER_DOUBLE_ARRAY}
@@ -129,12 +136,19 @@ class FollowerNode(RunNode):
         self._estimate_hold_reported = False
         self._shared_pending: bytes | None = None
         self.n_shared = 0
+        self._final_sent = False
+        self.run_started_at = 0.0
 
         me = self.index
+        self.external = self.plant == 'external'
         self.pub_shared = self.publisher(arm_topic(me, 'shared_state'))
-        self.pub_cmd = self.publisher(arm_topic(me, 'command'))
         self.pub_diag = self.publisher(arm_topic(me, 'controller_state'))
-        self.subscription(arm_topic(me, 'joint_states'), self._on_joint_states, liveliness=self._on_plant_liveliness)
+        if self.external:
+            self._setup_external(measured[:self.nj], measured[self.nj:])
+        else:
+            self.pub_cmd = self.publisher(arm_topic(me, 'command'))
+            self.subscription(arm_topic(me, 'joint_states'), self._on_joint_states,
+                              liveliness=self._on_plant_liveliness)
         for j in self.neighbours:
             self.subscription(arm_topic(j, 'shared_state'), lambda data, j=j: self._on_shared(j, data),
                               deadline=lambda ev, j=j: self._on_nb_deadline(j, ev))
@@ -149,6 +163,153 @@ class FollowerNode(RunNode):
         self.get_logger().info(
             f'follower {me + 1} of {sc.n_followers}: controller {sc.controller.name}, neighbours '
             f'{[j + 1 for j in self.neighbours]}, pinned {self.pinned}, {sc.neighbour_data}, {self.mode}')
+
+    # ------------------------------------------------------------------ external plant
+
+    def _setup_external(self, joints: list[str], extras: list[str]) -> None:
+        """Real arms: states by joint name in wall time, a watchdog, and only safe commands."""
+        sc = self.scenario
+        hw = sc.hardware_spec()
+        me = self.index
+        self.state_map = StateMap(joints, extras, hw)
+        self.state_timeout = hw.state_timeout
+        self.command_range = sc.command_range()
+        self.counts.update(stale_state_steps=0, stale_episodes=0, zero_commands=0, missing_joint_states=0,
+                           clamped_commands=0, nonfinite_commands=0, states_early=0)
+        self.start_time_ns = 0  # ROS system time of step 0 (the conductor's start)
+        self.last_state_at: float | None = None  # steady time of the last usable state
+        self.stale = False
+        self.last_command_k = -1
+        self.state_problem = ''
+        self._zero = np.zeros(self.agent.model.n_inputs)
+        self._no_extra = np.full(len(extras), np.nan)
+        if self.command_interface == 'float64_multi_array':
+            topic = relative(HARDWARE_COMMANDS.replace('<i>', str(me + 1)))
+            self.pub_cmd = self.publisher(topic)
+            self._cmd_msg = Float64MultiArray()
+            self._record_command = self.record_link.send if self.record_link is not None else None
+            self._command_pos = self._recorded_pos[relative(arm_topic(me, 'command'))]
+        else:
+            topic = relative(arm_topic(me, 'command'))
+            self.pub_cmd = self.publisher(topic)
+        self._hardware_pub = self._pubs[topic]  # the DDS publisher itself: the final zero is not recorded
+        # the layout the project's hardware_sim sends is read from the bytes; any other by message and name
+        self.hw_wire = joint_state_wire(self.state_map.hardware_joints, self.nj, self.nj, 0)
+        self.subscription(arm_topic(me, 'joint_states'), self._on_hardware_state)
+        period = max(self.scenario.dt, _WATCHDOG_MIN_PERIOD)
+        self._state_watchdog = self.create_timer(period, self._on_state_watchdog, clock=self.steady)
+        if math.isinf(self.command_range):
+            self.get_logger().warning('no command range (plant and actuator unbounded): commands are not clamped; '
+                                      'set hardware.command_range in the scenario')
+
+    def _step_now(self) -> int:
+        """The run's period at this moment of ROS system time (the conductor's start is step 0)."""
+        return (time.time_ns() - self.start_time_ns) // self.dt_ns
+
+    def _on_hardware_state(self, data: bytes) -> None:
+        if self.plant_state != 'running' or not self.start_time_ns or self.state in ('done', 'failed'):
+            return
+        k_now = self._step_now()
+        if k_now >= self.n_steps:
+            self._end_external()
+            return
+        w = self.hw_wire
+        if w.matches(data):
+            got: Any = (w.read(data, 'position'), w.read(data, 'velocity'), self._no_extra)
+        else:
+            try:
+                msg = deserialize_message(data, JointState)
+            except Exception:  # noqa: BLE001 - bytes that are no JointState
+                self._bad('joint_states')
+                return
+            got = self.state_map.read(msg.name, msg.position, msg.velocity)
+        if isinstance(got, str):
+            self.counts['missing_joint_states'] += 1
+            if got != self.state_problem:
+                self.state_problem = got
+                self.get_logger().error(f'{got}; no command from it (check hardware.joints in the scenario)')
+            return
+        pos, vel, extra = got
+        if not (np.isfinite(pos).all() and np.isfinite(vel).all()):
+            self.counts['bad_messages'] += 1
+            return
+        self.state_problem = ''
+        self.last_state_at = time.monotonic()
+        if self.stale:
+            self.stale = False
+            self.agent.reset()  # its integrators and adaptive gains saw no state meanwhile
+            self.get_logger().info(f'joint states again at step {k_now}; controller state reset')
+        k = max(k_now, self.next_k)
+        if k > k_now + 1:  # two states in one period already (the hardware faster than dt): not ahead of time
+            self.counts['states_early'] += 1
+            return
+        self._take_state(k, Measurement(pos, vel, extra))
+
+    def _on_state_watchdog(self) -> None:
+        """Joint states older than ``state_timeout``: command zero (valve centred) every period until they return."""
+        if self.plant_state != 'running' or not self.start_time_ns or self.state in ('done', 'failed'):
+            return
+        k_now = self._step_now()
+        if k_now >= self.n_steps:
+            self._end_external()
+            return
+        since = self.last_state_at if self.last_state_at is not None else self.run_started_at
+        if time.monotonic() - since <= self.state_timeout:
+            return
+        if not self.stale:
+            self.stale = True
+            self.counts['stale_episodes'] += 1
+            self.get_logger().error(f'no joint states for {self.state_timeout:g} s at step {k_now}: commanding '
+                                    'zero (valve centred) until they return')
+            self._stop_budget()
+            self.js_buf.clear()
+        k = max(k_now, self.last_command_k + 1)
+        self.counts['stale_state_steps'] += 1
+        self._send_command(k, self._zero)
+        self.next_k = max(self.next_k, k + 1)
+        self.progress()
+
+    def _send_command(self, k: int, u: np.ndarray, *, record: bool = True) -> None:
+        """Publish command ``u`` of step ``k`` on the command interface (external plant), clamped; zero if not
+        finite. ``record=False``: to the hardware only (the final zero after the run)."""
+        u, clamped, bad = safe_command(u, self.command_range)
+        self.counts['clamped_commands'] += clamped
+        self.counts['nonfinite_commands'] += bad
+        if bad and self.counts['nonfinite_commands'] <= 3:
+            self.get_logger().error(f'step {k}: the law gave a command that is not finite; sent zero instead')
+        if not u.any():
+            self.counts['zero_commands'] += 1
+        self._effort[:] = u
+        self.cmd_out.set_stamp(k * self.dt_ns)
+        if self.command_interface == 'float64_multi_array':
+            self._cmd_msg.data = u.tolist()
+            self.pub_cmd.publish(self._cmd_msg)
+            if record and self._record_command is not None:
+                self._record_command(self._command_pos, self.cmd_out.pack())
+        elif record:
+            self.pub_cmd.publish(self.cmd_out.pack())
+        else:
+            self._hardware_pub.publish(self.cmd_out.pack())
+        self.last_command_k = max(self.last_command_k, k)
+
+    def _end_external(self) -> None:
+        """The run's last period is over: the valve centred, and the final state reported."""
+        if self.state in ('done', 'failed'):
+            return
+        self._stop_budget()
+        self.js_buf.clear()
+        self._send_command(self.n_steps, self._zero, record=False)
+        self._report_done()
+
+    def on_exit(self) -> None:
+        if getattr(self, 'external', False) and not self._final_sent:
+            self._final_sent = True
+            try:
+                self._send_command(max(self.last_command_k + 1, 0), self._zero, record=False)
+                self._hardware_pub.wait_for_all_acked(Duration(seconds=0.5))
+                self.get_logger().info('final command: zero (valve centred)')
+            except Exception as exc:  # noqa: BLE001 - the context may be gone (a crash of the middleware)
+                print(f'follower {self.index + 1}: could not send the final zero command: {exc}', file=sys.stderr)
 
     @property
     def shared_width(self) -> int:
@@ -191,7 +352,10 @@ class FollowerNode(RunNode):
             return
         nj = self.nj
         pos, vel = w.read(data, 'position'), w.read(data, 'velocity')
-        m = Measurement(pos[:nj], vel[:nj], pos[nj:])
+        self._take_state(k, Measurement(pos[:nj], vel[:nj], pos[nj:]))
+
+    def _take_state(self, k: int, m: Measurement) -> None:
+        """The measured state of step ``k`` (``k >= next_k``, not buffered yet): share it, then step."""
         if self.estimating and self.same_step:  # from the neighbours' estimates of the previous step
             self.agent.advance_estimate(k, m, self.agent.estimator_inputs({}))
         own = self.agent.share(m, k)
@@ -210,8 +374,30 @@ class FollowerNode(RunNode):
             self.js_buf.clear()
             self.next_k = k
         self.js_buf[k] = (m, own)
-        self._try_step()
+        if self.external:
+            self._step_at_once(k)
+        else:
+            self._try_step()
         self._flush_shared()
+
+    def _step_at_once(self, k: int) -> None:
+        """External plant: step ``k`` computes on its state at once, with the freshest reference and neighbour
+        states there are (the hardware's states come in its own phase, so waiting for exact steps would
+        only skip steps)."""
+        ref = None
+        if self.pinned:
+            ref = self.references.get(k)
+            if ref is None:
+                ref = self.references.held(k)
+                if ref is None:  # no reference yet: nothing to track
+                    self.counts['steps_skipped'] += 1
+                    del self.js_buf[k]
+                    self._move_past(k)
+                    return
+                self.counts['reference_substituted'] += 1
+        nbs, substituted = self.inbox.freshest(k, self.nb_stale)
+        self.counts['neighbour_substituted'] += substituted
+        self._compute(k, self.js_buf[k], nbs, ref)
 
     def _flush_shared(self) -> None:
         if self._shared_pending is not None:
@@ -364,8 +550,11 @@ class FollowerNode(RunNode):
             self.counts['safe_state_steps'] += 1
         else:
             self._effort[:] = command_row(out.u, self._effort.shape[0])
-        self.cmd_out.set_stamp(stamp)
-        self.pub_cmd.publish(self.cmd_out.pack())  # first: the plant waits for it
+        if self.external:
+            self._send_command(k, self._effort.copy())
+        else:
+            self.cmd_out.set_stamp(stamp)
+            self.pub_cmd.publish(self.cmd_out.pack())  # first: the plant waits for it
         self._flush_shared()
         d = out.diagnostics
         self._diag[:] = [d[name] for name in self.diag_names]
@@ -390,7 +579,8 @@ class FollowerNode(RunNode):
         if self.state in ('done', 'failed'):
             return
         me = self.index
-        published = {arm_topic(me, 'shared_state'): self.n_shared, arm_topic(me, 'command'): self.steps_done,
+        commands = self.steps_done + self.counts.get('stale_state_steps', 0)  # with the watchdog's zeros
+        published = {arm_topic(me, 'shared_state'): self.n_shared, arm_topic(me, 'command'): commands,
                      arm_topic(me, 'controller_state'): self.steps_done}
         reaching = reaching_entry(self.agent.controller)
         extra = {} if reaching is None else {'reaching': reaching}
@@ -405,6 +595,9 @@ class FollowerNode(RunNode):
 
     def on_plant_status(self, st: dict[str, Any]) -> None:
         if st.get('state') == 'running':
+            if self.external and not self.start_time_ns:
+                self.start_time_ns = int(st.get('start_time_ns') or 0)
+                self.run_started_at = time.monotonic()
             self.progress()
         elif self.run_over:
             self._report_done()
@@ -423,6 +616,12 @@ class FollowerNode(RunNode):
         if self._estimate_hold_reported:
             level = ERROR
             message += '; leader estimate stale: arm held (valve centred)'
+        if self.external and self.stale:
+            level = ERROR
+            message += f'; no joint states for over {self.state_timeout:g} s: commanding zero (valve centred)'
+        elif self.external and self.state_problem:
+            level = ERROR
+            message += f'; {self.state_problem}'
         if safe:
             message += '; leader lost: safe state (valve centred)'
         elif self.leader_lost_at is not None:

@@ -17,11 +17,19 @@ Topic templates are relative ROS names (``arm_<i>/command``), resolved in the no
   followers ``i`` receives from);
 - ``every``: one endpoint per follower ``i`` of the run (plant and recorder).
 
-Condition ``pinned``: the endpoint exists only if the follower is pinned to the leader (``b_i > 0``).
-Condition ``recording: topics``: the endpoint exists only when the recorder subscribes to the
-recorded topics; with direct recording (:mod:`~hydro_sync_nodes.nodes.record_link`, what
-``hydrosync run`` uses) the nodes hand it their messages over a local socket instead, and the
-topics only the recorder reads have no subscription at all.
+Conditions (``;`` between clauses, all of which must hold):
+
+- ``pinned``: the endpoint exists only if the follower is pinned to the leader (``b_i > 0``);
+- ``recording: topics``: only when the recorder subscribes to the recorded topics; with direct
+  recording (:mod:`~hydro_sync_nodes.nodes.record_link`, what ``hydrosync run`` uses) the nodes
+  hand it their messages over a local socket instead, and the topics only the recorder reads
+  have no subscription at all;
+- ``plant: sim`` / ``plant: external``: in runs with the plant simulator, or against an external
+  plant (real arms, :data:`PLANTS`): there the ``conductor`` starts, paces and ends the run, and
+  the ``hardware`` (:data:`HARDWARE`, not a node of ours) publishes the joint states and takes the
+  commands;
+- ``interface: joint_state`` / ``interface: float64_multi_array``: the followers' command interface
+  (:data:`COMMAND_INTERFACES`).
 """
 from __future__ import annotations
 
@@ -36,6 +44,7 @@ from ..contract import (
     MSG_JOINT_STATE,
     MSG_JOINT_TRAJECTORY,
     MSG_MARKER_ARRAY,
+    SIMULATED_LEAVES,
     TOPIC_CLOCK,
     TOPIC_DIAGNOSTICS,
     TOPIC_REFERENCE,
@@ -48,11 +57,16 @@ if TYPE_CHECKING:
 
 __all__ = [
     'CLOCK',
+    'COMMAND_INTERFACES',
     'DECLARATIONS',
     'DIAGNOSTICS',
     'GLOBAL_TOPICS',
+    'HARDWARE',
+    'HARDWARE_COMMANDS',
     'KINDS',
+    'MSG_FLOAT64_MULTI_ARRAY',
     'MSG_STRING',
+    'PLANTS',
     'RECORDER_ONLY',
     'RECORDING_MODES',
     'REFERENCE',
@@ -60,6 +74,8 @@ __all__ = [
     'VIZ',
     'Declaration',
     'Endpoint',
+    'check_shape',
+    'conductor_name',
     'endpoints',
     'expected_matches',
     'local_topics',
@@ -69,7 +85,18 @@ __all__ = [
     'system_endpoints',
 ]
 
-KINDS = ('leader', 'follower', 'plant', 'recorder')
+KINDS = ('leader', 'follower', 'plant', 'recorder', 'conductor')
+PLANTS = ('sim', 'external')
+"""The plant of a run (node parameter ``plant``): the project's simulator node, or external (real arms, or any
+process that speaks ``joint_states`` and the command interface)."""
+COMMAND_INTERFACES = ('joint_state', 'float64_multi_array')
+"""How followers command (node parameter ``command_interface``): ``sensor_msgs/JointState`` effort on
+``arm_<i>/command``, or ``std_msgs/Float64MultiArray`` on :data:`HARDWARE_COMMANDS` (ros2_control's forward
+command controller; external plant only)."""
+HARDWARE = 'hardware'
+"""The external plant in :func:`system_endpoints` (its endpoints count as peers; it is no node of ours)."""
+HARDWARE_COMMANDS = 'arm_<i>/effort_controller/commands'
+MSG_FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 TOPIC_NODE_STATUS = 'hydro_sync/node_status'
 """JSON start-up and shutdown states (relative name, like every topic here)."""
 MSG_STRING = 'std_msgs/msg/String'
@@ -120,6 +147,12 @@ def _leaf(leaf: str) -> str:
     return FOLLOWER_LEAVES[leaf][0]
 
 
+def _simulated_only(topic: str) -> bool:
+    """A recorded topic the recorder subscribes only with the plant simulator: what only it publishes, and the
+    joint states (an external plant's go to a subscription of their own)."""
+    return topic == VIZ or topic.rsplit('/', 1)[-1] in (*SIMULATED_LEAVES, 'joint_states')
+
+
 _VIZ_RATE = 'every round(1/(30 dt)) steps'
 _RECORDED = [(REFERENCE, MSG_JOINT_TRAJECTORY, 'one', '1/dt')] + [
     (f'arm_<i>/{leaf}', _leaf(leaf), 'every', '1/dt') for leaf in FOLLOWER_LEAVES
@@ -128,11 +161,16 @@ _RECORDED = [(REFERENCE, MSG_JOINT_TRAJECTORY, 'one', '1/dt')] + [
 DECLARATIONS: tuple[Declaration, ...] = (
     Declaration('leader', 'pub', REFERENCE, MSG_JOINT_TRAJECTORY, 'stream', 'one', '', '1/dt'),
     Declaration('leader', 'sub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
-    Declaration('follower', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream_in', 'own', '', '1/dt'),
+    Declaration('follower', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream_in', 'own', 'plant: sim', '1/dt'),
+    Declaration('follower', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'hardware_in', 'own', 'plant: external',
+                'as the hardware sends'),
     Declaration('follower', 'sub', 'arm_<j>/shared_state', MSG_JOINT_TRAJECTORY, 'stream_in', 'neighbours', '', '1/dt'),
     Declaration('follower', 'sub', REFERENCE, MSG_JOINT_TRAJECTORY, 'stream_in', 'one', 'pinned', '1/dt'),
     Declaration('follower', 'pub', 'arm_<i>/shared_state', MSG_JOINT_TRAJECTORY, 'stream', 'own', '', '1/dt'),
-    Declaration('follower', 'pub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
+    Declaration('follower', 'pub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream', 'own', 'interface: joint_state',
+                '1/dt'),
+    Declaration('follower', 'pub', HARDWARE_COMMANDS, MSG_FLOAT64_MULTI_ARRAY, 'hardware_out', 'own',
+                'interface: float64_multi_array', '1/dt'),
     Declaration('follower', 'pub', 'arm_<i>/controller_state', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
     Declaration('plant', 'sub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream_in', 'every', '', '1/dt'),
     Declaration('plant', 'pub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
@@ -140,8 +178,12 @@ DECLARATIONS: tuple[Declaration, ...] = (
     Declaration('plant', 'pub', 'arm_<i>/plant_internals', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
     Declaration('plant', 'pub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
     Declaration('plant', 'pub', VIZ, MSG_MARKER_ARRAY, 'viz', 'one', '', _VIZ_RATE),
-    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, 'recording: topics', rate)
+    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope,
+                  'recording: topics' + ('; plant: sim' if _simulated_only(topic) else ''), rate)
       for topic, msgtype, scope, rate in _RECORDED),
+    Declaration('recorder', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'hardware_record', 'every',
+                'plant: external', 'as the hardware sends'),
+    Declaration('conductor', 'pub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
     Declaration('recorder', 'sub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics_in', 'one', '', '1 Hz per node'),
     *(Declaration(kind, 'pub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics', 'one', '', '1 Hz and on change')
       for kind in KINDS),
@@ -165,7 +207,7 @@ class Endpoint:
 
 
 def node_name(kind: str, index: int | None = None) -> str:
-    """ROS node name: ``leader``, ``plant``, ``recorder`` or ``follower_<i>`` (``index`` 0-based)."""
+    """ROS node name: ``leader``, ``plant``, ``recorder``, ``conductor`` or ``follower_<i>`` (``index`` 0-based)."""
     if kind not in KINDS:
         raise ValueError(f'unknown node kind {kind!r}; expected one of {", ".join(KINDS)}')
     if kind == 'follower':
@@ -175,9 +217,40 @@ def node_name(kind: str, index: int | None = None) -> str:
     return kind
 
 
-def node_names(n_followers: int) -> list[str]:
-    """Every node of a run with ``n_followers`` followers."""
-    return ['recorder', 'plant', 'leader'] + [node_name('follower', i) for i in range(n_followers)]
+def node_names(n_followers: int, plant: str = 'sim') -> list[str]:
+    """Every node of a run with ``n_followers`` followers (``plant: external``: the conductor instead of the plant)."""
+    return ['recorder', conductor_name(plant), 'leader'] + [node_name('follower', i) for i in range(n_followers)]
+
+
+def conductor_name(plant: str = 'sim') -> str:
+    """The node that starts, paces and ends a run: the plant simulator, or the conductor with an external plant."""
+    if plant not in PLANTS:
+        raise ValueError(f'unknown plant {plant!r}; expected one of {", ".join(PLANTS)}')
+    return 'plant' if plant == 'sim' else 'conductor'
+
+
+def check_shape(plant: str, interface: str, mode: str | None = None) -> None:
+    """Refuse (``ValueError``, one line) an unknown plant or command interface, Float64MultiArray commands to the
+    plant simulator, and (``mode`` given) an external plant in lockstep mode."""
+    conductor_name(plant)
+    if interface not in COMMAND_INTERFACES:
+        raise ValueError(f'unknown command interface {interface!r}; expected one of {", ".join(COMMAND_INTERFACES)}')
+    if plant == 'sim' and interface != 'joint_state':
+        raise ValueError('the plant simulator takes joint_state commands; float64_multi_array needs an external plant')
+    if plant == 'external' and mode is not None and mode != 'realtime':
+        raise ValueError(f'an external plant runs in realtime mode only, got mode {mode}: real arms cannot wait for '
+                         'a slow step')
+
+
+def _holds(condition: str, topology: Topology, index: int | None, recording: str, plant: str, interface: str) -> bool:
+    for clause in filter(None, (c.strip() for c in condition.split(';'))):
+        key, _, value = (part.strip() for part in clause.partition(':'))
+        if key == 'pinned':
+            if not (index is not None and topology.local(index).pinned):
+                return False
+        elif {'recording': recording, 'plant': plant, 'interface': interface}[key] != value:
+            return False
+    return True
 
 
 def _recording(recording: str) -> str:
@@ -186,18 +259,16 @@ def _recording(recording: str) -> str:
     return recording
 
 
-def endpoints(kind: str, topology: Topology, index: int | None = None, recording: str = 'topics') -> list[Endpoint]:
+def endpoints(kind: str, topology: Topology, index: int | None = None, recording: str = 'topics', *,
+              plant: str = 'sim', interface: str = 'joint_state') -> list[Endpoint]:
     """Concrete endpoints of one node (``index``: 0-based follower, for followers only; ``recording``:
-    :data:`RECORDING_MODES`)."""
+    :data:`RECORDING_MODES`; ``plant``: :data:`PLANTS`; ``interface``: :data:`COMMAND_INTERFACES`)."""
     node_name(kind, index)  # validates
     _recording(recording)
+    check_shape(plant, interface)
     out = []
     for d in DECLARATIONS:
-        if d.kind != kind:
-            continue
-        if d.condition == 'recording: topics' and recording != 'topics':
-            continue
-        if d.condition == 'pinned' and not (index is not None and topology.local(index).pinned):
+        if d.kind != kind or not _holds(d.condition, topology, index, recording, plant, interface):
             continue
         if d.scope == 'one':
             topics = [d.topic]
@@ -211,11 +282,21 @@ def endpoints(kind: str, topology: Topology, index: int | None = None, recording
     return out
 
 
-def system_endpoints(topology: Topology, recording: str = 'topics') -> dict[str, list[Endpoint]]:
-    """``{node name: endpoints}`` for every node of a run."""
-    out = {name: endpoints(name, topology, recording=recording) for name in ('recorder', 'plant', 'leader')}
+def system_endpoints(topology: Topology, recording: str = 'topics', *, plant: str = 'sim',
+                     interface: str = 'joint_state') -> dict[str, list[Endpoint]]:
+    """``{node name: endpoints}`` for every node of a run; with an external plant also :data:`HARDWARE`'s (it
+    publishes every ``arm_<i>/joint_states`` and takes every command)."""
+    shape = {'plant': plant, 'interface': interface}
+    out = {name: endpoints(name, topology, recording=recording, **shape)
+           for name in ('recorder', conductor_name(plant), 'leader')}
     for i in range(topology.n):
-        out[node_name('follower', i)] = endpoints('follower', topology, i, recording)
+        out[node_name('follower', i)] = endpoints('follower', topology, i, recording, **shape)
+    if plant == 'external':
+        command = HARDWARE_COMMANDS if interface == 'float64_multi_array' else 'arm_<i>/command'
+        msgtype = MSG_FLOAT64_MULTI_ARRAY if interface == 'float64_multi_array' else MSG_JOINT_STATE
+        out[HARDWARE] = [e for i in range(topology.n) for e in (
+            Endpoint('pub', f'arm_{i + 1}/joint_states', MSG_JOINT_STATE, 'hardware_in'),
+            Endpoint('sub', command.replace('<i>', str(i + 1)), msgtype, 'hardware_out'))]
     return out
 
 
@@ -223,7 +304,8 @@ IN_PROCESS_EXCLUDED = (TOPIC_NODE_STATUS, DIAGNOSTICS)
 """Topics never delivered in-process (status data for every node and tool, always over DDS)."""
 
 
-def local_topics(topology: Topology, process: Iterable[str], recording: str = 'topics') -> frozenset[str]:
+def local_topics(topology: Topology, process: Iterable[str], recording: str = 'topics', *, plant: str = 'sim',
+                 interface: str = 'joint_state') -> frozenset[str]:
     """Topics whose every publisher is a node of ``process`` (the node names sharing one process):
     their subscribers in that process take them in-process, without a DDS subscription."""
     nodes = set(process)
@@ -231,7 +313,7 @@ def local_topics(topology: Topology, process: Iterable[str], recording: str = 't
         return frozenset()
     publishers: dict[str, set[str]] = {}
     subscribers: dict[str, set[str]] = {}
-    for node, eps in system_endpoints(topology, recording).items():
+    for node, eps in system_endpoints(topology, recording, plant=plant, interface=interface).items():
         for e in eps:
             (publishers if e.direction == 'pub' else subscribers).setdefault(e.topic, set()).add(node)
     return frozenset(t for t, pubs in publishers.items()
@@ -239,7 +321,8 @@ def local_topics(topology: Topology, process: Iterable[str], recording: str = 't
 
 
 def expected_matches(topology: Topology, name: str, recording: str = 'topics',
-                     process: Iterable[str] = ()) -> dict[tuple[str, str], int]:
+                     process: Iterable[str] = (), *, plant: str = 'sim',
+                     interface: str = 'joint_state') -> dict[tuple[str, str], int]:
     """Matched peers each explicit endpoint of node ``name`` needs before the run may start.
 
     Returns:
@@ -251,11 +334,11 @@ def expected_matches(topology: Topology, name: str, recording: str = 'topics',
         are delivered in-process: their subscriptions there are not DDS endpoints, so they are
         neither expected nor counted.
     """
-    system = system_endpoints(topology, recording)
-    if name not in system:
+    system = system_endpoints(topology, recording, plant=plant, interface=interface)
+    if name not in system or name == HARDWARE:
         raise ValueError(f'no node {name!r} in this run')
     nodes = set(process) | {name}
-    local = local_topics(topology, nodes, recording)
+    local = local_topics(topology, nodes, recording, plant=plant, interface=interface)
     subs: dict[str, int] = {}
     pubs: dict[str, int] = {}
     for node, eps in system.items():

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..contract import normalize_namespace, parse_remap
+from .graph_spec import check_shape
 
 if TYPE_CHECKING:
     from ..engine.scenario import Scenario
@@ -41,22 +42,24 @@ RECORDINGS = ('direct', 'topics')
 over a local socket from each node (the nodes share a machine), or by subscribing to them."""
 
 
-def process_groups(n_followers: int, layout: str = 'per_node', followers_per_process: int = 1) -> list[list[str]]:
+def process_groups(n_followers: int, layout: str = 'per_node', followers_per_process: int = 1,
+                   plant: str = 'sim') -> list[list[str]]:
     """The node names of each process of a run (``followers_per_process`` groups the followers of
-    ``per_node``, K consecutive ones to a process)."""
+    ``per_node``, K consecutive ones to a process; ``plant='external'``: the conductor in the plant's place)."""
     if layout not in LAYOUTS:
         raise ValueError(f'unknown layout {layout!r}; expected one of {", ".join(LAYOUTS)}')
     per = int(followers_per_process)
     if per < 1:
         raise ValueError(f'followers_per_process must be >= 1, got {followers_per_process}')
     followers = [f'follower_{i + 1}' for i in range(n_followers)]
+    head = 'plant' if plant == 'sim' else 'conductor'
     if layout == 'control':
         if per != 1:
             raise ValueError('followers_per_process applies to the per_node layout only')
-        return [['recorder'], ['plant', 'leader', *followers]]
+        return [['recorder'], [head, 'leader', *followers]]
     if layout == 'followers':
         per = max(n_followers, 1)
-    return [['recorder'], ['plant'], ['leader']] + [followers[a:a + per] for a in range(0, n_followers, per)]
+    return [['recorder'], [head], ['leader']] + [followers[a:a + per] for a in range(0, n_followers, per)]
 
 
 def process_name(names: Sequence[str]) -> str:
@@ -64,7 +67,7 @@ def process_name(names: Sequence[str]) -> str:
     ``followers_<a>-<b>`` for consecutive followers; ``control`` for the plant with others."""
     if len(names) == 1:
         return names[0]
-    if 'plant' in names:
+    if 'plant' in names or 'conductor' in names:
         return 'control'
     numbers = [int(n.split('_')[1]) for n in names if n.startswith('follower_')]
     if len(numbers) == len(names) and numbers == list(range(numbers[0], numbers[0] + len(numbers))):
@@ -218,6 +221,8 @@ def node_set(
     node_params: Mapping[str, Mapping[str, Any]] | None = None,
     remaps: Sequence[str] = (),
     global_topics: str = 'absolute',
+    plant: str = 'sim',
+    command_interface: str = 'joint_state',
 ) -> list[ProcessSpec]:
     """The processes of a run, in start order (recorder first).
 
@@ -229,12 +234,17 @@ def node_set(
     number; ``node_params`` adds parameters per node kind (``{'plant': {'max_catchup': 3}}``);
     ``remaps`` (``FROM:=TO`` each, :func:`~hydro_sync_nodes.contract.parse_remap`) reach every node;
     ``global_topics='namespaced'`` keeps ``clock`` and ``diagnostics`` under the namespace (default: on
-    ``/clock`` and ``/diagnostics``, :data:`~hydro_sync_nodes.nodes.graph_spec.GLOBAL_TOPICS`).
+    ``/clock`` and ``/diagnostics``, :data:`~hydro_sync_nodes.nodes.graph_spec.GLOBAL_TOPICS`);
+    ``plant='external'`` runs against real arms (the conductor instead of the plant, realtime only) and
+    ``command_interface`` chooses how the followers command them
+    (:data:`~hydro_sync_nodes.nodes.graph_spec.COMMAND_INTERFACES`).
 
     Raises:
-        ValueError: an unknown layout, a bad namespace or remap, or parameters of one process's node
-            kinds that disagree (``-p`` reaches every node of a process).
+        ValueError: an unknown layout, plant or command interface, an external plant in lockstep mode, a
+            bad namespace or remap, or parameters of one process's node kinds that disagree (``-p``
+            reaches every node of a process).
     """
+    check_shape(plant, command_interface, mode)
     ns = normalize_namespace(namespace)
     pairs = tuple(parse_remap(text) for text in remaps)
     if recording not in RECORDINGS:
@@ -245,16 +255,21 @@ def node_set(
         raise ValueError(f'unknown global_topics {global_topics!r}; expected absolute or namespaced')
     if global_topics != 'absolute':
         common['global_topics'] = global_topics
+    if plant != 'sim':
+        common['plant'] = plant
+    if command_interface != 'joint_state':
+        common['command_interface'] = command_interface
     if recording == 'direct':
         common['record_socket'] = record_socket(files)
     own: dict[str, dict[str, Any]] = {'recorder': {'out': str(files.out), 'compression': compression},
-                                      'plant': {'status_file': str(files.status_file)}}
+                                      'plant': {'status_file': str(files.status_file)},
+                                      'conductor': {'status_file': str(files.status_file)}}
     if live_streams:
         for kind in ('plant', 'follower'):
             own.setdefault(kind, {})['live_streams'] = True
     extra = node_params or {}
     out = []
-    for names in process_groups(n_followers, layout, followers_per_process):
+    for names in process_groups(n_followers, layout, followers_per_process, plant):
         kinds = list(dict.fromkeys(name.split('_')[0] for name in names))
         merged = dict(common)
         if len(names) == 1 and kinds == ['follower']:

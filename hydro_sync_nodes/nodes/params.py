@@ -40,10 +40,10 @@ class ParamDecl:
     description: str
 
 
-_ALL = ('leader', 'follower', 'plant', 'recorder')
+_ALL = ('leader', 'follower', 'plant', 'recorder', 'conductor')
 
 PARAMETERS: tuple[ParamDecl, ...] = (
-    ParamDecl(_ALL, 'scenario', 'string', '', True,
+    ParamDecl((*_ALL, 'hardware_sim'), 'scenario', 'string', '', True,
               'path of the resolved scenario YAML of the run (every node loads the same file)'),
     ParamDecl(_ALL, 'mode', 'string', 'lockstep', False,
               'clock mode: lockstep (deterministic, as fast as possible) or realtime (plant on a wall-clock timer)'),
@@ -63,6 +63,14 @@ PARAMETERS: tuple[ParamDecl, ...] = (
               'absolute: clock and diagnostics on /clock and /diagnostics, outside any namespace (where '
               'use_sim_time nodes and diagnostic aggregators listen; the plant publishes its clock under the '
               'namespace too, for its own leader); namespaced: both under the namespace only'),
+    ParamDecl(_ALL, 'plant', 'string', 'sim', False,
+              'sim: the plant node simulates the arms and conducts the run; external: real arms (or any process '
+              'that speaks joint_states and the command interface), and the conductor starts, paces and ends the '
+              'run (realtime only)'),
+    ParamDecl((*_ALL, 'hardware_sim'), 'command_interface', 'string', 'joint_state', False,
+              'joint_state: sensor_msgs/JointState effort on arm_<i>/command; float64_multi_array: '
+              'std_msgs/Float64MultiArray on arm_<i>/effort_controller/commands (ros2_control forward command '
+              'controller; external plant only)'),
     ParamDecl(('follower', 'plant'), 'live_streams', 'bool', False, False,
               'direct recording: publish the topics only the recorder reads (plant_state, plant_internals, '
               'controller_state) on DDS as well, for live tools'),
@@ -76,7 +84,7 @@ PARAMETERS: tuple[ParamDecl, ...] = (
               'safe state: valve centred, u = 0 [s]'),
     ParamDecl(('leader',), 'lookahead_steps', 'integer', 1, False,
               'publish the reference of step k + lookahead_steps as soon as /clock reaches t_k [steps]'),
-    ParamDecl(('plant',), 'status_file', 'string', '', False,
+    ParamDecl(('plant', 'conductor'), 'status_file', 'string', '', False,
               'if set, a JSON file rewritten about 4 times a second with progress and counts'),
     ParamDecl(('plant',), 'recorder_window', 'integer', 0, False,
               'lockstep: the plant never gets more than this many steps ahead of the recorder; 0: 2048 with '
@@ -85,6 +93,14 @@ PARAMETERS: tuple[ParamDecl, ...] = (
     ParamDecl(('plant',), 'max_catchup', 'integer', 5, False,
               'realtime: most steps integrated in one timer tick to catch up with wall time; beyond that '
               'sim time slips [steps]'),
+    ParamDecl(('hardware_sim',), 'silence', 'string', '', False,
+              'stop the joint_states of some arms for a while, as a failed sensor would: ARM:FROM:TO (s after '
+              'the first step; TO empty: for good), several separated by commas, e.g. 2:5.0:7.5'),
+    ParamDecl(('hardware_sim',), 'run_for', 'double', 0.0, False,
+              'exit after this long [s]; 0: until stopped (Ctrl-C, SIGTERM)'),
+    ParamDecl(('hardware_sim',), 'report_file', 'string', '', False,
+              'if set, a JSON file rewritten every 0.1 s and at exit: commands received per arm, the last one '
+              'and its arrival (steady clock, ns), steps integrated'),
     ParamDecl(('recorder',), 'out', 'string', '', True,
               'bag directory to create (must not exist)'),
     ParamDecl(('recorder',), 'chunk_size', 'integer', 65536, False,
@@ -102,6 +118,9 @@ KIND_SUMMARIES = {
                 'pinned, the reference; publishes its command',
     'plant': "every follower's simulated arm, clock and the viz/arms markers; starts and ends the run",
     'recorder': 'records every contract topic and diagnostics into the rosbag2/MCAP bag of the run',
+    'conductor': 'with an external plant: starts the run, publishes its clock in wall time and ends it',
+    'hardware_sim': 'three simulated arms on their own, as real arms behind ros2_control would be: joint_states '
+                    'in wall time, commands on the chosen interface; no part of a run',
 }
 """One line per node kind, for ``--help``."""
 
@@ -149,7 +168,10 @@ def help_text(kinds: list[str], prog: str) -> str:
     need = ' '.join(f'-p {p.name}:={example(p)}' for p in required)
     lines = [f'usage: {prog} {names}--ros-args {need} [-p NAME:=VALUE ...] [-r __ns:=/NAMESPACE]', '']
     if composed:
-        lines += ['Runs several nodes of a run in one process; NODE is leader, plant, recorder or follower_<i>.', '']
+        lines += ['Runs several nodes of a run in one process; NODE is leader, plant, recorder, conductor or '
+                  'follower_<i>.', '']
+    elif kinds[0] == 'hardware_sim':
+        lines += [f'hydro_sync_nodes hardware_sim: {KIND_SUMMARIES[kinds[0]]}.', '']
     else:
         lines += [f'The {kinds[0]} node of a hydro_sync_nodes run: {KIND_SUMMARIES[kinds[0]]}.', '']
     lines += ['Parameters (read-only; `ros2 param list` and `get` see them):']
@@ -159,8 +181,12 @@ def help_text(kinds: list[str], prog: str) -> str:
         default = 'required' if p.required else (str(p.default).lower() if isinstance(p.default, bool)
                                                  else repr(p.default))
         lines.append(f'  {p.name:<{width}}  {p.type:<7}  {default:<10}  {p.description}')
-    lines += ['', 'Every node of a run needs the same scenario file and mode; `hydrosync run` and '
-              '`ros2 launch hydro_sync_nodes hydro_sync.launch.py` start them all.']
+    if kinds == ['hardware_sim']:
+        lines += ['', 'Beside it, `hydrosync run CONFIG --plant external --mode realtime` runs the leader and the '
+                  'followers against its arms (docs/hardware.md).']
+    else:
+        lines += ['', 'Every node of a run needs the same scenario file and mode; `hydrosync run` and '
+                  '`ros2 launch hydro_sync_nodes hydro_sync.launch.py` start them all.']
     return '\n'.join(lines)
 
 

@@ -103,6 +103,12 @@ PROFILES: dict[str, QosSpec] = {
     # diagnostics: what diagnostic_updater offers (reliable, volatile, depth 10), so standard tools match
     'diagnostics': QosSpec('reliable', 'keep_last', 10, 'volatile', None, 'automatic', None),
     'diagnostics_in': QosSpec('reliable', 'keep_last', 100, 'volatile', None, 'automatic', None),
+    # an external plant's joint_states, as the followers and the recorder request them: best effort matches a
+    # reliable or best-effort publisher (joint_state_broadcaster offers reliable), no deadline or lease asked
+    'hardware_in': QosSpec('best_effort', 'keep_last', CONTROL_DEPTH, 'volatile', None, 'automatic', None),
+    'hardware_record': QosSpec('best_effort', 'keep_last', STREAM_DEPTH, 'volatile', None, 'automatic', None),
+    # commands to an external plant: what a ros2_control forward command controller requests (system default)
+    'hardware_out': QosSpec('reliable', 'keep_last', CONTROL_DEPTH, 'volatile', None, 'automatic', None),
 }
 """Named profiles. ``deadline`` of the ``stream*`` profiles is filled per mode by :func:`profile`."""
 

@@ -80,12 +80,15 @@ class RecorderNode(RunNode):
         self._bag_open = True
         # provisional record, in the file at once: a recorder killed later leaves the run's config in the bag
         provisional = run_metadata(sc, 'distributed')
-        provisional.update(status='unknown: the recorder did not close the bag', mode=self.mode)
+        provisional.update(status='unknown: the recorder did not close the bag', mode=self.mode, **self._shape())
         self.bag.set_metadata(METADATA_NAME, provisional)
         self.bag.flush()
-        self.topics = list(run_topics(sc.n_followers).items())
+        self.topics = list(run_topics(sc.n_followers, self.plant).items())
         self.counts = [0] * len(self.topics)
-        self._per_step = [topic != TOPIC_VIZ for topic, _ in self.topics]
+        external = self.plant == 'external'
+        # an external plant's joint_states come at the hardware's rate, not one per step
+        self._per_step = [topic != TOPIC_VIZ and not (external and _is_joint_states(topic)) for topic, _ in self.topics]
+        self.start_time_ns = 0  # external plant: ROS system time of step 0 (from the conductor)
         self._write = self.bag.write
         self._bag_lock = threading.Lock()  # the link's reader thread writes too
         self._plant_topics = {f'/arm_{i + 1}/plant_state' for i in range(sc.n_followers)} | {TOPIC_VIZ}
@@ -98,12 +101,16 @@ class RecorderNode(RunNode):
             stamp = marker_array_stamp_ns if topic == TOPIC_VIZ else stamp_ns
             self._cids.append(cid)
             self._stamps.append(stamp)
-            if self.recording == 'topics':
+            if external and _is_joint_states(topic):  # from the hardware, over DDS with either recording
+                self.subscription(topic, partial(self._on_hardware_message, cid, pos))
+            elif self.recording == 'topics':
                 live = partial(self._on_liveliness, topic in self._plant_topics, topic)
                 self.subscription(topic, partial(self._on_message, cid, pos, stamp), liveliness=live)
         recorded = {topic for topic, _ in self.topics}
         self._published_by = {node: ['/' + e.topic for e in eps if e.direction == 'pub' and '/' + e.topic in recorded]
-                              for node, eps in graph_spec.system_endpoints(sc.topology, self.recording).items()}
+                              for node, eps in graph_spec.system_endpoints(
+                                  sc.topology, self.recording, plant=self.plant,
+                                  interface=self.command_interface).items()}
         self.n_bad_frames = 0
         self._server: RecordServer | None = None
         if self.recording == 'direct':
@@ -123,7 +130,7 @@ class RecorderNode(RunNode):
         self.n_diagnostics = 0
         self._latest = 0
         prefix = ns.lstrip('/') + '/' if ns else ''
-        self._own_statuses = {prefix + n for n in graph_spec.node_names(sc.n_followers)}
+        self._own_statuses = {prefix + n for n in graph_spec.node_names(sc.n_followers, self.plant)}
         self._typestore = jazzy_typestore()
         self.n_foreign_diagnostics = 0
         self._diag_states: dict[str, str] = {}  # status name -> the state its last recorded diagnostics gave
@@ -186,6 +193,26 @@ class RecorderNode(RunNode):
         self._latest = stamp if stamp > self._latest else self._latest
         self._written_since_flush = True
 
+    def _on_hardware_message(self, cid: int, pos: int, data: bytes) -> None:
+        """An external plant's ``joint_states`` (stamped by the hardware's clock): logged at its arrival in the
+        run's time (ROS system time since step 0), and only while the run is on."""
+        if not self.start_time_ns or self.run_over or not self._bag_open:
+            return
+        log = time.time_ns() - self.start_time_ns
+        if log < 0:
+            return
+        self.counts[pos] += 1
+        with self._bag_lock:
+            self._write(cid, log, data)
+        self._latest = log if log > self._latest else self._latest
+        self._written_since_flush = True
+
+    def _shape(self) -> dict[str, str]:
+        """The metadata keys of a run against an external plant (none for a simulated one)."""
+        if self.plant == 'sim':
+            return {}
+        return {'plant': self.plant, 'command_interface': self.command_interface}
+
     def _on_frames(self, frames: list[tuple[int, bytes]]) -> None:
         """Messages from the nodes' record links (the reader thread), written in one call."""
         n_topics = len(self.topics)
@@ -240,7 +267,7 @@ class RecorderNode(RunNode):
 
     def _topics_of(self, name: str) -> list[str] | None:
         """The recorded topics node ``name`` publishes (the plant: one stands for all), ``None`` if not ours."""
-        if name == 'plant':
+        if name == 'plant' and self.plant == 'sim':
             return ['/arm_1/plant_state']
         return self._published_by.get(name)
 
@@ -344,7 +371,7 @@ class RecorderNode(RunNode):
 
     def _all_reported(self) -> bool:
         """Every other node sent its final state, or (a follower) its publishers lost liveliness."""
-        for name in graph_spec.node_names(self.scenario.n_followers):
+        for name in graph_spec.node_names(self.scenario.n_followers, self.plant):
             if name == 'recorder' or self.peers.get(name, {}).get('state') in ('done', 'failed', *RUN_TERMINAL):
                 continue
             if name.startswith('follower_') and f'/arm_{name.split("_")[1]}/command' in self._dead_topics:
@@ -378,7 +405,7 @@ class RecorderNode(RunNode):
     # ------------------------------------------------------------------ closing
 
     def _compose_status(self) -> str:
-        plant = self.peers.get('plant', {})
+        plant = self.peers.get(self.conductor, {})
         pstate = plant.get('state')
         if self.reason:
             status = self.reason
@@ -409,14 +436,15 @@ class RecorderNode(RunNode):
         md = run_metadata(self.scenario, 'distributed')
         md['status'] = status
         md['mode'] = self.mode
-        plant = {k: v for k, v in self.peers.get('plant', {}).items()
+        md.update(self._shape())
+        plant = {k: v for k, v in self.peers.get(self.conductor, {}).items()
                  if k not in ('node', 'state', 'status', 'faults', 'published')}
         followers = {name: st.get('counts') for name, st in sorted(self.peers.items())
                      if name.startswith('follower_') and st.get('counts') is not None}
         stats = {'plant': plant, 'followers': followers,
                  'recorded': {topic: n for (topic, _), n in zip(self.topics, self.counts)}}
         md['run_stats'] = json.dumps(stats, sort_keys=True)
-        md['faults'] = json.dumps(self.peers.get('plant', {}).get('faults', []))
+        md['faults'] = json.dumps(self.peers.get(self.conductor, {}).get('faults', []))
         reaching = [self.peers.get(f'follower_{i + 1}', {}).get('reaching') for i in range(self.scenario.n_followers)]
         sc = self.scenario
         estimate = None if self._watch is None else estimate_record(
@@ -453,6 +481,8 @@ class RecorderNode(RunNode):
         self.finish(EXIT_OK if not self.reason.startswith('failed: the recorder') else EXIT_FAILURE)
 
     def on_plant_status(self, st: dict[str, Any]) -> None:
+        if st.get('state') == 'running' and not self.start_time_ns:
+            self.start_time_ns = int(st.get('start_time_ns') or 0)
         if st.get('state') == 'running' and not self._run_seen:
             self._run_seen = True
             self._last_message = time.monotonic()
@@ -492,6 +522,10 @@ class RecorderNode(RunNode):
 
     def code_after_run(self) -> int:
         return EXIT_FAILURE if self.state == 'failed' else EXIT_OK
+
+
+def _is_joint_states(topic: str) -> bool:
+    return topic.rsplit('/', 1)[-1] == 'joint_states'
 
 
 def _ack_timeout() -> Any:

@@ -391,6 +391,8 @@ def run_system(
     live_streams: bool = False,
     remaps: Sequence[str] = (),
     global_topics: str = 'absolute',
+    plant: str = 'sim',
+    command_interface: str = 'joint_state',
 ) -> RunResult:
     """Run ``scenario`` on the distributed system and record its bag at ``out``.
 
@@ -422,6 +424,10 @@ def run_system(
         live_streams: with direct recording, publish the topics only the recorder reads on DDS too.
         remaps: topic remappings ``FROM:=TO`` passed to every node (``-r``); the bag keeps the contract names.
         global_topics: ``'absolute'`` (``/clock`` and ``/diagnostics`` outside the namespace) or ``'namespaced'``.
+        plant: ``'sim'`` (the plant node) or ``'external'``: real arms, or any process that publishes
+            ``arm_<i>/joint_states`` and takes the commands; the conductor paces the run in wall time
+            (realtime only; the run starts once that process's topics are matched).
+        command_interface: ``'joint_state'`` or ``'float64_multi_array'`` (external plant only).
 
     Returns:
         The :class:`RunResult`. A ``KeyboardInterrupt`` (Ctrl-C) stops every process (the
@@ -438,7 +444,10 @@ def run_system(
     out = Path(out).absolute()
     if out.exists():
         raise FileExistsError(f'{out} exists already')
-    groups = process_groups(scenario.n_followers, layout, followers_per_process)
+    from .graph_spec import check_shape
+
+    check_shape(plant, command_interface, mode)
+    groups = process_groups(scenario.n_followers, layout, followers_per_process, plant)
     prefixes = {name: list(words) for name, words in (launch_prefix or {}).items()}
     unknown = sorted(set(prefixes) - {process_name(g) for g in groups})
     if unknown:
@@ -456,7 +465,7 @@ def run_system(
                      followers_per_process=followers_per_process, startup_timeout=startup_timeout,
                      stall_timeout=stall_timeout, compression=compression, recording=recording,
                      live_streams=live_streams, node_params=node_params, remaps=remaps,
-                     global_topics=global_topics)
+                     global_topics=global_topics, plant=plant, command_interface=command_interface)
     domain = free_domain_id() if domain_id is None else int(domain_id)
     env = ros_env(domain, profiles=files.profiles, discovery_range=discovery_range, udp_only=udp_only)
     limit = default_timeout(scenario, mode, startup_timeout) if timeout is None else float(timeout)

@@ -148,23 +148,30 @@ def _run_with_standins(tmp_path, repo, values):
     return json.loads(proc.stdout)
 
 
-@pytest.mark.parametrize(('layout', 'namespace', 'remap'), [('per_node', '', ''),
-                                                      ('control', '/cell_a', 'leader/reference:=setpoint a:=/b')])
-def test_the_launch_file_starts_the_node_set_of_hydrosync_run(kit, tmp_path, repo, layout, namespace, remap):
+_EXTERNAL = {'mode': 'realtime', 'plant': 'external', 'command_interface': 'float64_multi_array'}
+
+
+@pytest.mark.parametrize(('layout', 'namespace', 'remap', 'shape'), [
+    ('per_node', '', '', {}),
+    ('control', '/cell_a', 'leader/reference:=setpoint a:=/b', {}),
+    ('per_node', '/rig', '', _EXTERNAL),
+])
+def test_the_launch_file_starts_the_node_set_of_hydrosync_run(kit, tmp_path, repo, layout, namespace, remap, shape):
     placed = 'namespaced' if namespace else 'absolute'
     sc = kit.scenario('s0_step_disturbances.yaml', duration=0.1)
     config = tmp_path / 'sc.yaml'
     config.write_text(sc.resolved_yaml())
     got = _run_with_standins(tmp_path, repo, {'scenario': str(config), 'out': str(tmp_path / 'bag'),
                                               'namespace': namespace, 'layout': layout, 'remap': remap,
-                                              'global_topics': placed})
+                                              'global_topics': placed, **shape})
     assert set(got['declared']) == {'scenario', 'mode', 'namespace', 'layout', 'out', 'recording', 'live_streams',
-                                    'global_topics', 'remap'}
+                                    'global_topics', 'remap', 'plant', 'command_interface'}
     assert 'default_value' not in got['declared']['scenario']  # required
     assert got['declared']['mode']['choices'] == ['lockstep', 'realtime']
+    assert got['declared']['plant']['choices'] == ['sim', 'external']
     files = prepare_run(sc, tmp_path / 'expected')
     expected = node_set(sc.n_followers, files, namespace=namespace, layout=layout, remaps=remap.split(),
-                        global_topics=placed)
+                        global_topics=placed, **shape)
     assert len(got['nodes']) == len(expected)
     for node, spec in zip(got['nodes'], expected, strict=True):
         assert node['package'] == 'hydro_sync_nodes' and node['executable'] == spec.executable

@@ -11,18 +11,18 @@ import pytest
 
 from hydro_sync_nodes.core.controllers.ftsmc import FtsmcParams
 from hydro_sync_nodes.core.schema import schema
-from hydro_sync_nodes.nodes import params
+from hydro_sync_nodes.nodes import graph_spec, params
 from hydro_sync_nodes.nodes.system import ProcessGroup, free_domain_id, node_command, ros_env
 
 BIN = Path(sys.executable).parent
 
 
-@pytest.mark.parametrize('kind', ['leader', 'follower', 'plant', 'recorder', 'composed'])
+@pytest.mark.parametrize('kind', ['leader', 'follower', 'plant', 'recorder', 'conductor', 'hardware_sim', 'composed'])
 def test_help_prints_the_parameters_of_the_table(kind):
     proc = subprocess.run([str(BIN / f'hydrosync_{kind}'), '--help'], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stderr == '', proc.stderr
     assert proc.stdout.startswith(f'usage: hydrosync_{kind} ')
-    kinds = params.KIND_SUMMARIES if kind == 'composed' else [kind]
+    kinds = graph_spec.KINDS if kind == 'composed' else [kind]
     for p in params.PARAMETERS:
         if any(k in p.kinds for k in kinds) and not (kind == 'composed' and p.name == 'follower'):
             line = next(line for line in proc.stdout.splitlines() if line.split()[:1] == [p.name])
