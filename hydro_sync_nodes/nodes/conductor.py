@@ -9,9 +9,10 @@ The conductor takes the plant node's other role:
    and the followers number the states they receive by it;
 2. it publishes ``clock`` (t_k = k dt, on a steady-clock timer at 1/dt), which paces the leader;
 3. after the last period it waits for every follower's final state (at most ``stall_timeout``) and
-   ends the run ``completed``, or ``degraded: ...`` with what the followers report: periods
-   without fresh joint states (their watchdogs commanded zero), states lacking a mapped joint,
-   commands clamped or not finite, steps skipped.
+   ends the run ``completed``, or ``degraded: ...`` with what the followers report: more periods
+   without a command than the scenario's ``realtime.late_tolerance`` (the hardware held the last
+   one), periods without fresh joint states (their watchdogs commanded zero), states lacking a
+   mapped joint, commands clamped or not finite.
 
 It runs in ``realtime`` mode only (the hardware's time cannot wait for a slow step).
 """
@@ -35,9 +36,17 @@ __all__ = ['ConductorNode', 'follower_faults', 'main']
 _STATUS_PERIOD = 0.25
 
 
-def follower_faults(number: int, counts: dict[str, Any], dt: float, state_timeout: float) -> list[str]:
-    """The ``faults`` lines of one follower's final counts in a run against an external plant."""
+def follower_faults(number: int, counts: dict[str, Any], dt: float, state_timeout: float, n_steps: int,
+                    late_tolerance: float) -> list[str]:
+    """The ``faults`` lines of one follower's final counts in a run against an external plant: periods it did not
+    command beyond ``late_tolerance`` (the hardware then holds the last command), watchdog episodes, states
+    lacking a mapped joint, commands clamped or not finite."""
     out = []
+    commanded = int(counts.get('computed', 0)) + int(counts.get('stale_state_steps', 0))
+    missed = max(0, n_steps - commanded)
+    if missed > late_tolerance * n_steps:
+        out.append(f'follower {number}: no command in {missed} of {n_steps} periods ({100.0 * missed / n_steps:.1f} %, '
+                   f'tolerance {100.0 * late_tolerance:g} %); it got {int(counts.get("states", 0))} joint states')
     stale = int(counts.get('stale_state_steps', 0))
     if stale:
         out.append(f'follower {number}: no fresh joint states for {stale * dt:.3f} s in '
@@ -139,7 +148,9 @@ class ConductorNode(RunNode):
         for i, st in enumerate(finals):
             if st.get('state') == 'failed':
                 faults.append(f'follower {i + 1} failed: {st.get("reason", "")}')
-            faults += follower_faults(i + 1, st.get('counts') or {}, self.scenario.dt, hw.state_timeout)
+            faults += follower_faults(i + 1, {**(st.get('counts') or {}), 'computed': st.get('steps', 0)},
+                                      self.scenario.dt, hw.state_timeout, self.n_steps,
+                                      self.scenario.realtime.late_tolerance)
         self.faults = faults
         failed = any(st.get('state') == 'failed' for st in finals)
         self._end_run('failed' if failed else 'completed',

@@ -175,7 +175,9 @@ class FollowerNode(RunNode):
         self.state_timeout = hw.state_timeout
         self.command_range = sc.command_range()
         self.counts.update(stale_state_steps=0, stale_episodes=0, zero_commands=0, missing_joint_states=0,
-                           clamped_commands=0, nonfinite_commands=0, states_early=0)
+                           clamped_commands=0, nonfinite_commands=0, states_early=0, states=0)
+        self._last_state_k = -1  # the step and steady time [ns] of the last state taken
+        self._last_state_ns = 0
         self.start_time_ns = 0  # ROS system time of step 0 (the conductor's start)
         self.last_state_at: float | None = None  # steady time of the last usable state
         self.stale = False
@@ -239,11 +241,28 @@ class FollowerNode(RunNode):
             self.stale = False
             self.agent.reset()  # its integrators and adaptive gains saw no state meanwhile
             self.get_logger().info(f'joint states again at step {k_now}; controller state reset')
-        k = max(k_now, self.next_k)
-        if k > k_now + 1:  # two states in one period already (the hardware faster than dt): not ahead of time
+        k = self._state_step(k_now)
+        if k is None:  # the hardware faster than dt: not more than a period ahead of time
             self.counts['states_early'] += 1
             return
+        self.counts['states'] += 1
         self._take_state(k, Measurement(pos, vel, extra))
+
+    def _state_step(self, k_now: int) -> int | None:
+        """The step of a state arriving in period ``k_now``: the step after the previous state's, by the time
+        between them (a state sent every dt gets the next step whatever its phase against the run's periods), kept
+        within a period of wall time; ``None`` for a state more than a period ahead."""
+        now = time.monotonic_ns()
+        if self._last_state_k < 0:
+            k = k_now
+        else:
+            k = self._last_state_k + max(1, round((now - self._last_state_ns) / self.dt_ns))
+            k = min(max(k, k_now - 1), k_now + 1)
+        k = max(k, self.next_k)
+        if k > k_now + 1:
+            return None
+        self._last_state_k, self._last_state_ns = k, now
+        return k
 
     def _on_state_watchdog(self) -> None:
         """Joint states older than ``state_timeout``: command zero (valve centred) every period until they return."""

@@ -114,6 +114,18 @@ def test_the_node_set_of_an_external_run(kit, tmp_path):
         node_set(3, files, mode='lockstep', plant='external')
 
 
+def test_a_follower_that_did_not_command_its_periods_degrades_the_run():
+    from hydro_sync_nodes.nodes.conductor import follower_faults
+
+    assert follower_faults(2, {'computed': 396, 'states': 398}, 0.005, 0.1, 400, 0.01) == []
+    lines = follower_faults(2, {'computed': 300, 'states': 310}, 0.005, 0.1, 400, 0.01)
+    assert lines == ['follower 2: no command in 100 of 400 periods (25.0 %, tolerance 1 %); it got 310 joint states']
+    lines = follower_faults(1, {'computed': 300, 'stale_state_steps': 100, 'stale_episodes': 1, 'zero_commands': 100,
+                                'clamped_commands': 4}, 0.005, 0.1, 400, 0.01)
+    assert lines == ['follower 1: no fresh joint states for 0.500 s in 1 episode(s) (older than 0.1 s): zero commands '
+                     '(100)', 'follower 1: 4 commands clamped to the command range']
+
+
 def test_silence_is_parsed():
     assert parse_silence('2:5.0:7.5, 1:1', 3) == [(1, 5.0, 7.5), (0, 1.0, float('inf'))]
     for bad in ('4:1:2', '2:x:3', '2:3:1', '2'):
@@ -128,7 +140,11 @@ def _external_run(kit, tmp_path: Path, interface: str, *, duration: float, silen
                   on_started=None, launch_prefix=None):
     """A realtime run against hardware_sim, an independent process on the same domain (started first, stopped
     after the run); returns the scenario, the run's result and hardware_sim's report."""
-    sc = kit.scenario('s0_step_disturbances.yaml', duration=duration,
+    # 200 Hz control (the plant integrating at 1 kHz, 5 sub-steps); hardware_sim is Python on a timer beside six
+    # other processes on 2 cores, so its states come irregularly now and then: up to 10 % of the periods
+    # without a command of their own still complete the run (a follower cannot command without a state)
+    sc = kit.scenario('s0_step_disturbances.yaml', duration=duration, dt=0.005, integrator__substeps=5,
+                      realtime={'late_tolerance': 0.1},
                       hardware=hardware if hardware is not None else {'state_timeout': STATE_TIMEOUT})
     config = tmp_path / 'hardware.yaml'
     config.write_text(sc.resolved_yaml())
@@ -213,7 +229,7 @@ calls = [0]
 original = follower.FollowerNode._compute
 def failing(self, *args):
     calls[0] += 1
-    if calls[0] == 400:
+    if calls[0] == 200:
         raise RuntimeError('injected fault in the control step')
     return original(self, *args)
 follower.FollowerNode._compute = failing
@@ -239,7 +255,7 @@ def test_every_exit_path_of_a_follower_sends_a_final_zero_command(kit, tmp_path)
                     st = json.loads((run_dir / 'status.json').read_text())
                 except (OSError, ValueError):
                     st = {}
-                if st.get('state') == 'running' and st.get('steps', 0) >= 600:
+                if st.get('state') == 'running' and st.get('steps', 0) >= 150:
                     break
                 time.sleep(0.02)
             for name, sig in (('follower_2', signal.SIGINT), ('follower_3', signal.SIGTERM)):
