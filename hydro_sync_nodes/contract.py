@@ -16,6 +16,7 @@ import re
 from collections.abc import Iterable
 
 __all__ = [
+    'ACTUATOR_LEAF',
     'CONTRACT_VERSION',
     'LEADER_ESTIMATE',
     'METADATA_NAME',
@@ -41,9 +42,11 @@ __all__ = [
     'step_topics',
 ]
 
-CONTRACT_VERSION = '3'
+CONTRACT_VERSION = '4'
 """Version of the bag contract: 2 added ``/viz/arms`` and topics under a run's namespace; 3 added the
-follower's leader estimate to ``shared_state`` (:func:`leader_estimate_name`) in runs with leader estimators."""
+follower's leader estimate to ``shared_state`` (:func:`leader_estimate_name`) in runs with leader estimators;
+4 moved the measured actuator states (chamber pressures) out of ``joint_states``, which now holds the joints
+only, to ``actuator_states`` (:data:`ACTUATOR_LEAF`). Bags of earlier versions still read."""
 METADATA_NAME = 'hydro_sync'
 """Name of the MCAP metadata record holding the resolved config (YAML) and package versions."""
 
@@ -63,7 +66,9 @@ only, so it is not part of :func:`run_topics`."""
 
 # leaf name -> (message type, one-line meaning). Field use is documented in interfaces_doc/topics.md.
 FOLLOWER_LEAVES: dict[str, tuple[str, str]] = {
-    'joint_states': (MSG_JOINT_STATE, 'measured joint positions/velocities the follower controller sees'),
+    'joint_states': (MSG_JOINT_STATE, 'measured joint positions/velocities the follower controller sees (joints only)'),
+    'actuator_states': (MSG_JOINT_STATE, 'measured actuator states beside the joints (chamber pressures), '
+                                         'name[k] -> position[k]; only where the plant has them'),
     'shared_state': (MSG_JOINT_TRAJECTORY, 'state a follower shares with its graph neighbours'),
     'command': (MSG_JOINT_STATE, 'controller output u in effort, stamped with the state it was computed from'),
     'controller_state': (MSG_JOINT_STATE, 'named controller diagnostics (name[k] -> position[k])'),
@@ -93,16 +98,21 @@ def parse_arm_topic(topic: str) -> tuple[int, str] | None:
     return int(number) - 1, leaf
 
 
-def follower_topics(index: int) -> dict[str, str]:
-    """``{topic: message type}`` of one follower."""
-    return {arm_topic(index, leaf): msgtype for leaf, (msgtype, _) in FOLLOWER_LEAVES.items()}
+ACTUATOR_LEAF = 'actuator_states'
+"""The follower leaf of the measured actuator states: in runs whose plant has some (``Plant.extra_names``), else absent."""
 
 
-def step_topics(n_followers: int) -> dict[str, str]:
+def follower_topics(index: int, actuators: bool = False) -> dict[str, str]:
+    """``{topic: message type}`` of one follower (``actuators``: its plant has actuator states to measure)."""
+    return {arm_topic(index, leaf): msgtype for leaf, (msgtype, _) in FOLLOWER_LEAVES.items()
+            if actuators or leaf != ACTUATOR_LEAF}
+
+
+def step_topics(n_followers: int, actuators: bool = False) -> dict[str, str]:
     """``{topic: message type}`` of the topics with one message per control step, in a stable order."""
     topics = {TOPIC_REFERENCE: MSG_JOINT_TRAJECTORY}
     for i in range(n_followers):
-        topics.update(follower_topics(i))
+        topics.update(follower_topics(i, actuators))
     return topics
 
 
@@ -111,12 +121,13 @@ SIMULATED_LEAVES = ('plant_state', 'plant_internals')
 (real arms) records none of them."""
 
 
-def run_topics(n_followers: int, plant: str = 'sim') -> dict[str, str]:
+def run_topics(n_followers: int, plant: str = 'sim', actuators: bool = False) -> dict[str, str]:
     """``{topic: message type}`` of every topic a run records (offline and distributed), in a stable order:
-    the step topics, then the markers; ``plant='external'``: without :data:`SIMULATED_LEAVES` and the markers."""
+    the step topics, then the markers; ``plant='external'``: without :data:`SIMULATED_LEAVES`, the markers and
+    ``actuator_states`` (an external plant's actuator states come in its joint_states, by name)."""
     if plant == 'external':
         return {t: m for t, m in step_topics(n_followers).items() if t.rsplit('/', 1)[-1] not in SIMULATED_LEAVES}
-    return {**step_topics(n_followers), TOPIC_VIZ: MSG_MARKER_ARRAY}
+    return {**step_topics(n_followers, actuators), TOPIC_VIZ: MSG_MARKER_ARRAY}
 
 
 _NAME_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')

@@ -20,7 +20,8 @@ def test_topic_table_matches_contract():
         expected[f'/arm_<i>/{leaf}'] = msgtype
     expected[contract.TOPIC_VIZ] = contract.MSG_MARKER_ARRAY
     assert _documented_topics() == expected
-    assert set(contract.run_topics(1)) == {t.replace('<i>', '1') for t in expected}
+    assert set(contract.run_topics(1, actuators=True)) == {t.replace('<i>', '1') for t in expected}
+    assert set(contract.run_topics(1)) == {t.replace('<i>', '1') for t in expected} - {'/arm_1/actuator_states'}
 
 
 def test_every_topic_has_a_field_section():

@@ -2,10 +2,11 @@
 
 Every row k of the run becomes one message on each contract topic, stamped ``t_k`` (header stamp,
 MCAP log time and publish time alike; sim time from 0), written in the order a live system
-publishes them: ``/leader/reference``, then for each follower ``joint_states``, ``shared_state``,
-``command``, ``controller_state``, ``plant_state``, ``plant_internals``. Field use is the one of
-``interfaces_doc/topics.md`` (``joint_states`` carries the joints, then the measured extra states
-with NaN velocity); :mod:`hydro_sync_nodes.bag.reader` is the inverse. ``RunLog.extra`` is not
+publishes them: ``/leader/reference``, then for each follower ``joint_states``, ``actuator_states``
+(only where the plant has measured actuator states), ``shared_state``, ``command``,
+``controller_state``, ``plant_state``, ``plant_internals``. Field use is the one of
+``interfaces_doc/topics.md`` (``joint_states`` carries the joints only; the measured extra states
+go to ``actuator_states``, name[k] -> position[k]); :mod:`hydro_sync_nodes.bag.reader` is the inverse. ``RunLog.extra`` is not
 written (it is not part of the contract). Every :func:`~hydro_sync_nodes.engine.viz.viz_every`-th
 step also gets the ``/viz/arms`` markers of the true joint positions, after that step's other
 messages, as the plant node publishes them (:mod:`hydro_sync_nodes.bag.markers`).
@@ -24,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hydro_sync_nodes.contract import (
+    ACTUATOR_LEAF,
     FOLLOWER_LEAVES,
     METADATA_NAME,
     MSG_JOINT_TRAJECTORY,
@@ -103,21 +105,16 @@ def _validate(log: RunLog, rows: int) -> None:
             _check(f'follower {i} {field}', getattr(f, field), rows, width)
 
 
-FOLLOWER_ORDER = ('joint_states', 'shared_state', 'command', 'controller_state', 'plant_state', 'plant_internals')
-"""Publish order of one follower's topics within a step."""
+FOLLOWER_ORDER = ('joint_states', 'actuator_states', 'shared_state', 'command', 'controller_state', 'plant_state',
+                  'plant_internals')
+"""Publish order of one follower's topics within a step (``actuator_states`` only where the plant has some)."""
 
 
 def _follower_encoders(i: int, f: FollowerLog, dt_ns: int) -> dict[str, Callable[[NDArray[np.int64], slice], EncodedBatch]]:
     joints = [joint_name(i, j) for j in f.joint_names]
-    measured = joints + [joint_name(i, e) for e in f.extra_names]
+    extras = [joint_name(i, e) for e in f.extra_names]
     inputs = [joint_name(i, u) for u in f.input_names]
     diag, internal = list(f.diagnostic_names), list(f.internal_names)
-    n_extra = len(f.extra_names)
-
-    def joint_states(s: NDArray[np.int64], b: slice) -> EncodedBatch:
-        position = np.hstack((f.measured_position[b], f.measured_extra[b]))
-        velocity = np.hstack((f.measured_velocity[b], np.full((s.shape[0], n_extra), np.nan)))
-        return encode_joint_state_batch(s, measured, position=position, velocity=velocity)
 
     def shared_state(s: NDArray[np.int64], b: slice) -> EncodedBatch:
         if f.leader_estimate_position is None:
@@ -129,8 +126,10 @@ def _follower_encoders(i: int, f: FollowerLog, dt_ns: int) -> dict[str, Callable
             velocities=np.hstack((f.measured_velocity[b], f.leader_estimate_velocity[b])),
             time_from_start_ns=f.leader_estimate_age[b] * dt_ns)
 
-    return {
-        'joint_states': joint_states,
+    encoders = {
+        'joint_states': lambda s, b: encode_joint_state_batch(s, joints, position=f.measured_position[b],
+                                                              velocity=f.measured_velocity[b]),
+        'actuator_states': lambda s, b: encode_joint_state_batch(s, extras, position=f.measured_extra[b]),
         'shared_state': shared_state,
         'command': lambda s, b: encode_joint_state_batch(s, inputs, effort=f.command[b]),
         'controller_state': lambda s, b: encode_joint_state_batch(s, diag, position=f.diagnostics[b]),
@@ -138,6 +137,9 @@ def _follower_encoders(i: int, f: FollowerLog, dt_ns: int) -> dict[str, Callable
             s, joints, position=f.true_position[b], velocity=f.true_velocity[b], effort=f.applied_input[b]),
         'plant_internals': lambda s, b: encode_joint_state_batch(s, internal, position=f.internals[b]),
     }
+    if not extras:
+        del encoders[ACTUATOR_LEAF]
+    return encoders
 
 
 def run_messages(
@@ -158,7 +160,8 @@ def run_messages(
     )]
     for i, f in enumerate(log.followers):
         encoders = _follower_encoders(i, f, seconds_to_ns(log.dt))
-        out.extend((arm_topic(i, leaf), FOLLOWER_LEAVES[leaf][0], encoders[leaf]) for leaf in FOLLOWER_ORDER)
+        out.extend((arm_topic(i, leaf), FOLLOWER_LEAVES[leaf][0], encoders[leaf]) for leaf in FOLLOWER_ORDER
+                   if leaf in encoders)
     return out
 
 

@@ -116,7 +116,11 @@ class TrajectorySeries:
 
 @dataclass(frozen=True)
 class FollowerData:
-    """The six topics of follower ``index`` (0-based; topics ``/arm_<index + 1>/...``)."""
+    """The topics of follower ``index`` (0-based; topics ``/arm_<index + 1>/...``).
+
+    ``actuator_states`` is empty where the plant has no measured actuator states, and in bags of contract
+    3 and earlier (their ``joint_states`` carry those states after the joints): use :meth:`extras`.
+    """
 
     index: int
     joint_states: JointStateSeries
@@ -125,6 +129,16 @@ class FollowerData:
     controller_state: JointStateSeries
     plant_state: JointStateSeries
     plant_internals: JointStateSeries
+    actuator_states: JointStateSeries | None = None
+
+    def extras(self, n_joints: int) -> tuple[tuple[str, ...], NDArray[np.float64]]:
+        """Names (as recorded) and (K, n) values of the measured actuator states: from ``actuator_states``, or
+        (contract <= 3) from ``joint_states`` after its first ``n_joints`` names."""
+        a = self.actuator_states
+        if a is not None and a.stamps_ns.size:
+            return a.names, a.position
+        js = self.joint_states
+        return js.names[n_joints:], js.position[:, n_joints:]
 
 
 @dataclass(frozen=True)
@@ -167,6 +181,8 @@ class RunData:
         for f in self.followers:
             series += [f.joint_states, f.shared_state, f.command, f.controller_state, f.plant_state,
                        f.plant_internals]
+            if f.actuator_states is not None and f.actuator_states.stamps_ns.size:
+                series.append(f.actuator_states)
         for s in series:
             if not np.array_equal(s.stamps_ns, stamps):
                 msg = f'{s.topic} does not have the stamps of {TOPIC_REFERENCE}; the topics share no time base.'
@@ -210,15 +226,16 @@ def _follower_log(f: FollowerData, dt_ns: int) -> FollowerLog:
     if tuple(_strip(prefix, n) for n in js.names[:nj]) != joints:
         msg = f'{js.topic} names do not start with the joints of {f.shared_state.topic}.'
         raise BagFormatError(msg)
+    extra_names, extra = f.extras(nj)
     return FollowerLog(
         joint_names=joints,
         input_names=tuple(_strip(prefix, n) for n in f.command.names),
         diagnostic_names=f.controller_state.names,
         internal_names=f.plant_internals.names,
-        extra_names=tuple(_strip(prefix, n) for n in js.names[nj:]),
+        extra_names=tuple(_strip(prefix, n) for n in extra_names),
         measured_position=js.position[:, :nj],
         measured_velocity=js.velocity[:, :nj],
-        measured_extra=js.position[:, nj:],
+        measured_extra=extra,
         command=f.command.effort,
         diagnostics=f.controller_state.position,
         true_position=f.plant_state.position,
@@ -355,9 +372,11 @@ def _required_topics(channels: dict[str, str], path: Path, namespace: str) -> tu
     return n, required
 
 
-OPTIONAL_LEAVES = ('plant_state', 'plant_internals', 'controller_state')
+OPTIONAL_LEAVES = ('plant_state', 'plant_internals', 'controller_state', 'actuator_states')
 """Follower topics a bag may lack: a recording of real arms has no plant (its states are the measured
-``joint_states``), and a live recording without ``--live-streams`` no ``controller_state``; read as empty."""
+``joint_states``), a live recording without ``--live-streams`` no ``controller_state``, and a run whose
+plant has no actuator states to measure (or a bag of contract 3 and earlier) no ``actuator_states``; read
+as empty."""
 
 
 class _ContractTopics:
@@ -466,6 +485,7 @@ def read_run(path: Path | str, *, allow_truncated: bool = False) -> RunData:
             controller_state=js(arm_topic(i, 'controller_state')),
             plant_state=js(arm_topic(i, 'plant_state')),
             plant_internals=js(arm_topic(i, 'plant_internals')),
+            actuator_states=js(arm_topic(i, 'actuator_states')),
         )
         for i in range(n)
     )

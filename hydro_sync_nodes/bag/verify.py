@@ -16,6 +16,7 @@ import numpy as np
 from mcap.opcode import Opcode
 
 from hydro_sync_nodes.contract import (
+    ACTUATOR_LEAF,
     FOLLOWER_LEAVES,
     METADATA_NAME,
     MSG_JOINT_STATE,
@@ -435,7 +436,9 @@ def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems,
     for space, bases in sorted(by_space.items()):
         arms = sorted({parsed[0] for t in bases if (parsed := parse_arm_topic(t))})
         followers = arms[-1] + 1 if arms else 1
-        leaves = [leaf for leaf in FOLLOWER_LEAVES if not (external and leaf in SIMULATED_LEAVES)]
+        # actuator_states only where a follower's plant has measured actuator states
+        leaves = [leaf for leaf in FOLLOWER_LEAVES if not (external and leaf in SIMULATED_LEAVES)
+                  and leaf != ACTUATOR_LEAF]
         required = [TOPIC_REFERENCE] + [arm_topic(i, leaf) for i in range(followers) for leaf in leaves]
         missing = [space + t for t in required if t not in bases]
         if missing and source is None:

@@ -27,8 +27,8 @@ class FollowerLog:
         measured_position, measured_velocity: (K, n_joints), what ``/arm_<i>/joint_states`` carries
             (and ``/arm_<i>/shared_state``: a follower shares its measured position and velocity, and its
             leader estimate where it has one).
-        measured_extra: (K, n_extra), measured extra states, appended in ``joint_states`` as
-            named entries ``arm_<i>/<extra name>`` with the value in ``position`` and NaN velocity.
+        measured_extra: (K, n_extra), measured extra states, ``/arm_<i>/actuator_states`` (named
+            ``arm_<i>/<extra name>``, the value in ``position``).
         command: (K, n_inputs), controller output u (``/arm_<i>/command`` effort).
         diagnostics: (K, n_diag).
         true_position, true_velocity: (K, n_joints), ``/arm_<i>/plant_state``.

@@ -228,7 +228,8 @@ class RunNode(Node):
             self.index = number - 1
         self.record_socket: str = self.param['record_socket']
         self.recording = 'direct' if self.record_socket else 'topics'
-        shape = {'plant': self.plant, 'interface': self.command_interface}
+        self.actuators = self.plant == 'sim' and bool(self.scenario.nominal_plant(0).extra_names)
+        shape = {'plant': self.plant, 'interface': self.command_interface, 'actuators': self.actuators}
         self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index, self.recording, **shape)
         me = graph_spec.node_name(self.kind, self.index)
         self._bus = LOCAL_BUS
@@ -243,7 +244,7 @@ class RunNode(Node):
             self.record_link = RecordLink(self.record_socket, self.get_fully_qualified_name().lstrip('/'))
             LOCAL_BUS.flushers.append(self.record_link.flush)  # one send per callback, not per message
         self._recorded_pos = {relative(t): pos for pos, t in enumerate(run_topics(self.scenario.n_followers,
-                                                                                  self.plant))}
+                                                                                  self.plant, self.actuators))}
         self._live_streams = bool(self.param.get('live_streams', False))
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}

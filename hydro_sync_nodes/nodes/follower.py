@@ -1,6 +1,7 @@
 """Follower node: one follower's controller, a thin adapter around :class:`~hydro_sync_nodes.engine.agents.FollowerAgent`.
 
-Subscribes ``/arm_<i>/joint_states``, the ``/arm_<j>/shared_state`` of its graph neighbours j
+Subscribes ``/arm_<i>/joint_states`` (and ``/arm_<i>/actuator_states`` where the plant has measured actuator
+states), the ``/arm_<j>/shared_state`` of its graph neighbours j
 only, and ``/leader/reference`` only if pinned; publishes ``/arm_<i>/shared_state``,
 ``/arm_<i>/command`` and ``/arm_<i>/controller_state``. Messages are read and written as
 fixed-layout CDR bytes (:mod:`hydro_sync_nodes.nodes.wire`), so values pass bit for bit.
@@ -42,7 +43,8 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..contract import TOPIC_REFERENCE, arm_topic, joint_name, leader_estimate_name, leader_joint_name, relative
+from ..contract import (ACTUATOR_LEAF, TOPIC_REFERENCE, arm_topic, joint_name, leader_estimate_name,
+                        leader_joint_name, relative)
 from ..core.controllers import CONTROLLERS
 from ..core.errors import ConfigError
 from ..core.schema import ParamSpec, schema
@@ -107,7 +109,8 @@ class FollowerNode(RunNode):
             value = getattr(ctrl.params, spec.name)
             self.declare_parameter(spec.name, list(value) if spec.kind == 'floats' else value, gain_descriptor(spec))
 
-        self.js_in = joint_state_wire(measured, len(measured), len(measured), 0)
+        self.js_in = joint_state_wire(joints, nj, nj, 0)
+        self.as_in = joint_state_wire(measured[nj:], len(measured) - nj, 0, 0)  # actuators: the measured extras
         self.estimating = self.agent.estimator is not None
         # position and velocity only: the measured ones, and the leader estimate's where there is one
         self.shared_out = trajectory_wire(self._shared_names(i, model.joint_names), self.shared_width, self.shared_width, 0)
@@ -137,6 +140,8 @@ class FollowerNode(RunNode):
         self._shared_pending: bytes | None = None
         self.n_shared = 0
         self._final_sent = False
+        self._joints_in: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # actuators: halves of a state, by step
+        self._extras_in: dict[int, np.ndarray] = {}
         self.run_started_at = 0.0
 
         me = self.index
@@ -149,6 +154,8 @@ class FollowerNode(RunNode):
             self.pub_cmd = self.publisher(arm_topic(me, 'command'))
             self.subscription(arm_topic(me, 'joint_states'), self._on_joint_states,
                               liveliness=self._on_plant_liveliness)
+            if self.actuators:  # a step's state is its joint_states and its actuator_states, joined by stamp
+                self.subscription(arm_topic(me, ACTUATOR_LEAF), self._on_actuator_states)
         for j in self.neighbours:
             self.subscription(arm_topic(j, 'shared_state'), lambda data, j=j: self._on_shared(j, data),
                               deadline=lambda ev, j=j: self._on_nb_deadline(j, ev))
@@ -369,9 +376,33 @@ class FollowerNode(RunNode):
             return
         if k < self.next_k or k in self.js_buf:
             return
-        nj = self.nj
         pos, vel = w.read(data, 'position'), w.read(data, 'velocity')
-        self._take_state(k, Measurement(pos[:nj], vel[:nj], pos[nj:]))
+        if not self.actuators:
+            self._take_state(k, Measurement(pos, vel, _NOTHING))
+            return
+        self._joints_in[k] = (pos, vel)
+        self._join(k)
+
+    def _on_actuator_states(self, data: bytes) -> None:
+        w = self.as_in
+        k = self._step_of(data)
+        if k < 0 or not w.matches(data):
+            self._bad('actuator_states')
+            return
+        if k < self.next_k or k in self.js_buf:
+            return
+        self._extras_in[k] = w.read(data, 'position')
+        self._join(k)
+
+    def _join(self, k: int) -> None:
+        """Step ``k``'s state once both its joint_states and its actuator_states are in (DDS orders neither)."""
+        if k in self._joints_in and k in self._extras_in:
+            pos, vel = self._joints_in.pop(k)
+            extra = self._extras_in.pop(k)
+            for buf in (self._joints_in, self._extras_in):  # what a skipped step left
+                for old in [s for s in buf if s < k]:
+                    del buf[old]
+            self._take_state(k, Measurement(pos, vel, extra))
 
     def _take_state(self, k: int, m: Measurement) -> None:
         """The measured state of step ``k`` (``k >= next_k``, not buffered yet): share it, then step."""

@@ -29,7 +29,9 @@ Conditions (``;`` between clauses, all of which must hold):
   the ``hardware`` (:data:`HARDWARE`, not a node of ours) publishes the joint states and takes the
   commands;
 - ``interface: joint_state`` / ``interface: float64_multi_array``: the followers' command interface
-  (:data:`COMMAND_INTERFACES`).
+  (:data:`COMMAND_INTERFACES`);
+- ``actuators``: the plant has measured actuator states (chamber pressures), so ``actuator_states``
+  flows beside ``joint_states``.
 """
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from ..contract import (
+    ACTUATOR_LEAF,
     FOLLOWER_LEAVES,
     MSG_CLOCK,
     MSG_DIAGNOSTIC_ARRAY,
@@ -150,7 +153,12 @@ def _leaf(leaf: str) -> str:
 def _simulated_only(topic: str) -> bool:
     """A recorded topic the recorder subscribes only with the plant simulator: what only it publishes, and the
     joint states (an external plant's go to a subscription of their own)."""
-    return topic == VIZ or topic.rsplit('/', 1)[-1] in (*SIMULATED_LEAVES, 'joint_states')
+    return topic == VIZ or topic.rsplit('/', 1)[-1] in (*SIMULATED_LEAVES, 'joint_states', ACTUATOR_LEAF)
+
+
+def _record_condition(topic: str) -> str:
+    condition = 'recording: topics' + ('; plant: sim' if _simulated_only(topic) else '')
+    return condition + ('; actuators' if topic.endswith(ACTUATOR_LEAF) else '')
 
 
 _VIZ_RATE = 'every round(1/(30 dt)) steps'
@@ -164,6 +172,8 @@ DECLARATIONS: tuple[Declaration, ...] = (
     Declaration('follower', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream_in', 'own', 'plant: sim', '1/dt'),
     Declaration('follower', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'hardware_in', 'own', 'plant: external',
                 'as the hardware sends'),
+    Declaration('follower', 'sub', f'arm_<i>/{ACTUATOR_LEAF}', MSG_JOINT_STATE, 'stream_in', 'own',
+                'plant: sim; actuators', '1/dt'),
     Declaration('follower', 'sub', 'arm_<j>/shared_state', MSG_JOINT_TRAJECTORY, 'stream_in', 'neighbours', '', '1/dt'),
     Declaration('follower', 'sub', REFERENCE, MSG_JOINT_TRAJECTORY, 'stream_in', 'one', 'pinned', '1/dt'),
     Declaration('follower', 'pub', 'arm_<i>/shared_state', MSG_JOINT_TRAJECTORY, 'stream', 'own', '', '1/dt'),
@@ -174,12 +184,12 @@ DECLARATIONS: tuple[Declaration, ...] = (
     Declaration('follower', 'pub', 'arm_<i>/controller_state', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
     Declaration('plant', 'sub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream_in', 'every', '', '1/dt'),
     Declaration('plant', 'pub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
+    Declaration('plant', 'pub', f'arm_<i>/{ACTUATOR_LEAF}', MSG_JOINT_STATE, 'stream', 'every', 'actuators', '1/dt'),
     Declaration('plant', 'pub', 'arm_<i>/plant_state', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
     Declaration('plant', 'pub', 'arm_<i>/plant_internals', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
     Declaration('plant', 'pub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
     Declaration('plant', 'pub', VIZ, MSG_MARKER_ARRAY, 'viz', 'one', '', _VIZ_RATE),
-    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope,
-                  'recording: topics' + ('; plant: sim' if _simulated_only(topic) else ''), rate)
+    *(Declaration('recorder', 'sub', topic, msgtype, 'record', scope, _record_condition(topic), rate)
       for topic, msgtype, scope, rate in _RECORDED),
     Declaration('recorder', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'hardware_record', 'every',
                 'plant: external', 'as the hardware sends'),
@@ -242,11 +252,15 @@ def check_shape(plant: str, interface: str, mode: str | None = None) -> None:
                          'a slow step')
 
 
-def _holds(condition: str, topology: Topology, index: int | None, recording: str, plant: str, interface: str) -> bool:
+def _holds(condition: str, topology: Topology, index: int | None, recording: str, plant: str, interface: str,
+           actuators: bool) -> bool:
     for clause in filter(None, (c.strip() for c in condition.split(';'))):
         key, _, value = (part.strip() for part in clause.partition(':'))
         if key == 'pinned':
             if not (index is not None and topology.local(index).pinned):
+                return False
+        elif key == 'actuators':
+            if not actuators:
                 return False
         elif {'recording': recording, 'plant': plant, 'interface': interface}[key] != value:
             return False
@@ -260,15 +274,16 @@ def _recording(recording: str) -> str:
 
 
 def endpoints(kind: str, topology: Topology, index: int | None = None, recording: str = 'topics', *,
-              plant: str = 'sim', interface: str = 'joint_state') -> list[Endpoint]:
+              plant: str = 'sim', interface: str = 'joint_state', actuators: bool = False) -> list[Endpoint]:
     """Concrete endpoints of one node (``index``: 0-based follower, for followers only; ``recording``:
-    :data:`RECORDING_MODES`; ``plant``: :data:`PLANTS`; ``interface``: :data:`COMMAND_INTERFACES`)."""
+    :data:`RECORDING_MODES`; ``plant``: :data:`PLANTS`; ``interface``: :data:`COMMAND_INTERFACES`;
+    ``actuators``: the plant has measured actuator states)."""
     node_name(kind, index)  # validates
     _recording(recording)
     check_shape(plant, interface)
     out = []
     for d in DECLARATIONS:
-        if d.kind != kind or not _holds(d.condition, topology, index, recording, plant, interface):
+        if d.kind != kind or not _holds(d.condition, topology, index, recording, plant, interface, actuators):
             continue
         if d.scope == 'one':
             topics = [d.topic]
@@ -283,10 +298,10 @@ def endpoints(kind: str, topology: Topology, index: int | None = None, recording
 
 
 def system_endpoints(topology: Topology, recording: str = 'topics', *, plant: str = 'sim',
-                     interface: str = 'joint_state') -> dict[str, list[Endpoint]]:
+                     interface: str = 'joint_state', actuators: bool = False) -> dict[str, list[Endpoint]]:
     """``{node name: endpoints}`` for every node of a run; with an external plant also :data:`HARDWARE`'s (it
     publishes every ``arm_<i>/joint_states`` and takes every command)."""
-    shape = {'plant': plant, 'interface': interface}
+    shape = {'plant': plant, 'interface': interface, 'actuators': actuators}
     out = {name: endpoints(name, topology, recording=recording, **shape)
            for name in ('recorder', conductor_name(plant), 'leader')}
     for i in range(topology.n):
@@ -305,7 +320,7 @@ IN_PROCESS_EXCLUDED = (TOPIC_NODE_STATUS, DIAGNOSTICS)
 
 
 def local_topics(topology: Topology, process: Iterable[str], recording: str = 'topics', *, plant: str = 'sim',
-                 interface: str = 'joint_state') -> frozenset[str]:
+                 interface: str = 'joint_state', actuators: bool = False) -> frozenset[str]:
     """Topics whose every publisher is a node of ``process`` (the node names sharing one process):
     their subscribers in that process take them in-process, without a DDS subscription."""
     nodes = set(process)
@@ -313,7 +328,8 @@ def local_topics(topology: Topology, process: Iterable[str], recording: str = 't
         return frozenset()
     publishers: dict[str, set[str]] = {}
     subscribers: dict[str, set[str]] = {}
-    for node, eps in system_endpoints(topology, recording, plant=plant, interface=interface).items():
+    for node, eps in system_endpoints(topology, recording, plant=plant, interface=interface,
+                                      actuators=actuators).items():
         for e in eps:
             (publishers if e.direction == 'pub' else subscribers).setdefault(e.topic, set()).add(node)
     return frozenset(t for t, pubs in publishers.items()
@@ -322,7 +338,7 @@ def local_topics(topology: Topology, process: Iterable[str], recording: str = 't
 
 def expected_matches(topology: Topology, name: str, recording: str = 'topics',
                      process: Iterable[str] = (), *, plant: str = 'sim',
-                     interface: str = 'joint_state') -> dict[tuple[str, str], int]:
+                     interface: str = 'joint_state', actuators: bool = False) -> dict[tuple[str, str], int]:
     """Matched peers each explicit endpoint of node ``name`` needs before the run may start.
 
     Returns:
@@ -334,11 +350,11 @@ def expected_matches(topology: Topology, name: str, recording: str = 'topics',
         are delivered in-process: their subscriptions there are not DDS endpoints, so they are
         neither expected nor counted.
     """
-    system = system_endpoints(topology, recording, plant=plant, interface=interface)
+    system = system_endpoints(topology, recording, plant=plant, interface=interface, actuators=actuators)
     if name not in system or name == HARDWARE:
         raise ValueError(f'no node {name!r} in this run')
     nodes = set(process) | {name}
-    local = local_topics(topology, nodes, recording, plant=plant, interface=interface)
+    local = local_topics(topology, nodes, recording, plant=plant, interface=interface, actuators=actuators)
     subs: dict[str, int] = {}
     pubs: dict[str, int] = {}
     for node, eps in system.items():

@@ -1,6 +1,7 @@
 """Plant node: every follower's simulated arm, a thin adapter around :class:`~hydro_sync_nodes.engine.agents.PlantSimulator`.
 
-Publishes ``/arm_<i>/joint_states`` (the sensor output of step k), ``/arm_<i>/plant_state`` and
+Publishes ``/arm_<i>/joint_states`` (the sensor output of step k: the joints), ``/arm_<i>/actuator_states``
+(the measured actuator states of step k, where the plant has some), ``/arm_<i>/plant_state`` and
 ``/arm_<i>/plant_internals`` (true state, applied input and internals over step k),
 ``/clock`` (sim time t_k) and, every :func:`~hydro_sync_nodes.engine.viz.viz_every`-th step,
 ``/viz/arms`` (the markers of the true state, the bytes the offline export writes);
@@ -44,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..bag.markers import encode_marker_array
-from ..contract import MSG_CLOCK, TOPIC_CLOCK, TOPIC_VIZ, arm_topic, joint_name
+from ..contract import ACTUATOR_LEAF, MSG_CLOCK, TOPIC_CLOCK, TOPIC_VIZ, arm_topic, joint_name
 from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
 from ..engine.step import diverged_status, final_status, realtime_shortfalls, step_time
@@ -94,18 +95,19 @@ class PlantNode(RunNode):
             raise ConfigError('plant: parameter recorder_window must be >= 0 and max_catchup >= 1')
         self.status_file = Path(self.param['status_file']) if self.param['status_file'] else None
 
-        self.js_out, self.ps_out, self.pi_out, self.cmd_in = [], [], [], []
+        self.js_out, self.as_out, self.ps_out, self.pi_out, self.cmd_in = [], [], [], [], []
         for i, p in enumerate(self.sim.plants):
             joints = [joint_name(i, j) for j in p.joint_names]
-            measured = joints + [joint_name(i, e) for e in p.extra_names]
-            self.js_out.append(joint_state_wire(measured, len(measured), len(measured), 0))
+            self.js_out.append(joint_state_wire(joints, p.n_joints, p.n_joints, 0))
+            extras = [joint_name(i, e) for e in p.extra_names]
+            self.as_out.append(joint_state_wire(extras, len(extras), 0, 0))
             self.ps_out.append(joint_state_wire(joints, p.n_joints, p.n_joints, p.n_inputs))
             self.pi_out.append(joint_state_wire(list(self.sim.internal_names(i)), len(self.sim.internal_names(i)), 0, 0))
             self.cmd_in.append(joint_state_wire([joint_name(i, u) for u in p.input_names], 0, 0, p.n_inputs))
-        self.nan_extra = [np.full(len(p.extra_names), np.nan) for p in self.sim.plants]
         self.zero_cmd = [np.zeros(p.n_inputs) for p in self.sim.plants]
 
         self.pub_js = [self.publisher(arm_topic(i, 'joint_states')) for i in range(n)]
+        self.pub_as = [self.publisher(arm_topic(i, ACTUATOR_LEAF)) for i in range(n)] if self.actuators else []
         self.pub_ps = [self.publisher(arm_topic(i, 'plant_state')) for i in range(n)]
         self.pub_pi = [self.publisher(arm_topic(i, 'plant_internals')) for i in range(n)]
         self.pub_clock = self.publisher(TOPIC_CLOCK)  # the run's clock: paces its leader
@@ -197,16 +199,17 @@ class PlantNode(RunNode):
         row = k if k < self.rows else -1
         for i, m in enumerate(self.sim.measure()):
             w = self.js_out[i]
-            f = w.fields
-            nj = m.position.shape[0]
-            f['position'][:nj] = m.position
-            f['position'][nj:] = m.extra
-            f['velocity'][:nj] = m.velocity
-            f['velocity'][nj:] = self.nan_extra[i]
+            w.fields['position'][:] = m.position
+            w.fields['velocity'][:] = m.velocity
             w.set_stamp(stamp)
             if row >= 0:
                 self.pub_wall[row, i] = time.monotonic_ns()
             self.pub_js[i].publish(w.pack())
+            if self.pub_as:
+                a = self.as_out[i]
+                a.fields['position'][:] = m.extra
+                a.set_stamp(stamp)
+                self.pub_as[i].publish(a.pack())
 
     # ------------------------------------------------------------------ one step
 
@@ -400,8 +403,9 @@ class PlantNode(RunNode):
             'rejected_commands': list(self.sim.rejected),
             **{key: value for key, value in self.counts.items()},
         }
-        out['published'] = {arm_topic(i, leaf): (self.n_measured if leaf == 'joint_states' else self.k)
-                            for i in range(self.n) for leaf in ('joint_states', 'plant_state', 'plant_internals')}
+        measured = ('joint_states', ACTUATOR_LEAF) if self.actuators else ('joint_states',)
+        out['published'] = {arm_topic(i, leaf): (self.n_measured if leaf in measured else self.k)
+                            for i in range(self.n) for leaf in (*measured, 'plant_state', 'plant_internals')}
         out['published'][TOPIC_VIZ] = self.n_viz
         if self.mode == 'realtime':
             out['late_period_share'] = round(self.counts['late_periods'] / self.k, 6) if self.k else None

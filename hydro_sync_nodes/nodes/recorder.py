@@ -83,7 +83,7 @@ class RecorderNode(RunNode):
         provisional.update(status='unknown: the recorder did not close the bag', mode=self.mode, **self._shape())
         self.bag.set_metadata(METADATA_NAME, provisional)
         self.bag.flush()
-        self.topics = list(run_topics(sc.n_followers, self.plant).items())
+        self.topics = list(run_topics(sc.n_followers, self.plant, self.actuators).items())
         self.counts = [0] * len(self.topics)
         external = self.plant == 'external'
         # an external plant's joint_states come at the hardware's rate, not one per step
@@ -110,7 +110,7 @@ class RecorderNode(RunNode):
         self._published_by = {node: ['/' + e.topic for e in eps if e.direction == 'pub' and '/' + e.topic in recorded]
                               for node, eps in graph_spec.system_endpoints(
                                   sc.topology, self.recording, plant=self.plant,
-                                  interface=self.command_interface).items()}
+                                  interface=self.command_interface, actuators=self.actuators).items()}
         self.n_bad_frames = 0
         self._server: RecordServer | None = None
         if self.recording == 'direct':

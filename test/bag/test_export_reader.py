@@ -31,8 +31,9 @@ from hydro_sync_nodes.contract import METADATA_NAME, MSG_MARKER_ARRAY, TOPIC_VIZ
 JS = 'sensor_msgs/msg/JointState'
 JT = 'trajectory_msgs/msg/JointTrajectory'
 VIZ_STEPS = (0, 33)  # markers every round(1 / (30 dt)) = 33 steps of the 50 at 1 ms
-COUNTS = {**{t: 50 for t in step_topics(2)}, TOPIC_VIZ: len(VIZ_STEPS)}
-MESSAGES = 50 * 13 + len(VIZ_STEPS)
+# follower 2's plant has measured actuator states (chamber pressures): its actuator_states topic
+COUNTS = {**{t: 50 for t in step_topics(2)}, '/arm_2/actuator_states': 50, TOPIC_VIZ: len(VIZ_STEPS)}
+MESSAGES = 50 * 14 + len(VIZ_STEPS)
 
 
 def same(a, b) -> bool:
@@ -52,12 +53,14 @@ def expected_messages(log):
     for i, f in enumerate(log.followers):
         p = f'arm_{i + 1}/'
         joints = [p + j for j in f.joint_names]
-        nan = np.full(len(f.extra_names), np.nan)
         topic = f'/arm_{i + 1}/'
         out[topic + 'joint_states'] = [
-            {'stamp': s, 'names': joints + [p + e for e in f.extra_names],
-             'position': np.r_[f.measured_position[k], f.measured_extra[k]],
-             'velocity': np.r_[f.measured_velocity[k], nan], 'effort': []} for k, s in enumerate(stamps)]
+            {'stamp': s, 'names': joints, 'position': f.measured_position[k], 'velocity': f.measured_velocity[k],
+             'effort': []} for k, s in enumerate(stamps)]
+        if f.extra_names:
+            out[topic + 'actuator_states'] = [
+                {'stamp': s, 'names': [p + e for e in f.extra_names], 'position': f.measured_extra[k],
+                 'velocity': [], 'effort': []} for k, s in enumerate(stamps)]
         out[topic + 'shared_state'] = [
             {'stamp': s, 'names': joints, 'positions': f.measured_position[k], 'velocities': f.measured_velocity[k],
              'accelerations': [], 'effort': []} for k, s in enumerate(stamps)]
@@ -128,13 +131,16 @@ def test_a_run_reads_back_unchanged(tmp_path, runlog, compression):
     assert np.array_equal(ref.log_times_ns, ref.stamps_ns) and not ref.time_from_start_ns.any()
     assert ref.joint_names == ('leader/boom', 'leader/stick') and ref.effort.shape == (50, 0)
     js = data.followers[1].joint_states
-    assert js.names[:2] == ('arm_2/boom', 'arm_2/stick') and js.names[2] == 'arm_2/p1/boom'
-    assert np.isnan(js.velocity[:, 2:]).all()
+    assert js.names == ('arm_2/boom', 'arm_2/stick')  # the joints only (contract 4)
+    actuators = data.followers[1].actuator_states
+    assert actuators.names[0] == 'arm_2/p1/boom' and actuators.velocity.shape[1] == 0
+    assert data.followers[0].actuator_states.stamps_ns.size == 0  # follower 1's plant has none
     assert data.followers[0].shared_state.accelerations.shape == (50, 0)  # position and velocity only
 
 
 def test_messages_are_interleaved_per_step_with_log_and_publish_time_equal_to_the_stamp(bag):
     order = list(run_topics(2))
+    order.insert(order.index('/arm_2/joint_states') + 1, '/arm_2/actuator_states')  # only arm 2's plant has some
     with next(bag.glob('*.mcap')).open('rb') as fh:
         got = [(c.topic, m.log_time, m.publish_time) for _, c, m in make_reader(fh).iter_messages(log_time_order=False)]
     want = []
@@ -146,7 +152,7 @@ def test_messages_are_interleaved_per_step_with_log_and_publish_time_equal_to_th
 def test_every_message_deserializes_in_rosbags_to_the_run_values(bag, runlog, typestore):
     want = expected_messages(runlog)
     with Reader(bag) as reader:
-        assert {c.topic: c.msgtype for c in reader.connections} == run_topics(2)
+        assert {c.topic: c.msgtype for c in reader.connections} == {**run_topics(2), '/arm_2/actuator_states': JS}
         assert all(c.digest == typestore.hash_rihs01(c.msgtype) for c in reader.connections)
         assert all(c.ext.offered_qos_profiles[0].depth == 10 for c in reader.connections)
         assert reader.message_count == MESSAGES and reader.duration == 49_000_001
@@ -215,7 +221,7 @@ def test_bag_info_reports_topics_counts_and_time_range(bag):
     assert info.message_count == MESSAGES and (info.start_ns, info.end_ns, info.duration_ns) == (0, 49_000_000,
                                                                                                 49_000_000)
     assert {t.name: (t.msgtype, t.message_count, t.message_encoding) for t in info.topics} == {
-        t: (m, COUNTS[t], 'cdr') for t, m in run_topics(2).items()}
+        t: (m, COUNTS[t], 'cdr') for t, m in {**run_topics(2), '/arm_2/actuator_states': JS}.items()}
     assert info.metadata_names == (METADATA_NAME, 'rosbag2')
     assert info.size_bytes == next(bag.glob('*.mcap')).stat().st_size
 
@@ -370,3 +376,33 @@ def test_an_interrupted_export_leaves_no_bag(tmp_path, runlog, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         write_run(runlog, tmp_path / 'run')
     assert not (tmp_path / 'run').exists()
+
+
+def test_a_bag_of_contract_3_with_the_actuator_states_in_joint_states_still_reads(tmp_path, runlog, typestore):
+    """Contract 3 and earlier: joint_states held the joints, then the measured actuator states (NaN velocity)."""
+    from hydro_sync_nodes.bag.export import run_messages, step_stamps_ns
+    from hydro_sync_nodes.bag.cdr import encode_joint_state_batch
+
+    stamps = step_stamps_ns(runlog)
+    every = slice(0, stamps.size)
+    with BagWriter(tmp_path / 'old', typestore=typestore) as bag:
+        bag.set_metadata(METADATA_NAME, {**runlog.metadata, 'contract_version': '3'})
+        for topic, msgtype, encode in run_messages(runlog):
+            if topic.endswith('/actuator_states'):
+                continue
+            if topic.endswith('/joint_states'):
+                i = int(topic.split('/')[1].split('_')[1]) - 1
+                f = runlog.followers[i]
+                names = [f'arm_{i + 1}/{n}' for n in (*f.joint_names, *f.extra_names)]
+                nan = np.full((stamps.size, len(f.extra_names)), np.nan)
+                batch = encode_joint_state_batch(stamps, names, position=np.hstack((f.measured_position, f.measured_extra)),
+                                                 velocity=np.hstack((f.measured_velocity, nan)))
+            else:
+                batch = encode(stamps, every)
+            cid = bag.add_topic(topic, msgtype)
+            bag.write_many([cid] * stamps.size, stamps.tolist(), [bytes(batch[k]) for k in range(stamps.size)])
+    back = read_run(tmp_path / 'old').to_runlog()
+    for mine, theirs in zip(back.followers, runlog.followers, strict=True):
+        assert mine.extra_names == theirs.extra_names and mine.joint_names == theirs.joint_names
+        assert same(mine.measured_extra, theirs.measured_extra) and same(mine.measured_position, theirs.measured_position)
+        assert same(mine.measured_velocity, theirs.measured_velocity)

@@ -51,7 +51,7 @@ JS = 'sensor_msgs/msg/JointState'
 HANG_GUARD_S = 20.0  # only catches a hang; each call takes well under a second here
 S0_VIZ = 46  # /viz/arms every 33 steps of 1500
 S0_MESSAGES = 19 * 1500 + S0_VIZ
-SMALL = 13 * 150 + 5  # small_bag: 13 step topics of 150 messages and 5 marker messages
+SMALL = 14 * 150 + 5  # small_bag: 14 step topics of 150 messages (arm 2's actuator_states one) and 5 marker messages
 
 
 # --------------------------------------------------------------------------- fixtures and shared functions
@@ -83,7 +83,7 @@ def s0_small_chunks(tmp_path_factory, s0_log) -> Path:
 
 @pytest.fixture(scope='module')
 def small_bag(tmp_path_factory) -> Path:
-    """150 steps of 2 followers (1950 step messages, 5 markers) in chunks of 4 KiB: about 70 chunks."""
+    """150 steps of 2 followers (2100 step messages, 5 markers) in chunks of 4 KiB: about 75 chunks."""
     path = tmp_path_factory.mktemp('tools') / 'small'
     write_run(make_runlog(steps=150), path, chunk_size=4096)
     return path
@@ -395,7 +395,8 @@ def test_recover_of_cuts_at_40_offsets_saves_exactly_the_complete_chunks(small_b
         markers = sum(t.message_count for t in bag_report(result.out).topics if t.name == TOPIC_VIZ)
         assert len(run.reference.stamps_ns) + sum(
             len(getattr(f, leaf).stamps_ns) for f in run.followers for leaf in (
-                'joint_states', 'shared_state', 'command', 'controller_state', 'plant_state', 'plant_internals',
+                'joint_states', 'actuator_states', 'shared_state', 'command', 'controller_state', 'plant_state',
+                'plant_internals',
             )) + markers == expected
         recovered_from = json.loads(run.metadata['recovered_from'])
         assert recovered_from['messages'] == expected and recovered_from['damage_offset'] == result.damage_offset
@@ -467,7 +468,7 @@ def test_recover_uses_the_summary_when_the_first_chunk_held_the_channels(small_b
     data = bytearray(mcap.read_bytes())
     data[end - 20] ^= 0x40  # the first chunk carries every schema and channel record
     result = recover_bag(copy_mcap(small_bag, tmp_path / 'first', bytes(data)))
-    assert result.messages == SMALL - lost and len(result.topics) == 14
+    assert result.messages == SMALL - lost and len(result.topics) == 15
     assert verify_bag(result.out).ok
 
 

@@ -91,7 +91,7 @@ class Plant(ABC):
     def extra_names(self) -> tuple[str, ...]:
         """Names of the extra (actuator) states after positions and velocities, e.g. chamber pressures.
 
-        Sensors report them alongside the joint states (``/arm_<i>/joint_states``).
+        Sensors report them beside the joint states, on ``/arm_<i>/actuator_states``.
         """
         return self.state_names[2 * self.n_joints :]
 
