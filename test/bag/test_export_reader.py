@@ -378,7 +378,7 @@ def test_an_interrupted_export_leaves_no_bag(tmp_path, runlog, monkeypatch):
     assert not (tmp_path / 'run').exists()
 
 
-def test_a_bag_of_contract_3_with_the_actuator_states_in_joint_states_still_reads(tmp_path, runlog, typestore):
+def test_a_bag_of_contract_3_with_the_actuator_states_in_joint_states_still_reads_and_scores(tmp_path, runlog, typestore):
     """Contract 3 and earlier: joint_states held the joints, then the measured actuator states (NaN velocity)."""
     from hydro_sync_nodes.bag.export import run_messages, step_stamps_ns
     from hydro_sync_nodes.bag.cdr import encode_joint_state_batch
@@ -406,3 +406,10 @@ def test_a_bag_of_contract_3_with_the_actuator_states_in_joint_states_still_read
         assert mine.extra_names == theirs.extra_names and mine.joint_names == theirs.joint_names
         assert same(mine.measured_extra, theirs.measured_extra) and same(mine.measured_position, theirs.measured_position)
         assert same(mine.measured_velocity, theirs.measured_velocity)
+    from hydro_sync_nodes.evaluation.scoring.score import score_trace
+    from hydro_sync_nodes.evaluation.scoring.bagtrace import trace_from_bag
+
+    write_run(runlog, tmp_path / 'new')
+    old_score, new_score = (score_trace(trace_from_bag(tmp_path / name)) for name in ('old', 'new'))
+    assert json.dumps(old_score.mean, sort_keys=True) == json.dumps(new_score.mean, sort_keys=True)
+    assert old_score.mean['rmse'] > 0
