@@ -21,6 +21,7 @@ Run :func:`main_for` from each node module's ``main`` (the Jazzy shutdown patter
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import threading
@@ -29,6 +30,7 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Iterable
 from importlib import import_module
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -55,8 +57,8 @@ from .record_link import RecordLink
 from .security import refuse_secure_mode
 from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
 
-__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'RunNode', 'main_for',
-           'msg_class', 'run_nodes']
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'STATUS_PERIOD',
+           'PacingNode', 'RunNode', 'main_for', 'msg_class', 'run_nodes']
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -228,7 +230,7 @@ class RunNode(Node):
             self.index = number - 1
         self.record_socket: str = self.param['record_socket']
         self.recording = 'direct' if self.record_socket else 'topics'
-        self.actuators = self.plant == 'sim' and bool(self.scenario.nominal_plant(0).extra_names)
+        self.actuators = bool(self.scenario.nominal_plant(0).extra_names)  # actuator_states in the run
         shape = {'plant': self.plant, 'interface': self.command_interface, 'actuators': self.actuators}
         self.spec = graph_spec.endpoints(self.kind, self.scenario.topology, self.index, self.recording, **shape)
         me = graph_spec.node_name(self.kind, self.index)
@@ -535,6 +537,62 @@ class RunNode(Node):
 
     def close(self) -> None:
         """Release what the node holds outside ROS (the recorder's bag); called once at exit."""
+
+
+STATUS_PERIOD = 0.25
+"""A pacing node's status (and status file) while running, at most this often [s]."""
+
+
+class PacingNode(RunNode):
+    """The node that paces a run: the plant node, or the conductor with an external plant. Its run status goes
+    out as its node status and to its ``status_file`` (for whoever started the run)."""
+
+    def init_pacing(self) -> None:
+        self.status_file = Path(self.param['status_file']) if self.param['status_file'] else None
+        self.run_status = ''
+        self.faults: list[str] = []
+        self.t_start = 0.0
+        self.t_end = 0.0
+        self._next_status = 0.0
+        self._tick: Any = None
+
+    def stats(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def status_now(self, force: bool = False) -> None:
+        """Publish the run status (and write the status file), at most every :data:`STATUS_PERIOD` unless ``force``."""
+        now = time.monotonic()
+        if not force and now < self._next_status:
+            return
+        self._next_status = now + STATUS_PERIOD
+        st = self.stats()
+        if self.run_status:
+            st['status'] = self.run_status
+        if self.faults:
+            st['faults'] = self.faults
+        self.publish_status(None, **st)
+        if self.status_file is not None:
+            tmp = self.status_file.with_suffix('.tmp')
+            tmp.write_text(json.dumps({'node': self.get_name(), 'state': self.state, **st}, sort_keys=True))
+            os.replace(tmp, self.status_file)
+
+    def end_run(self, state: str, status: str) -> bool:
+        """End the run as ``state`` with ``status`` and say so; False if it had ended already."""
+        if self.state in RUN_TERMINAL:
+            return False
+        self.t_end = time.monotonic()
+        self.state = state
+        self.run_status = status
+        if self._tick is not None:
+            self._tick.cancel()
+        self.status_now(force=True)
+        return True
+
+    def sim_time_ns(self) -> int:
+        return min(self.k, self.n_steps - 1) * self.dt_ns  # the last step's stamp once the run is over
+
+    def on_interrupt(self) -> int:
+        return EXIT_OK if self.state == 'completed' else EXIT_INTERRUPTED
 
 
 class LocalPublisher:

@@ -18,22 +18,17 @@ It runs in ``realtime`` mode only (the hardware's time cannot wait for a slow st
 """
 from __future__ import annotations
 
-import json
-import os
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 from ..contract import MSG_CLOCK, TOPIC_CLOCK
 from ..core.errors import ConfigError
 from ..engine.step import final_status
-from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for, msg_class
+from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, PacingNode, main_for, msg_class
 from .wire import clock_bytes
 
 __all__ = ['ConductorNode', 'follower_faults', 'main']
-
-_STATUS_PERIOD = 0.25
 
 
 def follower_faults(number: int, counts: dict[str, Any], dt: float, state_timeout: float, n_steps: int,
@@ -63,7 +58,7 @@ def follower_faults(number: int, counts: dict[str, Any], dt: float, state_timeou
     return out
 
 
-class ConductorNode(RunNode):
+class ConductorNode(PacingNode):
     kind = 'conductor'
 
     def __init__(self) -> None:
@@ -72,7 +67,7 @@ class ConductorNode(RunNode):
             raise ConfigError('conductor: an external plant runs in realtime mode only (mode:=realtime)')
         if self.plant != 'external':
             raise ConfigError('conductor: conducts runs against an external plant only (plant:=external)')
-        self.status_file = Path(self.param['status_file']) if self.param['status_file'] else None
+        self.init_pacing()
         self.pub_clock = self.publisher(TOPIC_CLOCK)
         self.pub_global_clock = (self.create_publisher(msg_class(MSG_CLOCK), TOPIC_CLOCK, self.qos('clock'))
                                  if self.namespace and self.global_topics == 'absolute' else None)
@@ -80,13 +75,7 @@ class ConductorNode(RunNode):
         self.k = 0  # periods begun
         self.start_time_ns = 0
         self._t0 = 0
-        self._tick = None
         self._last_period_at: float | None = None
-        self.run_status = ''
-        self.faults: list[str] = []
-        self.t_start = 0.0
-        self.t_end = 0.0
-        self._next_status = 0.0
         self.get_logger().info(f'conductor: {self.scenario.n_followers} arms on an external plant, dt '
                                f'{self.scenario.dt:g} s, {self.n_steps} steps')
 
@@ -108,7 +97,7 @@ class ConductorNode(RunNode):
         self.state = 'running'
         self.get_logger().info(f'every node is ready after {self.t_start - self._startup_t0:.2f} s; starting the run')
         self._publish_clock(0)
-        self._status(force=True)
+        self.status_now(force=True)
         self.progress()
         self._tick = self.create_timer(self.scenario.dt, self._on_tick, clock=self.steady)
 
@@ -133,7 +122,7 @@ class ConductorNode(RunNode):
             self.k = int(due)
             self._publish_clock(self.k)
             self.progress()
-        self._status()
+        self.status_now()
 
     def _followers_final(self) -> list[dict[str, Any]] | None:
         finals = [self.peers.get(f'follower_{i + 1}', {}) for i in range(self.scenario.n_followers)]
@@ -157,14 +146,8 @@ class ConductorNode(RunNode):
                       ('failed: ' + '; '.join(faults)) if failed else final_status(faults))
 
     def _end_run(self, state: str, status: str) -> None:
-        if self.state in RUN_TERMINAL:
+        if not self.end_run(state, status):
             return
-        self.t_end = time.monotonic()
-        self.state = state
-        self.run_status = status
-        if self._tick is not None:
-            self._tick.cancel()
-        self._status(force=True)
         (self.get_logger().info if status == 'completed' else self.get_logger().error)(
             f'run {status} after {self.k} periods in {self.t_end - self.t_start:.2f} s')
 
@@ -176,25 +159,9 @@ class ConductorNode(RunNode):
                 'rtf': round(sim_t / wall, 4) if wall > 0 else None, 'start_time_ns': self.start_time_ns,
                 'published': {}}
 
-    def _status(self, force: bool = False) -> None:
-        now = time.monotonic()
-        if not force and now < self._next_status:
-            return
-        self._next_status = now + _STATUS_PERIOD
-        st = self.stats()
-        if self.run_status:
-            st['status'] = self.run_status
-        if self.faults:
-            st['faults'] = self.faults
-        self.publish_status(None, **st)
-        if self.status_file is not None:
-            tmp = self.status_file.with_suffix('.tmp')
-            tmp.write_text(json.dumps({'node': self.get_name(), 'state': self.state, **st}, sort_keys=True))
-            os.replace(tmp, self.status_file)
-
     def on_watchdog(self, now: float) -> None:
         if self.state == 'running':
-            self._status()
+            self.status_now()
             limit = self.param['stall_timeout']
             if self._last_period_at is not None and now - self._last_period_at > limit:
                 waiting = [f'follower_{i + 1}' for i in range(self.scenario.n_followers)
@@ -210,9 +177,6 @@ class ConductorNode(RunNode):
     def code_after_run(self) -> int:
         return EXIT_OK if self.state == 'completed' else EXIT_FAILURE
 
-    def sim_time_ns(self) -> int:
-        return min(self.k, self.n_steps - 1) * self.dt_ns
-
     def hardware_id(self) -> str:
         return f'arms 1-{self.scenario.n_followers} (external)'
 
@@ -223,9 +187,6 @@ class ConductorNode(RunNode):
             message = self.run_status or f'running: period {self.k} of {self.n_steps}'
             values.update(steps=self.k, n_steps=self.n_steps)
         return level, message, values
-
-    def on_interrupt(self) -> int:
-        return EXIT_OK if self.state == 'completed' else 130
 
 
 def main(args: list[str] | None = None) -> int:

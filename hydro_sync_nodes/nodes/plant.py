@@ -35,11 +35,8 @@ Counts and state-to-command latencies (wall time from publishing ``joint_states`
 """
 from __future__ import annotations
 
-import json
-import os
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,13 +47,12 @@ from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
 from ..engine.step import diverged_status, final_status, realtime_shortfalls, step_time
 from ..engine.viz import arms_view, viz_every
-from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, RunNode, main_for, msg_class
+from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, PacingNode, main_for, msg_class
 from .qos import LIVELINESS_LEASE
 from .wire import clock_bytes, joint_state_wire, stamp_ns
 
 __all__ = ['WINDOW_DIRECT', 'WINDOW_TOPICS', 'PlantNode', 'main', 'recorder_window']
 
-_STATUS_PERIOD = 0.25  # node status and status file while running [s]
 _MAX_LATENCY_SAMPLES = 4_000_000
 _RECENT = 2000  # steps the running figures cover
 
@@ -81,7 +77,7 @@ def _percentiles_ms(values: np.ndarray) -> dict[str, float | int | None]:
             'max': round(float(v.max()) / 1e6, 4)}
 
 
-class PlantNode(RunNode):
+class PlantNode(PacingNode):
     kind = 'plant'
 
     def __init__(self) -> None:
@@ -93,7 +89,7 @@ class PlantNode(RunNode):
         self.max_catchup = int(self.param['max_catchup'])
         if self.window < 1 or self.max_catchup < 1:
             raise ConfigError('plant: parameter recorder_window must be >= 0 and max_catchup >= 1')
-        self.status_file = Path(self.param['status_file']) if self.param['status_file'] else None
+        self.init_pacing()
 
         self.js_out, self.as_out, self.ps_out, self.pi_out, self.cmd_in = [], [], [], [], []
         for i, p in enumerate(self.sim.plants):
@@ -135,8 +131,6 @@ class PlantNode(RunNode):
         self.pub_wall = np.zeros((self.rows, n), dtype=np.int64)
         self.latency = np.full((self.rows, n), np.nan)
         self.recorded_steps = 0
-        self.run_status = ''
-        self.faults: list[str] = []
         self.counts = {
             'late': [0] * n,  # steps integrated without that follower's command of the step (held)
             'late_arrivals': [0] * n,  # commands that arrived after their step was integrated
@@ -149,10 +143,6 @@ class PlantNode(RunNode):
         self.tick_late_ns: list[int] = []
         self.stale_episodes = [0] * n
         self.n_measured = 0
-        self.t_start = 0.0
-        self.t_end = 0.0
-        self._next_status = 0.0
-        self._tick = None
         self._t0_ns = 0
         self._period_ns = self.dt_ns
         self.get_logger().info(f'plant: {n} x {sc.plant.kind}, dt {sc.dt:g} s, {K} steps, {sc.integrator.method} '
@@ -182,7 +172,7 @@ class PlantNode(RunNode):
         self.t_start = time.monotonic()
         self.state = 'running'
         self._publish_measurement(0)
-        self._status(force=True)
+        self.status_now(force=True)
         self.progress()
         if self.mode == 'realtime':
             self._t0_ns = time.monotonic_ns()
@@ -253,7 +243,7 @@ class PlantNode(RunNode):
                           if self.mode == 'realtime' else [])
             self._end_run('completed', final_status(self.faults + shortfalls))
         else:
-            self._status()
+            self.status_now()
 
     def _on_command(self, i: int, data: bytes) -> None:
         w = self.cmd_in[i]
@@ -412,31 +402,9 @@ class PlantNode(RunNode):
             out['tick_lateness_ms'] = _percentiles_ms(np.array(ticks, dtype=float))
         return out
 
-    def _status(self, force: bool = False) -> None:
-        now = time.monotonic()
-        if not force and now < self._next_status:
-            return
-        self._next_status = now + _STATUS_PERIOD
-        st = self.stats()
-        if self.run_status:
-            st['status'] = self.run_status
-        if self.faults:
-            st['faults'] = self.faults
-        self.publish_status(None, **st)
-        if self.status_file is not None:
-            tmp = self.status_file.with_suffix('.tmp')
-            tmp.write_text(json.dumps({'node': 'plant', 'state': self.state, **st}, sort_keys=True))
-            os.replace(tmp, self.status_file)
-
     def _end_run(self, state: str, status: str) -> None:
-        if self.state in RUN_TERMINAL:
+        if not self.end_run(state, status):
             return
-        self.t_end = time.monotonic()
-        self.state = state
-        self.run_status = status
-        if self._tick is not None:
-            self._tick.cancel()
-        self._status(force=True)
         st = self.stats()
         line = (f'run {status} after {st["steps"]} steps ({st["sim_time"]:g} s sim) in {st["wall_time"]:.2f} s wall, '
                 f'real-time factor {st["rtf"]}; state-to-command latency {st["latency_ms"]}')
@@ -447,7 +415,7 @@ class PlantNode(RunNode):
 
     def on_watchdog(self, now: float) -> None:
         if self.state == 'running':
-            self._status()
+            self.status_now()
             limit = self.param['stall_timeout']
             if now - self.last_progress > limit:
                 missing = [i + 1 for i, buf in enumerate(self.cmd_buf) if self.k not in buf]
@@ -465,9 +433,6 @@ class PlantNode(RunNode):
 
     def code_after_run(self) -> int:
         return EXIT_OK if self.state == 'completed' else EXIT_FAILURE
-
-    def sim_time_ns(self) -> int:
-        return min(self.k, self.n_steps - 1) * self.dt_ns  # the last step's stamp once the run is over
 
     def hardware_id(self) -> str:
         return f'arms 1-{self.n} ({self.scenario.plant.kind})'
@@ -491,9 +456,6 @@ class PlantNode(RunNode):
                     'rejected_commands', 'late_period_share')
             values.update({key: st[key] for key in keep if key in st})
         return level, message, values
-
-    def on_interrupt(self) -> int:
-        return EXIT_OK if self.state == 'completed' else 130
 
 
 def main(args: list[str] | None = None) -> int:
