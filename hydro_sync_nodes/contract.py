@@ -123,10 +123,11 @@ SIMULATED_LEAVES = ('plant_state', 'plant_internals')
 
 def run_topics(n_followers: int, plant: str = 'sim', actuators: bool = False) -> dict[str, str]:
     """``{topic: message type}`` of every topic a run records (offline and distributed), in a stable order:
-    the step topics, then the markers; ``plant='external'``: without :data:`SIMULATED_LEAVES`, the markers and
-    ``actuator_states`` (an external plant's actuator states come in its joint_states, by name)."""
+    the step topics, then the markers; ``plant='external'``: without :data:`SIMULATED_LEAVES` and the markers
+    (``actuators``: the plant has actuator states, so ``actuator_states`` is recorded too)."""
     if plant == 'external':
-        return {t: m for t, m in step_topics(n_followers).items() if t.rsplit('/', 1)[-1] not in SIMULATED_LEAVES}
+        return {t: m for t, m in step_topics(n_followers, actuators).items()
+                if t.rsplit('/', 1)[-1] not in SIMULATED_LEAVES}
     return {**step_topics(n_followers, actuators), TOPIC_VIZ: MSG_MARKER_ARRAY}
 
 

@@ -395,9 +395,9 @@ FOREIGN_NOTE = ('a foreign recording: the bag has no hydro_sync record (not writ
                 'log times per topic and counts; not the run contract')
 
 
-EXTERNAL_NOTE = ('a run against an external plant (real arms): its joint_states are the hardware\'s messages, '
-                 'logged at their arrival (their header stamps are the hardware\'s clock), and it has no '
-                 'plant_state, plant_internals or /viz/arms')
+EXTERNAL_NOTE = ('a run against an external plant (real arms): its joint_states (and actuator_states) are the '
+                 'hardware\'s messages, logged at their arrival (their header stamps are the hardware\'s clock), '
+                 'and it has no plant_state, plant_internals or /viz/arms')
 
 
 def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems,
@@ -420,7 +420,7 @@ def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems,
     external = record.get('plant') == 'external'
     if external:
         notes.append(EXTERNAL_NOTE)
-        timeline = [item for item in timeline if not item[3].endswith('/joint_states')]
+        timeline = [item for item in timeline if not item[3].endswith(('/joint_states', f'/{ACTUATOR_LEAF}'))]
     if source is not None and record.get('rerecorded_stamp') != 'header':
         notes.append(f're-recorded from {source} with arrival times as log times (--stamp '
                      f'{record.get("rerecorded_stamp", "?")}): header stamps are not compared with log times')

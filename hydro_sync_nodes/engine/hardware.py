@@ -5,7 +5,8 @@ simulated message). Keys:
 
 - ``joints``: ``{contract joint name: hardware joint name}`` (``arm_1/cylinder: boom_joint``): the
   names the hardware's ``joint_states`` use. A joint not listed keeps its contract name. Actuator
-  states a law reads beside the joints (``arm_1/p1/boom``) may be mapped the same way.
+  states a law reads beside the joints (``arm_1/p1/boom``, sent on ``arm_<i>/actuator_states`` or in
+  ``joint_states``) may be mapped the same way.
 - ``state_timeout``: joint states older than this make a follower command zero (valve centred)
   until states return [s]; default 0.1.
 - ``command_range``: the valve's command range, ``|u| <= command_range``; every command is clamped
@@ -112,6 +113,15 @@ class StateMap:
                     'velocities (a state needs both for each joint)')
         extra = np.array([np.nan if k is None else pos[k] for k in self._extra_index], dtype=float)
         return pos[self._index], vel[self._index], extra
+
+    def read_actuators(self, names: Sequence[str], position: Sequence[float]) -> np.ndarray:
+        """The arm's actuator states from an ``actuator_states`` message (``JointState``: name[k] -> position[k]),
+        by their (mapped) names; NaN for one the message lacks (or a message whose arrays do not fit)."""
+        where = {n: k for k, n in enumerate(names)}
+        pos = np.asarray(position, dtype=float)
+        if pos.shape != (len(where),):
+            return np.full(len(self.hardware_extras), np.nan)
+        return np.array([pos[where[h]] if h in where else np.nan for h in self.hardware_extras], dtype=float)
 
 
 def safe_command(u: np.ndarray, command_range: float) -> tuple[np.ndarray, bool, bool]:

@@ -196,8 +196,12 @@ class FollowerNode(RunNode):
             topic = relative(HARDWARE_COMMANDS.replace('<i>', str(me + 1)))
             self.pub_cmd = self.publisher(topic)
             self._cmd_msg = Float64MultiArray()
-            self._record_command = self.record_link.send if self.record_link is not None else None
             self._command_pos = self._recorded_pos[relative(arm_topic(me, 'command'))]
+            if self.record_link is not None:
+                self._record_command = self.record_link.send
+            else:  # recorded through topics: the contract's command beside the hardware's
+                recorded = self.publisher(arm_topic(me, 'command'))
+                self._record_command = lambda _pos, data: recorded.publish(data)
         else:
             topic = relative(arm_topic(me, 'command'))
             self.pub_cmd = self.publisher(topic)
@@ -205,6 +209,10 @@ class FollowerNode(RunNode):
         # the layout the project's hardware_sim sends is read from the bytes; any other by message and name
         self.hw_wire = joint_state_wire(self.state_map.hardware_joints, self.nj, self.nj, 0)
         self.subscription(arm_topic(me, 'joint_states'), self._on_hardware_state)
+        self._actuators_in: np.ndarray | None = None  # the last actuator_states, by the extras' names
+        self._actuators_at = 0.0
+        if self.actuators:  # optional: a law that reads them gets NaN where the hardware sends none
+            self.subscription(arm_topic(me, ACTUATOR_LEAF), self._on_hardware_actuators)
         period = max(self.scenario.dt, _WATCHDOG_MIN_PERIOD)
         self._state_watchdog = self.create_timer(period, self._on_state_watchdog, clock=self.steady)
         if math.isinf(self.command_range):
@@ -239,6 +247,7 @@ class FollowerNode(RunNode):
                 self.get_logger().error(f'{got}; no command from it (check hardware.joints in the scenario)')
             return
         pos, vel, extra = got
+        extra = self._with_actuators(extra)
         if not (np.isfinite(pos).all() and np.isfinite(vel).all()):
             self.counts['bad_messages'] += 1
             return
@@ -254,6 +263,23 @@ class FollowerNode(RunNode):
             return
         self.counts['states'] += 1
         self._take_state(k, Measurement(pos, vel, extra))
+
+    def _on_hardware_actuators(self, data: bytes) -> None:
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception:  # noqa: BLE001 - bytes that are no JointState
+            self._bad(ACTUATOR_LEAF)
+            return
+        self._actuators_in = self.state_map.read_actuators(msg.name, msg.position)
+        self._actuators_at = time.monotonic()
+
+    def _with_actuators(self, extra: np.ndarray) -> np.ndarray:
+        """A state's actuator states: those in its joint_states, else the last ``actuator_states`` not older than
+        ``state_timeout``, else NaN."""
+        fresh = self._actuators_in is not None and time.monotonic() - self._actuators_at <= self.state_timeout
+        if not fresh or not np.isnan(extra).any():
+            return extra
+        return np.where(np.isnan(extra), self._actuators_in, extra)
 
     def _state_step(self, k_now: int) -> int | None:
         """The step of a state arriving in period ``k_now``: the step after the previous state's, by the time
@@ -310,7 +336,7 @@ class FollowerNode(RunNode):
         if self.command_interface == 'float64_multi_array':
             self._cmd_msg.data = u.tolist()
             self.pub_cmd.publish(self._cmd_msg)
-            if record and self._record_command is not None:
+            if record:
                 self._record_command(self._command_pos, self.cmd_out.pack())
         elif record:
             self.pub_cmd.publish(self.cmd_out.pack())
@@ -368,13 +394,17 @@ class FollowerNode(RunNode):
         if self.counts['bad_messages'] <= 3:
             self.get_logger().error(f'dropped a {what} message whose layout or stamp does not fit this run')
 
-    def _on_joint_states(self, data: bytes) -> None:
-        w = self.js_in
+    def _new_state_step(self, w: Any, data: bytes, what: str) -> int:
+        """The step of a state message that fits ``w`` and is still wanted, else -1 (a bad one is counted)."""
         k = self._step_of(data)
         if k < 0 or not w.matches(data):
-            self._bad('joint_states')
-            return
-        if k < self.next_k or k in self.js_buf:
+            self._bad(what)
+            return -1
+        return -1 if k < self.next_k or k in self.js_buf else k
+
+    def _on_joint_states(self, data: bytes) -> None:
+        w = self.js_in
+        if (k := self._new_state_step(w, data, 'joint_states')) < 0:
             return
         pos, vel = w.read(data, 'position'), w.read(data, 'velocity')
         if not self.actuators:
@@ -384,14 +414,9 @@ class FollowerNode(RunNode):
         self._join(k)
 
     def _on_actuator_states(self, data: bytes) -> None:
-        w = self.as_in
-        k = self._step_of(data)
-        if k < 0 or not w.matches(data):
-            self._bad('actuator_states')
+        if (k := self._new_state_step(self.as_in, data, ACTUATOR_LEAF)) < 0:
             return
-        if k < self.next_k or k in self.js_buf:
-            return
-        self._extras_in[k] = w.read(data, 'position')
+        self._extras_in[k] = self.as_in.read(data, 'position')
         self._join(k)
 
     def _join(self, k: int) -> None:
@@ -424,22 +449,21 @@ class FollowerNode(RunNode):
             self.js_buf.clear()
             self.next_k = k
         self.js_buf[k] = (m, own)
-        if self.external:
-            self._step_at_once(k)
+        if self.external:  # the hardware's states come in its own phase: waiting for exact steps would only skip
+            self._compute_with_freshest(k)
         else:
             self._try_step()
         self._flush_shared()
 
-    def _step_at_once(self, k: int) -> None:
-        """External plant: step ``k`` computes on its state at once, with the freshest reference and neighbour
-        states there are (the hardware's states come in its own phase, so waiting for exact steps would
-        only skip steps)."""
+    def _compute_with_freshest(self, k: int) -> None:
+        """Compute step ``k`` (its state in ``js_buf``) with the freshest reference and neighbour states there are;
+        with no reference yet at all the step is skipped, once, and the next one awaited."""
         ref = None
         if self.pinned:
             ref = self.references.get(k)
             if ref is None:
                 ref = self.references.held(k)
-                if ref is None:  # no reference yet: nothing to track
+                if ref is None:
                     self.counts['steps_skipped'] += 1
                     del self.js_buf[k]
                     self._move_past(k)
@@ -560,20 +584,7 @@ class FollowerNode(RunNode):
         if k is None or k != self.next_k or k not in self.js_buf:
             return
         self.counts['budget_expired'] += 1
-        ref = None
-        if self.pinned:
-            ref = self.references.get(k)
-            if ref is None:
-                ref = self.references.held(k)
-                if ref is None:  # no reference yet at all: the step is skipped, once, and the next one awaited
-                    self.counts['steps_skipped'] += 1
-                    del self.js_buf[k]
-                    self._move_past(k)
-                    return
-                self.counts['reference_substituted'] += 1
-        nbs, substituted = self.inbox.freshest(k, self.nb_stale)
-        self.counts['neighbour_substituted'] += substituted
-        self._compute(k, self.js_buf[k], nbs, ref)
+        self._compute_with_freshest(k)
 
     def _compute(self, k: int, entry: tuple[Measurement, AgentState], nbs: dict[int, AgentState | None],
                  ref: LeaderSample | None) -> None:

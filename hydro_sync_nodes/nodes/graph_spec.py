@@ -174,6 +174,8 @@ DECLARATIONS: tuple[Declaration, ...] = (
                 'as the hardware sends'),
     Declaration('follower', 'sub', f'arm_<i>/{ACTUATOR_LEAF}', MSG_JOINT_STATE, 'stream_in', 'own',
                 'plant: sim; actuators', '1/dt'),
+    Declaration('follower', 'sub', f'arm_<i>/{ACTUATOR_LEAF}', MSG_JOINT_STATE, 'hardware_in', 'own',
+                'plant: external; actuators', 'as the hardware sends'),
     Declaration('follower', 'sub', 'arm_<j>/shared_state', MSG_JOINT_TRAJECTORY, 'stream_in', 'neighbours', '', '1/dt'),
     Declaration('follower', 'sub', REFERENCE, MSG_JOINT_TRAJECTORY, 'stream_in', 'one', 'pinned', '1/dt'),
     Declaration('follower', 'pub', 'arm_<i>/shared_state', MSG_JOINT_TRAJECTORY, 'stream', 'own', '', '1/dt'),
@@ -181,6 +183,8 @@ DECLARATIONS: tuple[Declaration, ...] = (
                 '1/dt'),
     Declaration('follower', 'pub', HARDWARE_COMMANDS, MSG_FLOAT64_MULTI_ARRAY, 'hardware_out', 'own',
                 'interface: float64_multi_array', '1/dt'),
+    Declaration('follower', 'pub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream', 'own',
+                'interface: float64_multi_array; recording: topics', '1/dt'),  # the command as recorded
     Declaration('follower', 'pub', 'arm_<i>/controller_state', MSG_JOINT_STATE, 'stream', 'own', '', '1/dt'),
     Declaration('plant', 'sub', 'arm_<i>/command', MSG_JOINT_STATE, 'stream_in', 'every', '', '1/dt'),
     Declaration('plant', 'pub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'stream', 'every', '', '1/dt'),
@@ -193,6 +197,8 @@ DECLARATIONS: tuple[Declaration, ...] = (
       for topic, msgtype, scope, rate in _RECORDED),
     Declaration('recorder', 'sub', 'arm_<i>/joint_states', MSG_JOINT_STATE, 'hardware_record', 'every',
                 'plant: external', 'as the hardware sends'),
+    Declaration('recorder', 'sub', f'arm_<i>/{ACTUATOR_LEAF}', MSG_JOINT_STATE, 'hardware_record', 'every',
+                'plant: external; actuators', 'as the hardware sends'),
     Declaration('conductor', 'pub', CLOCK, MSG_CLOCK, 'clock', 'one', '', '1/dt'),
     Declaration('recorder', 'sub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics_in', 'one', '', '1 Hz per node'),
     *(Declaration(kind, 'pub', DIAGNOSTICS, MSG_DIAGNOSTIC_ARRAY, 'diagnostics', 'one', '', '1 Hz and on change')

@@ -7,7 +7,9 @@ timer at 1/dt, and speaks the topics a ros2_control system with a ``joint_state_
 forward command controller per arm would:
 
 - publishes ``arm_<i>/joint_states`` (``sensor_msgs/JointState``: the joints only, under the names of
-  the scenario's ``hardware.joints`` map, position and velocity, stamped with ROS time now);
+  the scenario's ``hardware.joints`` map, position and velocity, stamped with ROS time now) and, for a
+  plant with actuator states (chamber pressures), ``arm_<i>/actuator_states`` (their values in
+  ``position``, names mapped the same way);
 - takes ``arm_<i>/command`` (``JointState`` effort) or, with ``command_interface:=float64_multi_array``,
   ``arm_<i>/effort_controller/commands`` (``std_msgs/Float64MultiArray``), and applies the newest
   command of each arm until the next one (zero before the first).
@@ -38,7 +40,7 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..contract import arm_topic, joint_name, relative
+from ..contract import ACTUATOR_LEAF, arm_topic, joint_name, relative
 from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
 from ..engine.scenario import load_scenario
@@ -106,6 +108,10 @@ class HardwareSimNode(Node):
                      for i in range(n)]
         # the bytes of each arm's JointState (names, positions, velocities; no effort), filled per step
         self.wires = [joint_state_wire(self.names[i], p.n_joints, p.n_joints, 0) for i, p in enumerate(self.sim.plants)]
+        extras = [[hw.hardware_name(joint_name(i, e)) for e in p.extra_names] for i, p in enumerate(self.sim.plants)]
+        self.actuator_wires = [joint_state_wire(names, len(names), 0, 0) for names in extras]
+        self.actuator_pubs = [self.create_publisher(JointState, relative(arm_topic(i, ACTUATOR_LEAF)), reliable)
+                              if extras[i] else None for i in range(n)]
         self.command_wires = [joint_state_wire([joint_name(i, u) for u in p.input_names], 0, 0, p.n_inputs)
                               for i, p in enumerate(self.sim.plants)]
         for i in range(n):
@@ -179,6 +185,11 @@ class HardwareSimNode(Node):
             w.fields['velocity'][:] = m.velocity
             w.set_stamp(stamp)
             self.pubs[i].publish(w.pack())
+            if self.actuator_pubs[i] is not None:
+                a = self.actuator_wires[i]
+                a.fields['position'][:] = m.extra
+                a.set_stamp(stamp)
+                self.actuator_pubs[i].publish(a.pack())
 
     def _on_tick(self) -> None:
         if self.run_for and time.monotonic() - self.t_created > self.run_for:

@@ -44,8 +44,8 @@ from typing import Any
 
 from ..bag.typestore import jazzy_typestore
 from ..bag.writer import BagWriter
-from ..contract import (METADATA_NAME, MSG_DIAGNOSTIC_ARRAY, TOPIC_DIAGNOSTICS, TOPIC_REFERENCE, TOPIC_VIZ,
-                        joint_name, leader_estimate_name, leader_joint_name, parse_arm_topic, run_topics)
+from ..contract import (ACTUATOR_LEAF, METADATA_NAME, MSG_DIAGNOSTIC_ARRAY, TOPIC_DIAGNOSTICS, TOPIC_REFERENCE,
+                        TOPIC_VIZ, joint_name, leader_estimate_name, leader_joint_name, parse_arm_topic, run_topics)
 from ..core.errors import ConfigError
 from ..core.metrics.leader_estimation import ConvergenceWatch, estimate_record
 from ..engine.agents import held_estimate_line
@@ -86,8 +86,8 @@ class RecorderNode(RunNode):
         self.topics = list(run_topics(sc.n_followers, self.plant, self.actuators).items())
         self.counts = [0] * len(self.topics)
         external = self.plant == 'external'
-        # an external plant's joint_states come at the hardware's rate, not one per step
-        self._per_step = [topic != TOPIC_VIZ and not (external and _is_joint_states(topic)) for topic, _ in self.topics]
+        # an external plant's joint_states (and actuator_states) come at the hardware's rate, not one per step
+        self._per_step = [topic != TOPIC_VIZ and not (external and _from_hardware(topic)) for topic, _ in self.topics]
         self.start_time_ns = 0  # external plant: ROS system time of step 0 (from the conductor)
         self._write = self.bag.write
         self._bag_lock = threading.Lock()  # the link's reader thread writes too
@@ -101,7 +101,7 @@ class RecorderNode(RunNode):
             stamp = marker_array_stamp_ns if topic == TOPIC_VIZ else stamp_ns
             self._cids.append(cid)
             self._stamps.append(stamp)
-            if external and _is_joint_states(topic):  # from the hardware, over DDS with either recording
+            if external and _from_hardware(topic):  # from the hardware, over DDS with either recording
                 self.subscription(topic, partial(self._on_hardware_message, cid, pos))
             elif self.recording == 'topics':
                 live = partial(self._on_liveliness, topic in self._plant_topics, topic)
@@ -194,8 +194,8 @@ class RecorderNode(RunNode):
         self._written_since_flush = True
 
     def _on_hardware_message(self, cid: int, pos: int, data: bytes) -> None:
-        """An external plant's ``joint_states`` (stamped by the hardware's clock): logged at its arrival in the
-        run's time (ROS system time since step 0), and only while the run is on."""
+        """An external plant's ``joint_states`` or ``actuator_states`` (stamped by the hardware's clock): logged at
+        its arrival in the run's time (ROS system time since step 0), and only while the run is on."""
         if not self.start_time_ns or self.run_over or not self._bag_open:
             return
         log = time.time_ns() - self.start_time_ns
@@ -524,8 +524,9 @@ class RecorderNode(RunNode):
         return EXIT_FAILURE if self.state == 'failed' else EXIT_OK
 
 
-def _is_joint_states(topic: str) -> bool:
-    return topic.rsplit('/', 1)[-1] == 'joint_states'
+def _from_hardware(topic: str) -> bool:
+    """An external plant's topic: sent at the hardware's rate and stamped by its clock."""
+    return topic.rsplit('/', 1)[-1] in ('joint_states', ACTUATOR_LEAF)
 
 
 def _ack_timeout() -> Any:

@@ -60,6 +60,13 @@ def test_a_state_is_read_by_the_mapped_names_whatever_their_order():
     assert 'names but 1 positions' in m.read(['hw_a', 'arm_1/b'], [1.0], [1.0, 2.0])
 
 
+def test_actuator_states_are_read_by_the_mapped_names():
+    spec = HardwareSpec(joints={'arm_1/p1/a': 'hw_p1'})
+    m = StateMap(['arm_1/a'], ['arm_1/p1/a', 'arm_1/p2/a'], spec)
+    assert m.read_actuators(['arm_1/p2/a', 'hw_p1'], [2.0, 1.0]).tolist() == [1.0, 2.0]
+    assert np.isnan(m.read_actuators(['hw_p1'], [1.0])[1]) and np.isnan(m.read_actuators(['hw_p1'], [])).all()
+
+
 def test_a_command_is_clamped_and_never_leaves_not_finite():
     u, clamped, bad = safe_command(np.array([2.0, -0.5]), 1.0)
     assert u.tolist() == [1.0, -0.5] and clamped and not bad
@@ -137,7 +144,7 @@ def test_silence_is_parsed():
 
 
 def _external_run(kit, tmp_path: Path, interface: str, *, duration: float, silence: str = '', hardware: dict | None = None,
-                  on_started=None, launch_prefix=None):
+                  on_started=None, launch_prefix=None, recording: str = 'direct'):
     """A realtime run against hardware_sim, an independent process on the same domain (started first, stopped
     after the run); returns the scenario, the run's result and hardware_sim's report."""
     # 200 Hz control (the plant integrating at 1 kHz, 5 sub-steps); hardware_sim is Python on a timer beside six
@@ -156,17 +163,20 @@ def _external_run(kit, tmp_path: Path, interface: str, *, duration: float, silen
                                           '-p', f'report_file:={report}', *(['-p', f'silence:={silence}'] * bool(silence))],
                          ros_env(domain), tmp_path / 'hardware_sim.log')
         result = kit.distributed(sc, tmp_path / 'bag', mode='realtime', domain_id=domain, plant='external',
-                                 command_interface=interface, on_started=on_started, launch_prefix=launch_prefix)
+                                 command_interface=interface, on_started=on_started, launch_prefix=launch_prefix,
+                                 recording=recording)
         assert hw.running, (tmp_path / 'hardware_sim.log').read_text()  # nobody but this test stops it
         group.stop([hw])
         assert hw.returncode == 0, (tmp_path / 'hardware_sim.log').read_text()
     return sc, result, json.loads(report.read_text())
 
 
-@pytest.mark.parametrize('interface', ['joint_state', 'float64_multi_array'])
-def test_a_realtime_run_against_an_independent_plant_process_tracks_verifies_and_scores(kit, tmp_path, interface):
+@pytest.mark.parametrize(('interface', 'recording'), [('joint_state', 'direct'), ('float64_multi_array', 'direct'),
+                                                      ('float64_multi_array', 'topics')])
+def test_a_realtime_run_against_an_independent_plant_process_tracks_verifies_and_scores(kit, tmp_path, interface,
+                                                                                        recording):
     hardware = {'state_timeout': STATE_TIMEOUT, **({'joints': HW_NAMES} if interface == 'float64_multi_array' else {})}
-    sc, result, report = _external_run(kit, tmp_path, interface, duration=2.0, hardware=hardware)
+    sc, result, report = _external_run(kit, tmp_path, interface, duration=2.0, hardware=hardware, recording=recording)
     assert result.ok and result.status == 'completed', kit.log_tail(result)
     assert 'plant' not in result.exit_codes and result.exit_codes['conductor'] == 0
     assert verify_bag(result.bag).ok, verify_bag(result.bag).problems
@@ -191,6 +201,38 @@ def test_a_realtime_run_against_an_independent_plant_process_tracks_verifies_and
     late = trace.t > 1.5
     errors = [float(np.abs(f.position[late, 0] - trace.reference[late, 0]).max()) for f in trace.followers]
     assert max(errors) < 0.08, errors
+
+
+def test_a_law_that_reads_chamber_pressures_gets_them_from_the_hardware_actuator_states(kit, tmp_path):
+    """B0's ARC law on the excavator arm at 500 Hz: the pressures come on arm_1/actuator_states (mapped names)."""
+    sc = kit.scenario('b0_arc_arm.yaml', duration=1.0, dt=0.002, integrator__substeps=20,
+                      realtime={'late_tolerance': 0.5}, hardware={'joints': {'arm_1/p1/boom': 'boom_cap'}})
+    config = tmp_path / 'hardware.yaml'
+    config.write_text(sc.resolved_yaml())
+    domain = free_domain_id()
+    with ProcessGroup() as group:
+        hw = group.start('hardware_sim', [sys.executable, '-m', 'hydro_sync_nodes.nodes.hardware_sim', '--ros-args',
+                                          '-p', f'scenario:={config}'], ros_env(domain), tmp_path / 'hardware_sim.log')
+        result = kit.distributed(sc, tmp_path / 'bag', mode='realtime', domain_id=domain, plant='external')
+        group.stop([hw])
+    assert result.ok and result.status.startswith(('completed', 'degraded: follower 1: no command in')), \
+        kit.log_tail(result)
+    counts = json.loads(result.metadata['run_stats'])['followers']['follower_1']
+    assert counts['nonfinite_commands'] == 0 and counts['states'] > 0, counts  # NaN pressures would give NaN
+    run = read_run(result.bag)
+    act = run.followers[0].actuator_states
+    assert act.stamps_ns.size > 0 and 'boom_cap' in act.names and 'arm_1/p2/stick' in act.names
+    assert np.isfinite(act.position).all() and (act.position >= 0).all() and act.position.max() > 1e5  # [Pa]
+    u = run.followers[0].command.effort
+    assert np.isfinite(u).all() and np.abs(u).max() > 0
+    assert verify_bag(result.bag).ok, verify_bag(result.bag).problems
+    trace = trace_from_bag(result.bag)
+    assert score_trace(trace).measured
+    rms = np.sqrt(np.mean((trace.followers[0].position - trace.reference) ** 2, axis=0))
+    still = np.sqrt(np.mean((trace.reference - trace.reference[0]) ** 2, axis=0))  # an arm that did not move
+    # the arm follows: about 0.02-0.06 rad RMS here (the offline engine: 0.008-0.022), against 0.18 for one
+    # that did not move (NaN pressures give zero commands)
+    assert (rms < 0.5 * still).all(), (rms, still)
 
 
 def test_a_state_stream_that_stops_gets_only_zero_commands_until_it_returns(kit, tmp_path):
