@@ -588,6 +588,19 @@ class PacingNode(RunNode):
         self.status_now(force=True)
         return True
 
+    def _end_run(self, state: str, status: str) -> None:
+        raise NotImplementedError
+
+    def check_startup(self, now: float) -> None:
+        """Fail the run once start-up has taken longer than ``startup_timeout`` with a node not ready."""
+        waiting = self.all_ready()
+        if waiting and now - self._startup_t0 > self.param['startup_timeout']:
+            self._end_run('failed', f'failed: start-up timed out after {self.param["startup_timeout"]:g} s; '
+                          f'not ready: {", ".join(waiting)}')
+
+    def code_after_run(self) -> int:
+        return EXIT_OK if self.state == 'completed' else EXIT_FAILURE
+
     def sim_time_ns(self) -> int:
         return min(self.k, self.n_steps - 1) * self.dt_ns  # the last step's stamp once the run is over
 

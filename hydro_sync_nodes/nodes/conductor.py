@@ -25,7 +25,7 @@ from typing import Any
 from ..contract import MSG_CLOCK, TOPIC_CLOCK
 from ..core.errors import ConfigError
 from ..engine.step import final_status
-from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, PacingNode, main_for, msg_class
+from .base import ERROR, OK, RUN_TERMINAL, WARN, PacingNode, main_for, msg_class
 from .wire import clock_bytes
 
 __all__ = ['ConductorNode', 'follower_faults', 'main']
@@ -169,13 +169,7 @@ class ConductorNode(PacingNode):
                 self._end_run('failed', f'failed: no final state from {", ".join(waiting)} {limit:g} s after the '
                               'last period')
         elif self.state == 'ready':
-            waiting = self.all_ready()
-            if waiting and now - self._startup_t0 > self.param['startup_timeout']:
-                self._end_run('failed', f'failed: start-up timed out after {self.param["startup_timeout"]:g} s; '
-                              f'not ready: {", ".join(waiting)}')
-
-    def code_after_run(self) -> int:
-        return EXIT_OK if self.state == 'completed' else EXIT_FAILURE
+            self.check_startup(now)
 
     def hardware_id(self) -> str:
         return f'arms 1-{self.scenario.n_followers} (external)'

@@ -223,12 +223,18 @@ class FollowerNode(RunNode):
         """The run's period at this moment of ROS system time (the conductor's start is step 0)."""
         return (time.time_ns() - self.start_time_ns) // self.dt_ns
 
-    def _on_hardware_state(self, data: bytes) -> None:
+    def _running_period(self) -> int | None:
+        """The run's period now while the external run is on; ``None`` before, or after (ending it then)."""
         if self.plant_state != 'running' or not self.start_time_ns or self.state in ('done', 'failed'):
-            return
+            return None
         k_now = self._step_now()
         if k_now >= self.n_steps:
             self._end_external()
+            return None
+        return k_now
+
+    def _on_hardware_state(self, data: bytes) -> None:
+        if (k_now := self._running_period()) is None:
             return
         w = self.hw_wire
         if w.matches(data):
@@ -299,11 +305,7 @@ class FollowerNode(RunNode):
 
     def _on_state_watchdog(self) -> None:
         """Joint states older than ``state_timeout``: command zero (valve centred) every period until they return."""
-        if self.plant_state != 'running' or not self.start_time_ns or self.state in ('done', 'failed'):
-            return
-        k_now = self._step_now()
-        if k_now >= self.n_steps:
-            self._end_external()
+        if (k_now := self._running_period()) is None:
             return
         since = self.last_state_at if self.last_state_at is not None else self.run_started_at
         if time.monotonic() - since <= self.state_timeout:

@@ -47,7 +47,7 @@ from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
 from ..engine.step import diverged_status, final_status, realtime_shortfalls, step_time
 from ..engine.viz import arms_view, viz_every
-from .base import ERROR, EXIT_FAILURE, EXIT_OK, OK, RUN_TERMINAL, WARN, PacingNode, main_for, msg_class
+from .base import ERROR, OK, RUN_TERMINAL, WARN, PacingNode, main_for, msg_class
 from .qos import LIVELINESS_LEASE
 from .wire import clock_bytes, joint_state_wire, stamp_ns
 
@@ -426,13 +426,7 @@ class PlantNode(PacingNode):
                 self._end_run('failed', f'failed: stalled at step {self.k} (t = {self._t_now():.6g} s): {why} '
                               f'for {limit:g} s')
         elif self.state == 'ready':
-            waiting = self.all_ready()
-            if waiting and now - self._startup_t0 > self.param['startup_timeout']:
-                self._end_run('failed', f'failed: start-up timed out after {self.param["startup_timeout"]:g} s; '
-                              f'not ready: {", ".join(waiting)}')
-
-    def code_after_run(self) -> int:
-        return EXIT_OK if self.state == 'completed' else EXIT_FAILURE
+            self.check_startup(now)
 
     def hardware_id(self) -> str:
         return f'arms 1-{self.n} ({self.scenario.plant.kind})'

@@ -82,7 +82,7 @@ def trace_from_bag(path: str | Path, *, allow_truncated: bool = False) -> RunTra
         idx = _select(ps.stamps_ns, common)
         command, held = _held(f.command.stamps_ns, f.command.effort, common)
         held_commands.append(held)
-        # measured: the joints only (the sensors' extras, e.g. chamber pressures, follow them) and the command
+        # measured: the joints only (contract 3 and earlier put the sensors' extras after them) and the command
         width = nj if measured else ps.position.shape[1]
         cs = f.controller_state
         if cs.stamps_ns.size:
