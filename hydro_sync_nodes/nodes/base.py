@@ -57,8 +57,8 @@ from .record_link import RecordLink
 from .security import refuse_secure_mode
 from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
 
-__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'STATUS_PERIOD',
-           'PacingNode', 'RunNode', 'main_for', 'msg_class', 'run_nodes']
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'START_SETTLE',
+           'STATUS_PERIOD', 'PacingNode', 'RunNode', 'main_for', 'msg_class', 'run_nodes']
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -541,6 +541,10 @@ class RunNode(Node):
 
 STATUS_PERIOD = 0.25
 """A pacing node's status (and status file) while running, at most this often [s]."""
+START_SETTLE = 0.2
+"""A run starts this long after every node has reported ready [s]: two reliable heartbeat periods of the
+run's DDS profile, so a sample written at once after an endpoint matched, which DDS may drop for a
+volatile reader that has not seen the writer's first heartbeat, is not the run's first."""
 
 
 class PacingNode(RunNode):
@@ -548,6 +552,8 @@ class PacingNode(RunNode):
     out as its node status and to its ``status_file`` (for whoever started the run)."""
 
     def init_pacing(self) -> None:
+        self._settle_timer: Any = None
+        self._settled = False
         self.status_file = Path(self.param['status_file']) if self.param['status_file'] else None
         self.run_status = ''
         self.faults: list[str] = []
@@ -558,6 +564,22 @@ class PacingNode(RunNode):
 
     def stats(self) -> dict[str, Any]:
         raise NotImplementedError
+
+    def _maybe_start(self) -> None:
+        raise NotImplementedError
+
+    def settled(self) -> bool:
+        """Every node has been ready for :data:`START_SETTLE`; until then False, and :meth:`_maybe_start` is
+        called again once it has."""
+        if self.all_ready():
+            return False
+        if self._settle_timer is None:
+            def settled() -> None:
+                self._settle_timer.cancel()
+                self._settled = True
+                self._maybe_start()
+            self._settle_timer = self.create_timer(START_SETTLE, settled, clock=self.steady)
+        return self._settled
 
     def status_now(self, force: bool = False) -> None:
         """Publish the run status (and write the status file), at most every :data:`STATUS_PERIOD` unless ``force``."""

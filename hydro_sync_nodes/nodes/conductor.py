@@ -89,7 +89,7 @@ class ConductorNode(PacingNode):
             self._maybe_end()
 
     def _maybe_start(self) -> None:
-        if self.state != 'ready' or self.all_ready():
+        if self.state != 'ready' or not self.settled():
             return
         self.t_start = time.monotonic()
         self._t0 = time.monotonic_ns()

@@ -162,10 +162,7 @@ class PlantNode(PacingNode):
             self._maybe_start()
 
     def _maybe_start(self) -> None:
-        if self.state != 'ready':
-            return
-        waiting = self.all_ready()
-        if waiting:
+        if self.state != 'ready' or not self.settled():
             return
         self.get_logger().info(f'every node is ready after {time.monotonic() - self._startup_t0:.2f} s; '
                                f'starting the run ({self.mode})')
