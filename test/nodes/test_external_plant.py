@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -143,6 +144,18 @@ def test_silence_is_parsed():
 # ---------------------------------------------------------------------------------------------- runs
 
 
+_RATE_SHORTFALL = re.compile(r'follower \d+: no command in \d+ of \d+ periods \(.*\)|it got \d+ joint states')
+
+
+def _faults_beyond_rate(status: str) -> list[str]:
+    """The faults of a run's status other than the hardware's rate falling short (a loaded machine: hardware_sim,
+    Python on a timer, sent fewer states than periods, so its followers had fewer periods to command)."""
+    if status == 'completed':
+        return []
+    assert status.startswith('degraded: '), status
+    return [f for f in status.removeprefix('degraded: ').split('; ') if not _RATE_SHORTFALL.fullmatch(f)]
+
+
 def _external_run(kit, tmp_path: Path, interface: str, *, duration: float, silence: str = '', hardware: dict | None = None,
                   on_started=None, launch_prefix=None, recording: str = 'direct'):
     """A realtime run against hardware_sim, an independent process on the same domain (started first, stopped
@@ -177,7 +190,7 @@ def test_a_realtime_run_against_an_independent_plant_process_tracks_verifies_and
                                                                                         recording):
     hardware = {'state_timeout': STATE_TIMEOUT, **({'joints': HW_NAMES} if interface == 'float64_multi_array' else {})}
     sc, result, report = _external_run(kit, tmp_path, interface, duration=2.0, hardware=hardware, recording=recording)
-    assert result.ok and result.status == 'completed', kit.log_tail(result)
+    assert not result.problems and not _faults_beyond_rate(result.status), kit.log_tail(result)
     assert 'plant' not in result.exit_codes and result.exit_codes['conductor'] == 0
     assert verify_bag(result.bag).ok, verify_bag(result.bag).problems
     run = read_run(result.bag)
@@ -194,6 +207,8 @@ def test_a_realtime_run_against_an_independent_plant_process_tracks_verifies_and
         assert report['commands'][i] >= run.followers[i].command.stamps_ns.size > sc.n_steps // 10
         assert report['last_command'][i] == [0.0]
         assert counts['stale_episodes'] == 0 and counts['missing_joint_states'] == 0
+        # a command for every state it took (a shortfall in the status is the hardware's, not the follower's)
+        assert run.followers[i].command.stamps_ns.size >= counts['states'] - counts['steps_skipped'] > 0, counts
     trace = trace_from_bag(result.bag)
     assert trace.measured and score_trace(trace).measured
     # the arms follow the leader (sin t, at 1 by 1.5 s) from their 0.1-0.2 initial offsets: an arm that did not
@@ -215,8 +230,7 @@ def test_a_law_that_reads_chamber_pressures_gets_them_from_the_hardware_actuator
                                           '-p', f'scenario:={config}'], ros_env(domain), tmp_path / 'hardware_sim.log')
         result = kit.distributed(sc, tmp_path / 'bag', mode='realtime', domain_id=domain, plant='external')
         group.stop([hw])
-    assert result.ok and result.status.startswith(('completed', 'degraded: follower 1: no command in')), \
-        kit.log_tail(result)
+    assert not result.problems and not _faults_beyond_rate(result.status), kit.log_tail(result)
     counts = json.loads(result.metadata['run_stats'])['followers']['follower_1']
     assert counts['nonfinite_commands'] == 0 and counts['states'] > 0, counts  # NaN pressures would give NaN
     run = read_run(result.bag)
@@ -238,8 +252,8 @@ def test_a_law_that_reads_chamber_pressures_gets_them_from_the_hardware_actuator
 def test_a_state_stream_that_stops_gets_only_zero_commands_until_it_returns(kit, tmp_path):
     sc, result, report = _external_run(kit, tmp_path, 'float64_multi_array', duration=2.5, silence='2:0.8:1.6',
                                        hardware={'joints': HW_NAMES, 'state_timeout': STATE_TIMEOUT})
-    assert result.status.startswith('degraded: follower 2: no fresh joint states'), kit.log_tail(result)
-    assert 'follower 1' not in result.status and 'follower 3' not in result.status
+    faults = _faults_beyond_rate(result.status)
+    assert len(faults) == 1 and faults[0].startswith('follower 2: no fresh joint states'), kit.log_tail(result)
     run = read_run(result.bag)
     js = run.followers[1].joint_states
     logs = np.sort(js.log_times_ns)
