@@ -31,7 +31,8 @@ Conditions (``;`` between clauses, all of which must hold):
 - ``interface: joint_state`` / ``interface: float64_multi_array``: the followers' command interface
   (:data:`COMMAND_INTERFACES`);
 - ``actuators``: the plant has measured actuator states (chamber pressures), so ``actuator_states``
-  flows beside ``joint_states``.
+  flows beside ``joint_states`` (from an external plant only if the hardware sends it: the
+  :data:`HARDWARE` declares no publisher of it, so no node waits for one).
 """
 from __future__ import annotations
 
