@@ -148,8 +148,8 @@ class ConductorNode(PacingNode):
     def _end_run(self, state: str, status: str) -> None:
         if not self.end_run(state, status):
             return
-        (self.get_logger().info if status == 'completed' else self.get_logger().error)(
-            f'run {status} after {self.k} periods in {self.t_end - self.t_start:.2f} s')
+        ran = f' after {self.k} periods in {self.t_end - self.t_start:.2f} s' if self.t_start else ' before it started'
+        (self.get_logger().info if status == 'completed' else self.get_logger().error)(f'run {status}{ran}')
 
     def stats(self) -> dict[str, Any]:
         wall = (self.t_end or time.monotonic()) - self.t_start if self.t_start else 0.0
