@@ -9,7 +9,8 @@ tools as ``diagnostic_msgs/DiagnosticArray``, about once a second and on every c
 2. ``ready``: every endpoint has as many matched peers as
    :func:`~hydro_sync_nodes.nodes.graph_spec.expected_matches` asks (a wall-clock
    ``startup_timeout`` bounds the wait). Reliable endpoints that are matched do not lose a
-   message, so step 0 is delivered like every other step.
+   message, so step 0 is delivered like every other step. A subscription to an external
+   plant's joint_states also waits for its first message (see :data:`_HEARD_BEFORE_READY`).
 3. The plant starts the run once every node is ready; its states are ``running`` then
    ``completed``, ``failed`` or ``stopped``.
 4. The recorder closes the bag after the run and reports ``closed``; every other node exits
@@ -58,7 +59,7 @@ from .security import refuse_secure_mode
 from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
 
 __all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'START_SETTLE',
-           'STATUS_PERIOD', 'PacingNode', 'RunNode', 'main_for', 'msg_class', 'run_nodes']
+           'STATUS_PERIOD', 'PacingNode', 'RunNode', 'StopSignal', 'main_for', 'msg_class', 'run_nodes']
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -69,6 +70,11 @@ RUN_TERMINAL = ('completed', 'failed', 'stopped')
 """Plant states after which no step follows."""
 
 _READY_POLL = 0.02  # start-up match check period [s]
+_HEARD_BEFORE_READY = ('hardware_in', 'hardware_record')
+"""QoS profiles of subscriptions to an external plant: matched only once a message has arrived. The hardware
+is not part of the handshake, and a subscription sees the hardware's publisher before that publisher has
+matched it; Fast DDS blocks the publisher's writes while it matches a new reader (0.33 s seen under load),
+which must not fall inside the run."""
 _EXTERNAL_CHECK_EVERY = 100  # an in-process topic asks for subscribers outside the process every this many messages
 _WATCHDOG_PERIOD = 0.25  # watchdog period [s]
 DIAGNOSTICS_PERIOD = 1.0
@@ -250,6 +256,7 @@ class RunNode(Node):
         self._live_streams = bool(self.param.get('live_streams', False))
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
+        self._unheard: set[str] = set()  # the hardware's topics this node has had no message on yet
 
         self._status_pub = self.create_publisher(String, graph_spec.TOPIC_NODE_STATUS, self.qos('status'))
         self.create_subscription(String, graph_spec.TOPIC_NODE_STATUS, self._bus.wrap(self._on_status),
@@ -316,12 +323,22 @@ class RunNode(Node):
             self._subs[topic] = None
             return None
         wrap = self._bus.wrap
+        if e.qos in _HEARD_BEFORE_READY and self.expected.get(('sub', topic), 0) > 0:
+            callback = self._heard_first(topic, callback)
         events = SubscriptionEventCallbacks(deadline=deadline and wrap(deadline),
                                             liveliness=liveliness and wrap(liveliness))
         sub = self.create_subscription(msg_class(e.msgtype), self.wire_name(topic), wrap(callback), self.qos(e.qos),
                                        event_callbacks=events, raw=raw)
         self._subs[topic] = sub
         return sub
+
+    def _heard_first(self, topic: str, callback: Any) -> Any:
+        self._unheard.add(topic)
+
+        def heard(data: Any) -> None:
+            self._unheard.discard(topic)
+            callback(data)
+        return heard
 
     def endpoints_done(self) -> None:
         """Check that the node created exactly its declared endpoints."""
@@ -342,6 +359,7 @@ class RunNode(Node):
                 have = self._subs[topic].get_publisher_count()  # local subscriptions are not expected
             if have < need:
                 out.append(f'{direction} {topic}: {have}/{need}')
+        out.extend(f'sub {topic}: no message from the hardware yet' for topic in sorted(self._unheard))
         if self.record_link is not None and not self.record_link.connect():
             out.append(f'{self.record_link.error or "record socket: not connected"}')
         return out
@@ -682,7 +700,7 @@ class RecordedPublisher:
 _SPIN_SLICE = 0.05  # [s]
 
 
-class _StopSignal:
+class StopSignal:
     """SIGINT and SIGTERM while nodes run: the handler only notes the signal (it may run inside a callback);
     the spin loop raises :class:`~hydro_sync_nodes.signals.Interrupted` between two slices."""
 
@@ -748,7 +766,7 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]], names: Ite
     retired: set[int] = set()
     code = EXIT_FAILURE
     executor = None
-    stop = _StopSignal()
+    stop = StopSignal()
     try:
         LOCAL_BUS.nodes = frozenset(names)
         for node in make():

@@ -35,6 +35,7 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -46,6 +47,7 @@ from ..engine.agents import PlantSimulator
 from ..engine.scenario import load_scenario
 from ..signals import restore_default_sigint
 from . import params
+from .base import StopSignal
 from .graph_spec import COMMAND_INTERFACES, HARDWARE_COMMANDS
 from .wire import joint_state_wire
 
@@ -55,7 +57,7 @@ _MAX_CATCHUP = 5
 
 
 def parse_silence(text: str, n_arms: int) -> list[tuple[int, float, float]]:
-    """``[(arm index, from, to)]`` of ``'ARM:FROM:TO,...'`` (seconds; an empty TO: for good).
+    """``[(arm index, from, to)]`` of ``'ARM:FROM:TO,...'`` (seconds; TO ``inf``, or empty, for good).
 
     Raises:
         ConfigError: one line naming the entry.
@@ -218,7 +220,8 @@ def main(args: list[str] | None = None) -> int:
         return 0
     restore_default_sigint()
     try:
-        rclpy.init(args=argv)
+        # SIGINT and SIGTERM are noted and acted on between two spin slices, never inside a callback
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - malformed --ros-args: one line
         print(f'hydro_sync_nodes: error: bad ROS arguments: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
@@ -228,11 +231,13 @@ def main(args: list[str] | None = None) -> int:
     node = None
     executor = None
     code = 0
+    stop = StopSignal()
     try:
         node = HardwareSimNode()
         executor = EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and not node.done:
+            stop.check()
             executor.spin_until_future_complete(node.finished, timeout_sec=0.1)  # slices: see base.run_nodes
     except ConfigError as exc:
         print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
@@ -240,6 +245,7 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
     finally:
+        stop.restore()
         if node is not None:
             node.write_report()
             print(f'hardware_sim: commands received per arm: {node.n_commands}', file=sys.stderr)

@@ -95,7 +95,7 @@ PARAMETERS: tuple[ParamDecl, ...] = (
               'sim time slips [steps]'),
     ParamDecl(('hardware_sim',), 'silence', 'string', '', False,
               'stop the joint_states of some arms for a while, as a failed sensor would: ARM:FROM:TO (s after '
-              'the first step; TO empty: for good), several separated by commas, e.g. 2:5.0:7.5'),
+              'the first step; TO inf: for good), several separated by commas, e.g. 2:5.0:7.5'),
     ParamDecl(('hardware_sim',), 'run_for', 'double', 0.0, False,
               'exit after this long [s]; 0: until stopped (Ctrl-C, SIGTERM)'),
     ParamDecl(('hardware_sim',), 'report_file', 'string', '', False,
