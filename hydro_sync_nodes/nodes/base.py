@@ -59,7 +59,7 @@ from .security import refuse_secure_mode
 from .teardown import TEARDOWN_LIMIT, exit_if_teardown_hangs
 
 __all__ = ['EXIT_BAD_INPUT', 'EXIT_FAILURE', 'EXIT_INTERRUPTED', 'EXIT_OK', 'RUN_TERMINAL', 'START_SETTLE',
-           'STATUS_PERIOD', 'PacingNode', 'RunNode', 'StopSignal', 'main_for', 'msg_class', 'run_nodes']
+           'STATUS_PERIOD', 'PacingNode', 'RunNode', 'main_for', 'msg_class', 'run_nodes']
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -700,7 +700,7 @@ class RecordedPublisher:
 _SPIN_SLICE = 0.05  # [s]
 
 
-class StopSignal:
+class _StopSignal:
     """SIGINT and SIGTERM while nodes run: the handler only notes the signal (it may run inside a callback);
     the spin loop raises :class:`~hydro_sync_nodes.signals.Interrupted` between two slices."""
 
@@ -766,7 +766,7 @@ def run_nodes(argv: list[str], make: Callable[[], Iterable[RunNode]], names: Ite
     retired: set[int] = set()
     code = EXIT_FAILURE
     executor = None
-    stop = StopSignal()
+    stop = _StopSignal()
     try:
         LOCAL_BUS.nodes = frozenset(names)
         for node in make():

@@ -31,11 +31,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -45,9 +43,8 @@ from ..contract import ACTUATOR_LEAF, arm_topic, joint_name, relative
 from ..core.errors import ConfigError
 from ..engine.agents import PlantSimulator
 from ..engine.scenario import load_scenario
-from ..signals import restore_default_sigint
 from . import params
-from .base import StopSignal
+from .base import run_nodes
 from .graph_spec import COMMAND_INTERFACES, HARDWARE_COMMANDS
 from .wire import joint_state_wire
 
@@ -81,6 +78,10 @@ def parse_silence(text: str, n_arms: int) -> list[tuple[int, float, float]]:
 
 
 class HardwareSimNode(Node):
+    """Run by :func:`~hydro_sync_nodes.nodes.base.run_nodes`, as the run's nodes are."""
+
+    exit_code = 0  # also when stopped by run_for, a divergence or a signal: the arms have no run to fail
+
     def __init__(self) -> None:
         super().__init__('hardware_sim')
         values = {}
@@ -134,9 +135,15 @@ class HardwareSimNode(Node):
         self.get_logger().info(f'hardware_sim: {n} x {sc.plant.kind}, dt {sc.dt:g} s, {self.interface} commands; '
                                'the arms hold still until the first command')
 
-    @property
-    def done(self) -> bool:
-        return self.finished.done()
+    def on_interrupt(self) -> int:
+        return 0
+
+    def on_exit(self) -> None:
+        self.write_report()
+        print(f'hardware_sim: commands received per arm: {self.n_commands}', file=sys.stderr)
+
+    def close(self) -> None:
+        pass
 
     def stop(self) -> None:
         if not self.finished.done():
@@ -218,43 +225,7 @@ def main(args: list[str] | None = None) -> int:
     if params.wants_help(argv):
         print(params.help_text(['hardware_sim'], 'hydrosync_hardware_sim'))
         return 0
-    restore_default_sigint()
-    try:
-        # SIGINT and SIGTERM are noted and acted on between two spin slices, never inside a callback
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:  # noqa: BLE001 - malformed --ros-args: one line
-        print(f'hydro_sync_nodes: error: bad ROS arguments: {" ".join(str(exc).split())}', file=sys.stderr)
-        return 2
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental.events_executor import EventsExecutor
-
-    node = None
-    executor = None
-    code = 0
-    stop = StopSignal()
-    try:
-        node = HardwareSimNode()
-        executor = EventsExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not node.done:
-            stop.check()
-            executor.spin_until_future_complete(node.finished, timeout_sec=0.1)  # slices: see base.run_nodes
-    except ConfigError as exc:
-        print(f'hydro_sync_nodes: error: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 0
-    finally:
-        stop.restore()
-        if node is not None:
-            node.write_report()
-            print(f'hardware_sim: commands received per arm: {node.n_commands}', file=sys.stderr)
-        if executor is not None:
-            executor.shutdown(timeout_sec=2.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_nodes(argv, lambda: [HardwareSimNode()])
 
 
 if __name__ == '__main__':
