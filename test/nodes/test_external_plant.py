@@ -288,9 +288,17 @@ def test_a_run_waits_for_a_message_from_the_hardware_on_every_joint_states(kit, 
     it, so they are not ready and the run does not start."""
     sc, result, report = _external_run(kit, tmp_path, 'joint_state', duration=0.5, silence='2:0:inf',
                                        startup_timeout=10.0)
-    assert result.status.startswith('failed: start-up timed out'), kit.log_tail(result)
-    waiting = result.status.split('not ready: ')[1].split(', ')
-    assert sorted(waiting) == ['follower_2', 'recorder'], result.status
+    # whichever start-up timeout fires first ends the run (the conductor's names the nodes not ready, a node's
+    # own what it has not heard); the others may end on seeing that before their own
+    assert result.status.startswith('failed: ') and ('not ready: ' in result.status or
+                                                     'no message from the hardware yet' in result.status), \
+        kit.log_tail(result)
+    logs = {p.stem: p.read_text() for p in result.run_dir.glob('*.log')}
+    ready = {name for name, log in logs.items() if 'ready after' in log}
+    assert ready == {'conductor', 'leader', 'follower_1', 'follower_3'}, kit.log_tail(result)
+    for name, log in logs.items():
+        if 'discovery timed out' in log:
+            assert 'sub arm_2/joint_states: no message from the hardware yet' in log, log
     # no follower commanded: the most the hardware got from each is the final zero of its exit
     assert max(report['commands']) <= 1 and report['last_command'] == [[0.0]] * 3, report
 
