@@ -24,6 +24,7 @@ __all__ = [
     'MSG_JOINT_STATE',
     'MSG_JOINT_TRAJECTORY',
     'MSG_MARKER_ARRAY',
+    'MEASURED_LEAVES',
     'SIMULATED_LEAVES',
     'TOPIC_DIAGNOSTICS',
     'TOPIC_REFERENCE',
@@ -115,6 +116,10 @@ def step_topics(n_followers: int, actuators: bool = False) -> dict[str, str]:
         topics.update(follower_topics(i, actuators))
     return topics
 
+
+MEASURED_LEAVES = ('joint_states', ACTUATOR_LEAF)
+"""Follower-topic leaves of the plant's sensors: from the plant node one message per step; from an external plant
+the hardware's own messages, at its rate and stamped by its clock."""
 
 SIMULATED_LEAVES = ('plant_state', 'plant_internals')
 """Follower-topic leaves only a simulated plant publishes (with ``/viz/arms``): a run against an external plant

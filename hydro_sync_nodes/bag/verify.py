@@ -18,6 +18,7 @@ from mcap.opcode import Opcode
 from hydro_sync_nodes.contract import (
     ACTUATOR_LEAF,
     FOLLOWER_LEAVES,
+    MEASURED_LEAVES,
     METADATA_NAME,
     MSG_JOINT_STATE,
     SIMULATED_LEAVES,
@@ -420,7 +421,7 @@ def _check_run(bag: BagLocation, walks: list[FileWalk], problems: Problems,
     external = record.get('plant') == 'external'
     if external:
         notes.append(EXTERNAL_NOTE)
-        timeline = [item for item in timeline if not item[3].endswith(('/joint_states', f'/{ACTUATOR_LEAF}'))]
+        timeline = [item for item in timeline if item[3].rsplit('/', 1)[-1] not in MEASURED_LEAVES]
     if source is not None and record.get('rerecorded_stamp') != 'header':
         notes.append(f're-recorded from {source} with arrival times as log times (--stamp '
                      f'{record.get("rerecorded_stamp", "?")}): header stamps are not compared with log times')

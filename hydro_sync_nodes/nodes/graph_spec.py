@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING
 from ..contract import (
     ACTUATOR_LEAF,
     FOLLOWER_LEAVES,
+    MEASURED_LEAVES,
     MSG_CLOCK,
     MSG_DIAGNOSTIC_ARRAY,
     MSG_JOINT_STATE,
@@ -154,7 +155,7 @@ def _leaf(leaf: str) -> str:
 def _simulated_only(topic: str) -> bool:
     """A recorded topic the recorder subscribes only with the plant simulator: what only it publishes, and the
     joint states (an external plant's go to a subscription of their own)."""
-    return topic == VIZ or topic.rsplit('/', 1)[-1] in (*SIMULATED_LEAVES, 'joint_states', ACTUATOR_LEAF)
+    return topic == VIZ or topic.rsplit('/', 1)[-1] in (*SIMULATED_LEAVES, *MEASURED_LEAVES)
 
 
 def _record_condition(topic: str) -> str:

@@ -44,7 +44,7 @@ from typing import Any
 
 from ..bag.typestore import jazzy_typestore
 from ..bag.writer import BagWriter
-from ..contract import (ACTUATOR_LEAF, METADATA_NAME, MSG_DIAGNOSTIC_ARRAY, TOPIC_DIAGNOSTICS, TOPIC_REFERENCE,
+from ..contract import (MEASURED_LEAVES, METADATA_NAME, MSG_DIAGNOSTIC_ARRAY, TOPIC_DIAGNOSTICS, TOPIC_REFERENCE,
                         TOPIC_VIZ, joint_name, leader_estimate_name, leader_joint_name, parse_arm_topic, run_topics)
 from ..core.errors import ConfigError
 from ..core.metrics.leader_estimation import ConvergenceWatch, estimate_record
@@ -526,7 +526,7 @@ class RecorderNode(RunNode):
 
 def _from_hardware(topic: str) -> bool:
     """An external plant's topic: sent at the hardware's rate and stamped by its clock."""
-    return topic.rsplit('/', 1)[-1] in ('joint_states', ACTUATOR_LEAF)
+    return topic.rsplit('/', 1)[-1] in MEASURED_LEAVES
 
 
 def _ack_timeout() -> Any:
