@@ -212,6 +212,8 @@ class FollowerNode(RunNode):
         self._actuators_in: np.ndarray | None = None  # the last actuator_states, by the extras' names
         self._actuators_at = 0.0
         if self.actuators:  # optional: a law that reads them gets NaN where the hardware sends none
+            extras = self.state_map.hardware_extras
+            self.hw_actuator_wire = joint_state_wire(extras, len(extras), 0, 0)
             self.subscription(arm_topic(me, ACTUATOR_LEAF), self._on_hardware_actuators)
         period = max(self.scenario.dt, _WATCHDOG_MIN_PERIOD)
         self._state_watchdog = self.create_timer(period, self._on_state_watchdog, clock=self.steady)
@@ -271,12 +273,16 @@ class FollowerNode(RunNode):
         self._take_state(k, Measurement(pos, vel, extra))
 
     def _on_hardware_actuators(self, data: bytes) -> None:
-        try:
-            msg = deserialize_message(data, JointState)
-        except Exception:  # noqa: BLE001 - bytes that are no JointState
-            self._bad(ACTUATOR_LEAF)
-            return
-        self._actuators_in = self.state_map.read_actuators(msg.name, msg.position)
+        w = self.hw_actuator_wire
+        if w.matches(data):  # as for joint_states: hardware_sim's layout from the bytes, any other by name
+            self._actuators_in = w.read(data, 'position')
+        else:
+            try:
+                msg = deserialize_message(data, JointState)
+            except Exception:  # noqa: BLE001 - bytes that are no JointState
+                self._bad(ACTUATOR_LEAF)
+                return
+            self._actuators_in = self.state_map.read_actuators(msg.name, msg.position)
         self._actuators_at = time.monotonic()
 
     def _with_actuators(self, extra: np.ndarray) -> np.ndarray:
